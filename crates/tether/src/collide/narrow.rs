@@ -1,0 +1,207 @@
+//! Narrow phase: turns each broad-phase pair into a contact manifold (one
+//! normal, one or more points), and carries the previous step's impulses over
+//! to the points that persist, keyed by the features that touch.
+
+use super::{sphere_plane, sphere_sphere_or, ContactData};
+use crate::body::Body;
+use crate::{Shape, Vec3};
+use parry3d::math::Pose;
+use parry3d::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
+
+/// One contact point of a manifold.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub(crate) struct ManifoldPoint {
+    /// The contact point on A's surface, world frame, at detection time.
+    pub(crate) point_a: Vec3,
+    /// The contact point on B's surface.
+    pub(crate) point_b: Vec3,
+    /// `(point_b − point_a)·normal`: negative when overlapping.
+    pub(crate) separation: f32,
+    /// Identifies the touching features, for warm starting.
+    pub(crate) key: u64,
+    /// Accumulated normal impulse, N·s (the solver's λ), from the last step.
+    pub(crate) normal_impulse: f32,
+    /// Accumulated friction impulse, world frame.
+    pub(crate) tangent_impulse: Vec3,
+}
+
+/// All contact points between two bodies, sharing one normal.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub(crate) struct Manifold {
+    /// Dense index of body A.
+    pub(crate) a: u32,
+    /// Dense index of body B.
+    pub(crate) b: u32,
+    /// Unit normal from A to B.
+    pub(crate) normal: Vec3,
+    /// First point in [`ContactSet::points`].
+    pub(crate) first: u32,
+    /// Number of points.
+    pub(crate) count: u32,
+}
+
+/// The manifolds of one step, sorted by body pair; it doubles as the
+/// warm-starting cache for the next.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct ContactSet {
+    pub(crate) manifolds: Vec<Manifold>,
+    pub(crate) points: Vec<ManifoldPoint>,
+}
+
+impl ContactSet {
+    pub(crate) fn points_of(&self, m: &Manifold) -> &[ManifoldPoint] {
+        &self.points[m.first as usize..(m.first + m.count) as usize]
+    }
+
+    /// Drops every manifold touching dense index `removed` and renumbers the
+    /// rest, after a body was removed from the dense arrays.
+    pub(crate) fn forget_body(&mut self, removed: u32) {
+        let old = std::mem::take(self);
+        for m in &old.manifolds {
+            if m.a == removed || m.b == removed {
+                continue;
+            }
+            let shift = |i: u32| if i > removed { i - 1 } else { i };
+            let first = self.points.len() as u32;
+            self.points.extend_from_slice(old.points_of(m));
+            self.manifolds.push(Manifold { a: shift(m.a), b: shift(m.b), first, ..*m });
+        }
+    }
+}
+
+/// Reusable state of the narrow phase.
+#[derive(Default, Clone)]
+pub(crate) struct NarrowPhase {
+    scratch: ContactManifold<(), ()>,
+}
+
+/// A direction for two spheres whose centres coincide, different for each
+/// pair (so a pile spawned at one point spreads in all directions) but fixed
+/// for a given pair: a point of a Fibonacci spiral on the unit sphere.
+fn fallback_normal(slot_a: u32, slot_b: u32) -> Vec3 {
+    let k = (slot_a.wrapping_mul(73_856_093) ^ slot_b.wrapping_mul(19_349_663)) % 1024;
+    let z = 1.0 - (2.0 * k as f32 + 1.0) / 1024.0;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = k as f32 * 2.399_963_2; // the golden angle
+    Vec3::new(r * phi.cos(), z, r * phi.sin())
+}
+
+impl NarrowPhase {
+    /// Computes the manifold of every pair into `out` (cleared first), taking
+    /// impulses of persisting points from `previous`. `prediction[i]` is how
+    /// far body `i` may travel this step; pairs farther apart than the sum
+    /// plus `margin` get no points.
+    pub(crate) fn collide(
+        &mut self,
+        bodies: &[Body],
+        pairs: &[(u32, u32)],
+        prediction: &[f32],
+        margin: f32,
+        previous: &ContactSet,
+        out: &mut ContactSet,
+    ) {
+        out.manifolds.clear();
+        out.points.clear();
+        let mut cursor = 0;
+        for &(i, j) in pairs {
+            // A plane is always body A, so the normal is the plane's.
+            let (a, b) = if bodies[j as usize].shape.is_plane() { (j, i) } else { (i, j) };
+            let (ba, bb) = (&bodies[a as usize], &bodies[b as usize]);
+            let reach = margin + prediction[a as usize] + prediction[b as usize];
+            let first = out.points.len() as u32;
+            let Some(normal) = self.collide_pair(ba, bb, reach, &mut out.points) else { continue };
+            let count = out.points.len() as u32 - first;
+            if count == 0 {
+                continue;
+            }
+            // Both lists are sorted by pair: advance through the old one.
+            let key = (a.min(b), a.max(b));
+            while cursor < previous.manifolds.len() {
+                let m = &previous.manifolds[cursor];
+                if (m.a.min(m.b), m.a.max(m.b)) >= key {
+                    break;
+                }
+                cursor += 1;
+            }
+            if let Some(old) = previous.manifolds.get(cursor) {
+                if old.a == a && old.b == b {
+                    let old_points = previous.points_of(old);
+                    for p in &mut out.points[first as usize..] {
+                        if let Some(q) = old_points.iter().find(|q| q.key == p.key) {
+                            p.normal_impulse = q.normal_impulse;
+                            p.tangent_impulse = q.tangent_impulse;
+                        }
+                    }
+                }
+            }
+            out.manifolds.push(Manifold { a, b, normal, first, count });
+        }
+    }
+
+    /// Appends the contact points of one pair; returns the normal.
+    fn collide_pair(&mut self, a: &Body, b: &Body, reach: f32, points: &mut Vec<ManifoldPoint>) -> Option<Vec3> {
+        let push = |points: &mut Vec<ManifoldPoint>, c: ContactData| {
+            // The seed's P lies on A's surface; B's deepest point is `p`
+            // back along N from it.
+            points.push(ManifoldPoint {
+                point_a: c.point,
+                point_b: c.point - c.normal * c.depth,
+                separation: -c.depth,
+                key: 0,
+                normal_impulse: 0.0,
+                tangent_impulse: Vec3::ZERO,
+            });
+            Some(c.normal)
+        };
+        match (&a.shape, &b.shape) {
+            (Shape::Sphere { radius: ra }, Shape::Sphere { radius: rb }) => {
+                let fallback = fallback_normal(a.slot, b.slot);
+                let c = sphere_sphere_or(a.center, *ra, b.center, *rb, reach, fallback)?;
+                push(points, c)
+            }
+            (Shape::Plane { normal }, Shape::Sphere { radius }) => {
+                let n = a.rotation * *normal;
+                let c = sphere_plane(b.center, *radius, n, n.dot(a.center), reach)?;
+                push(points, c)
+            }
+            _ => {
+                let pose_a = Pose::from_parts(a.position(), a.rotation);
+                let pose_b = Pose::from_parts(b.position(), b.rotation);
+                let pos12 = pose_a.inv_mul(&pose_b);
+                let m = &mut self.scratch;
+                m.clear();
+                m.local_n1 = Vec3::ZERO;
+                m.local_n2 = Vec3::ZERO;
+                DefaultQueryDispatcher
+                    .contact_manifold_convex_convex(
+                        &pos12,
+                        a.collider.shape.as_ref(),
+                        b.collider.shape.as_ref(),
+                        None,
+                        None,
+                        reach,
+                        m,
+                    )
+                    .ok()?;
+                if m.points.is_empty() {
+                    return None;
+                }
+                let normal = (a.rotation * m.local_n1).normalize_or_zero();
+                if normal == Vec3::ZERO {
+                    return None;
+                }
+                for p in &m.points {
+                    points.push(ManifoldPoint {
+                        point_a: pose_a.transform_point(p.local_p1),
+                        point_b: pose_b.transform_point(p.local_p2),
+                        separation: p.dist,
+                        key: (u64::from(p.fid1.0) << 32) | u64::from(p.fid2.0),
+                        normal_impulse: 0.0,
+                        tangent_impulse: Vec3::ZERO,
+                    });
+                }
+                Some(normal)
+            }
+        }
+    }
+}

@@ -1,0 +1,56 @@
+//! tether: a 3D rigid-body physics engine whose contacts and joints are solved
+//! as velocity constraints, the way the course material teaches them.
+//!
+//! A step of a [`World`] runs named stages, each skipped when it has nothing to
+//! do:
+//!
+//! 1. **Broad phase** ([`collide::broad`]): sweep-and-prune over bounding boxes
+//!    finds the pairs of shapes that may touch.
+//! 2. **Narrow phase** ([`collide::narrow`]): for each pair, the contact point
+//!    `P`, normal `N` and penetration `p`. Sphere–sphere and sphere–plane use the
+//!    seed's closed forms; other pairs use parry's multi-point manifolds.
+//! 3. **Solve** ([`solve`]): each contact point and joint becomes a constraint
+//!    with a Jacobian `J`, a constraint mass `m_c = J M⁻¹ Jᵀ`, and an impulse
+//!    `λ = −(JV + b) / m_c` applied to both bodies' velocities. The bias `b`
+//!    removes position error (soft constraints) or adds energy (a drive).
+//!    Substepping integrates positions between solves.
+//!
+//! ```
+//! use tether::{BodyDesc, Shape, Vec3, World, WorldConfig};
+//!
+//! let mut world = World::new(WorldConfig::default())?;
+//! world.add_body(&BodyDesc::fixed(Shape::Plane { normal: Vec3::Y }))?;
+//! let ball = world.add_body(
+//!     &BodyDesc::dynamic(Shape::Sphere { radius: 0.5 }).position(Vec3::new(0.0, 2.0, 0.0)),
+//! )?;
+//! for _ in 0..180 {
+//!     world.step(1.0 / 60.0)?;
+//! }
+//! let y = world.body(ball)?.position.y;
+//! assert!((y - 0.5).abs() < 0.005, "resting on the plane, y = {y}");
+//! # Ok::<(), tether::Error>(())
+//! ```
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+mod body;
+pub mod collide;
+mod error;
+mod handle;
+mod joint;
+mod math;
+mod shape;
+mod snapshot;
+pub mod solve;
+mod world;
+
+pub use body::{BodyDesc, BodyKind, BodyState, MassSpec};
+pub use error::Error;
+pub use handle::{BodyHandle, JointHandle};
+pub use joint::{BallJointDesc, DistanceJointDesc, JointDesc, Softness};
+pub use math::{Mat3, Quat, Vec3};
+pub use shape::Shape;
+pub use world::{Contact, StepStats, StageTimes, World, WorldConfig};
+
+/// The result type of every fallible call in tether.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

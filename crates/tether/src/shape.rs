@@ -1,0 +1,110 @@
+//! tether's shape description and its bridge to parry. parry types stay in
+//! this module and in `collide`; the rest of the crate speaks glam.
+
+use crate::math::{finite_vec, positive, unit_vec};
+use crate::{Error, Quat, Vec3};
+use parry3d::bounding_volume::Aabb;
+use parry3d::math::Pose;
+use parry3d::shape::SharedShape;
+
+/// The geometry of a body, in the body's local frame.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    /// A ball of the given radius centred on the body origin.
+    Sphere {
+        /// Radius in metres, > 0.
+        radius: f32,
+    },
+    /// A box centred on the body origin.
+    Cuboid {
+        /// Half the side lengths along the local x, y and z axes, each > 0.
+        half_extents: Vec3,
+    },
+    /// A half-space bounded by the plane through the body origin with this
+    /// outward normal: everything on the `-normal` side is solid. Only fixed
+    /// bodies may carry a plane. A plane `N·x = D` is a body at `N·D`.
+    Plane {
+        /// Outward normal in the body frame; normalised when the body is added.
+        normal: Vec3,
+    },
+    /// Two hemispheres joined by a cylinder, its axis along local y.
+    Capsule {
+        /// Radius in metres, > 0.
+        radius: f32,
+        /// Half the length of the cylindrical part, > 0.
+        half_height: f32,
+    },
+    /// The convex hull of a point cloud (at least four points not all in one
+    /// plane).
+    ConvexHull {
+        /// Points in the body frame.
+        points: Vec<Vec3>,
+    },
+}
+
+/// A shape checked and converted for collision detection.
+#[derive(Clone)]
+pub(crate) struct Collider {
+    pub(crate) shape: SharedShape,
+    /// The radius of a sphere bounding the shape around the body origin
+    /// (infinite for a plane), used to bound how fast its points move.
+    pub(crate) bounding_radius: f32,
+}
+
+impl Shape {
+    /// Validates the shape and returns it in canonical form (unit plane
+    /// normal) with its collider.
+    pub(crate) fn checked(&self) -> Result<(Shape, Collider), Error> {
+        let (shape, parry) = match self {
+            Shape::Sphere { radius } => {
+                let r = positive("radius", *radius)?;
+                (self.clone(), SharedShape::ball(r))
+            }
+            Shape::Cuboid { half_extents } => {
+                let h = finite_vec("half_extents", *half_extents)?;
+                if h.min_element() <= 0.0 {
+                    return Err(Error::invalid("half_extents", format!("each must be > 0, got {h}")));
+                }
+                (self.clone(), SharedShape::cuboid(h.x, h.y, h.z))
+            }
+            Shape::Plane { normal } => {
+                let n = unit_vec("normal", *normal)?;
+                (Shape::Plane { normal: n }, SharedShape::halfspace(n))
+            }
+            Shape::Capsule { radius, half_height } => {
+                let r = positive("radius", *radius)?;
+                let hh = positive("half_height", *half_height)?;
+                (self.clone(), SharedShape::capsule_y(hh, r))
+            }
+            Shape::ConvexHull { points } => {
+                if points.iter().any(|p| !p.is_finite()) {
+                    return Err(Error::invalid("points", "every point must be finite"));
+                }
+                let hull = SharedShape::convex_hull(points).ok_or_else(|| {
+                    Error::invalid("points", "need at least four points not all in one plane")
+                })?;
+                (self.clone(), hull)
+            }
+        };
+        let bounding_radius = match &shape {
+            Shape::Plane { .. } => f32::INFINITY,
+            _ => {
+                let local = parry.compute_local_aabb();
+                local.mins.abs().max(local.maxs.abs()).length()
+            }
+        };
+        Ok((shape, Collider { shape: parry, bounding_radius }))
+    }
+
+    /// Whether this is a plane (an unbounded half-space).
+    pub fn is_plane(&self) -> bool {
+        matches!(self, Shape::Plane { .. })
+    }
+}
+
+impl Collider {
+    /// The world bounding box of the shape at the given pose.
+    pub(crate) fn aabb(&self, position: Vec3, rotation: Quat) -> Aabb {
+        self.shape.compute_aabb(&Pose::from_parts(position, rotation))
+    }
+}

@@ -1,0 +1,189 @@
+//! Joint constraints: the seed's distance constraint and a ball joint.
+//!
+//! **Distance.** With world anchors `x₁ = p₁ + r₁`, `x₂ = p₂ + r₂`,
+//! `d = x₂ − x₁` and `n = d/|d|`, the constraint `C = |d| − L` has
+//! `Ċ = n·(v₂ + ω₂ × r₂ − v₁ − ω₁ × r₁) = JV` with
+//!
+//! ```text
+//! j1 = −n    j2 = −(r₁ × n)    j3 = n    j4 = r₂ × n
+//! ```
+//!
+//! (the seed's rows; its ½(d² − L²) form gives the same rows scaled by
+//! `|d|`, which changes λ but not the impulse `Jᵀλ`). The constraint mass is
+//! `m_c = m₁⁻¹ j1·j1 + j2·I₁⁻¹ j2 + m₂⁻¹ j3·j3 + j4·I₂⁻¹ j4`, the impulse
+//! `λ = −(JV + b)/m_c`, and the velocity update `v₁ += m₁⁻¹ j1 λ`,
+//! `ω₁ += I₁⁻¹ j2 λ`, `v₂ += m₂⁻¹ j3 λ`, `ω₂ += I₂⁻¹ j4 λ`.
+//!
+//! The bias `b` has two parts. A soft position correction `bias_rate · C`
+//! (see [`Soft`]; it removes energy: drift is damped out, never pumped in),
+//! and the seed's energy-adding drive: with a rest length that changes at
+//! `L̇ = drive_rate`, the velocity constraint becomes `JV = L̇`, i.e.
+//! `b = −drive_rate`. The relax pass drops the position part and keeps the
+//! drive.
+//!
+//! **Ball.** `C = x₂ − x₁` (three rows). Writing `[r]` for the cross-product
+//! matrix, `J = (−1, [r₁], 1, −[r₂])`, and the constraint mass is the 3×3
+//! `K = (m₁⁻¹ + m₂⁻¹) 1 − [r₁] I₁⁻¹ [r₁] − [r₂] I₂⁻¹ [r₂]`; `λ = −K⁻¹(JV + b)`.
+//!
+//! Anchors are re-rotated every substep by the body's rotation so far, so the
+//! Jacobian follows the bodies as they turn.
+
+use super::{Soft, SolverBody, StepContext};
+use crate::body::Body;
+use crate::joint::{Joint, JointKind, Softness};
+use crate::math::recip_or_zero;
+use crate::{BodyHandle, Mat3, Vec3};
+
+#[derive(Copy, Clone, Debug)]
+enum Row {
+    Distance { length: f32, drive_rate: f32, spring: Option<Soft>, impulse: f32 },
+    Ball { impulse: Vec3 },
+}
+
+/// A joint ready for solving.
+#[derive(Copy, Clone, Debug)]
+pub(crate) struct JointConstraint {
+    a: u32,
+    b: u32,
+    /// Anchors relative to the centres of mass, world frame, step start.
+    r_a: Vec3,
+    r_b: Vec3,
+    /// `center_b − center_a` at the step start.
+    delta_center: Vec3,
+    row: Row,
+}
+
+pub(crate) fn prepare(
+    out: &mut Vec<JointConstraint>,
+    ctx: &StepContext,
+    joints: &[Joint],
+    bodies: &[Body],
+    resolve: &impl Fn(BodyHandle) -> usize,
+    world_body: usize,
+) {
+    out.clear();
+    for j in joints {
+        let b = resolve(j.body_b);
+        let bb = &bodies[b];
+        let r_b = bb.rotation * (j.local_anchor_b - bb.local_com);
+        let (a, r_a, center_a) = match j.body_a {
+            Some(h) => {
+                let a = resolve(h);
+                let ba = &bodies[a];
+                (a, ba.rotation * (j.local_anchor_a - ba.local_com), ba.center)
+            }
+            None => (world_body, Vec3::ZERO, j.local_anchor_a),
+        };
+        let row = match j.kind {
+            JointKind::Distance { length, softness, drive_rate, impulse } => Row::Distance {
+                length,
+                drive_rate,
+                spring: match softness {
+                    Softness::Rigid => None,
+                    Softness::Spring { hertz, damping_ratio } => Some(Soft::new(hertz, damping_ratio, ctx.h)),
+                },
+                impulse: if ctx.warm_starting { impulse } else { 0.0 },
+            },
+            JointKind::Ball { impulse } => Row::Ball { impulse: if ctx.warm_starting { impulse } else { Vec3::ZERO } },
+        };
+        out.push(JointConstraint { a: a as u32, b: b as u32, r_a, r_b, delta_center: bb.center - center_a, row });
+    }
+}
+
+pub(crate) fn warm_start(joints: &[JointConstraint], bodies: &mut [SolverBody]) {
+    for j in joints {
+        let (mut a, mut b) = (bodies[j.a as usize], bodies[j.b as usize]);
+        let r_a = a.dq * j.r_a;
+        let r_b = b.dq * j.r_b;
+        let impulse = match j.row {
+            Row::Distance { impulse, .. } => {
+                let d = j.delta_center + (b.dp - a.dp) + r_b - r_a;
+                d.normalize_or_zero() * impulse
+            }
+            Row::Ball { impulse } => impulse,
+        };
+        a.apply(-impulse, r_a);
+        b.apply(impulse, r_b);
+        bodies[j.a as usize] = a;
+        bodies[j.b as usize] = b;
+    }
+}
+
+/// One pass over the joints. `elapsed` is the time from the step start to
+/// the end of this substep (where a driven rest length has got to).
+pub(crate) fn solve(joints: &mut [JointConstraint], bodies: &mut [SolverBody], ctx: &StepContext, elapsed: f32, use_bias: bool) {
+    for j in joints {
+        let (mut a, mut b) = (bodies[j.a as usize], bodies[j.b as usize]);
+        let r_a = a.dq * j.r_a;
+        let r_b = b.dq * j.r_b;
+        let d = j.delta_center + (b.dp - a.dp) + r_b - r_a;
+        let dv = b.point_velocity(r_b) - a.point_velocity(r_a);
+        match &mut j.row {
+            Row::Distance { length, drive_rate, spring, impulse } => {
+                let len = d.length();
+                if len < 1e-6 {
+                    // No direction: the seed's Normalise() of a zero vector.
+                    continue;
+                }
+                let n = d / len;
+                // The driven rest length stops at zero.
+                let rest = (*length + *drive_rate * elapsed).max(0.0);
+                let rate = if *length + *drive_rate * elapsed > 0.0 { *drive_rate } else { 0.0 };
+                let c = len - rest;
+                let soft = match spring {
+                    Some(s) => *s,
+                    None if use_bias => ctx.joint_soft,
+                    None => Soft::RIGID,
+                };
+                let position_bias = if spring.is_some() || use_bias { soft.bias_rate * c } else { 0.0 };
+                let b_term = position_bias - rate;
+                let j2 = r_a.cross(n);
+                let j4 = r_b.cross(n);
+                let m_c = a.inv_mass + j2.dot(a.inv_i * j2) + b.inv_mass + j4.dot(b.inv_i * j4);
+                let jv = n.dot(dv);
+                let lambda = -soft.mass_scale * recip_or_zero(m_c) * (jv + b_term) - soft.impulse_scale * *impulse;
+                *impulse += lambda;
+                let p = n * lambda;
+                a.apply(-p, r_a);
+                b.apply(p, r_b);
+            }
+            Row::Ball { impulse } => {
+                let soft = if use_bias { ctx.joint_soft } else { Soft::RIGID };
+                let bias = d * soft.bias_rate;
+                let k = point_mass_matrix(&a, &b, r_a, r_b);
+                let lambda = -(k.inverse() * (dv + bias)) * soft.mass_scale - *impulse * soft.impulse_scale;
+                *impulse += lambda;
+                a.apply(-lambda, r_a);
+                b.apply(lambda, r_b);
+            }
+        }
+        bodies[j.a as usize] = a;
+        bodies[j.b as usize] = b;
+    }
+}
+
+/// `K = (m₁⁻¹ + m₂⁻¹) 1 − [r₁] I₁⁻¹ [r₁] − [r₂] I₂⁻¹ [r₂]`, never singular
+/// while one body is dynamic (both inverse masses zero is refused earlier).
+fn point_mass_matrix(a: &SolverBody, b: &SolverBody, r_a: Vec3, r_b: Vec3) -> Mat3 {
+    let ca = skew(r_a);
+    let cb = skew(r_b);
+    Mat3::from_diagonal(Vec3::splat(a.inv_mass + b.inv_mass)) - ca * a.inv_i * ca - cb * b.inv_i * cb
+}
+
+fn skew(r: Vec3) -> Mat3 {
+    Mat3::from_cols(Vec3::new(0.0, r.z, -r.y), Vec3::new(-r.z, 0.0, r.x), Vec3::new(r.y, -r.x, 0.0))
+}
+
+/// Saves impulses and advances driven rest lengths.
+pub(crate) fn store(constraints: &[JointConstraint], joints: &mut [Joint], ctx: &StepContext) {
+    for (c, j) in constraints.iter().zip(joints) {
+        match (&c.row, &mut j.kind) {
+            (Row::Distance { impulse, .. }, JointKind::Distance { impulse: saved, length, drive_rate, .. }) => {
+                *saved = *impulse;
+                *length = (*length + *drive_rate * ctx.dt).max(0.0);
+            }
+            (Row::Ball { impulse }, JointKind::Ball { impulse: saved }) => *saved = *impulse,
+            _ => unreachable!("constraints are prepared from these joints, in order"),
+        }
+    }
+}

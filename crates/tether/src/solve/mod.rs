@@ -1,0 +1,289 @@
+//! The constraint solver, run after the narrow phase. One step of length `dt`
+//! is split into `substeps` of length `h` (soft-step substepping), and runs
+//! these stages, each skipped when it has nothing to do:
+//!
+//! | stage | when | what |
+//! |---|---|---|
+//! | [`Stage::PrepareJoints`] | once | anchors, rest lengths, softness |
+//! | [`Stage::PrepareContacts`] | once | anchors, constraint masses, friction and restitution data |
+//! | [`Stage::IntegrateVelocities`] | each substep | gravity and damping |
+//! | [`Stage::WarmStart`] | each substep | re-apply the impulses accumulated so far |
+//! | [`Stage::Solve`] | each substep | `iterations` passes with the position-correcting bias |
+//! | [`Stage::IntegratePositions`] | each substep | move bodies by `h · v` |
+//! | [`Stage::Relax`] | each substep | `relax_iterations` passes without bias, removing the bias velocity |
+//! | [`Stage::Restitution`] | once | bounce where contacts closed fast enough |
+//! | [`Stage::StoreImpulses`] | once | keep the impulses for warm starting next step |
+//!
+//! A world without joints skips the joint work, a world without contacts the
+//! contact work, and a world with neither only integrates. Every constraint
+//! kind has the same verbs: prepare, warm start, solve (with or without bias),
+//! store. A global solver for joint islands (exact for trees, in linear time)
+//! is meant to slot in as another stage beside `Solve`, taking the islands'
+//! joints out of the iterative pass.
+
+mod contact;
+mod joint;
+mod soft;
+
+pub(crate) use soft::Soft;
+
+use crate::body::{world_inv_inertia, Body};
+use crate::collide::narrow::ContactSet;
+use crate::joint::Joint;
+use crate::{BodyKind, Mat3, Quat, Vec3};
+use std::time::{Duration, Instant};
+
+/// The stages of a step, in order.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Stage {
+    /// Compute joint anchors and softness for the step.
+    PrepareJoints,
+    /// Compute contact anchors, constraint masses and restitution data.
+    PrepareContacts,
+    /// Apply gravity and damping to velocities.
+    IntegrateVelocities,
+    /// Apply the accumulated impulses.
+    WarmStart,
+    /// Solve every constraint with its bias.
+    Solve,
+    /// Integrate positions from velocities.
+    IntegratePositions,
+    /// Solve every constraint without position bias.
+    Relax,
+    /// Apply restitution.
+    Restitution,
+    /// Save impulses for the next step.
+    StoreImpulses,
+}
+
+/// What the solver reads from and writes to a body during a step: the hot
+/// data, kept small and contiguous.
+#[derive(Copy, Clone, Debug)]
+pub(crate) struct SolverBody {
+    pub(crate) v: Vec3,
+    pub(crate) w: Vec3,
+    /// Displacement of the centre of mass since the start of the step.
+    pub(crate) dp: Vec3,
+    /// Rotation since the start of the step.
+    pub(crate) dq: Quat,
+    pub(crate) inv_mass: f32,
+    /// World inverse inertia at the current orientation.
+    pub(crate) inv_i: Mat3,
+}
+
+impl SolverBody {
+    const STATIC: SolverBody = SolverBody {
+        v: Vec3::ZERO,
+        w: Vec3::ZERO,
+        dp: Vec3::ZERO,
+        dq: Quat::IDENTITY,
+        inv_mass: 0.0,
+        inv_i: Mat3::ZERO,
+    };
+
+    /// Applies the impulse `p` at offset `r` from the centre of mass (the
+    /// seed's velocity update `v += M⁻¹ Jᵀ λ`).
+    #[inline]
+    pub(crate) fn apply(&mut self, p: Vec3, r: Vec3) {
+        self.v += p * self.inv_mass;
+        self.w += self.inv_i * r.cross(p);
+    }
+
+    /// Velocity of the material point at offset `r`.
+    #[inline]
+    pub(crate) fn point_velocity(&self, r: Vec3) -> Vec3 {
+        self.v + self.w.cross(r)
+    }
+}
+
+/// Settings of one step, derived from the world configuration.
+#[derive(Copy, Clone, Debug)]
+pub(crate) struct StepContext {
+    pub(crate) dt: f32,
+    pub(crate) h: f32,
+    pub(crate) inv_h: f32,
+    pub(crate) substeps: u32,
+    pub(crate) iterations: u32,
+    pub(crate) relax_iterations: u32,
+    pub(crate) gravity: Vec3,
+    /// Contacts between two movable bodies.
+    pub(crate) contact_soft: Soft,
+    /// Contacts against fixed or kinematic bodies: twice as stiff.
+    pub(crate) static_soft: Soft,
+    pub(crate) joint_soft: Soft,
+    pub(crate) max_push: f32,
+    pub(crate) restitution_threshold: f32,
+    pub(crate) linear_slop: f32,
+    pub(crate) warm_starting: bool,
+    pub(crate) max_linear_speed: f32,
+}
+
+/// Time spent in the solver's stages during the last step.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub(crate) struct SolverTimes {
+    pub(crate) prepare: Duration,
+    pub(crate) integrate: Duration,
+    pub(crate) warm_start: Duration,
+    pub(crate) solve: Duration,
+    pub(crate) relax: Duration,
+    pub(crate) restitution: Duration,
+    pub(crate) store: Duration,
+}
+
+/// The solver's reusable buffers.
+#[derive(Default, Clone)]
+pub(crate) struct Solver {
+    bodies: Vec<SolverBody>,
+    /// Per body: orientation at the step start and body-frame inverse inertia.
+    frames: Vec<(Quat, Mat3)>,
+    contacts: contact::ContactConstraints,
+    joints: Vec<joint::JointConstraint>,
+}
+
+fn lap(t: &mut Instant, into: &mut Duration) {
+    let now = Instant::now();
+    *into += now - *t;
+    *t = now;
+}
+
+impl Solver {
+    /// Advances `bodies` by one step, solving the contacts of `contact_set`
+    /// and the `joints` (whose body handles `resolve` maps to dense indices).
+    pub(crate) fn step(
+        &mut self,
+        ctx: &StepContext,
+        bodies: &mut [Body],
+        contact_set: &mut ContactSet,
+        joints: &mut [Joint],
+        resolve: impl Fn(crate::BodyHandle) -> usize,
+    ) -> SolverTimes {
+        let mut times = SolverTimes::default();
+        let mut t = Instant::now();
+        self.load(ctx, bodies);
+        let has_joints = !joints.is_empty();
+        let has_contacts = !contact_set.manifolds.is_empty();
+        // The world anchor of joints with no body A is this static body.
+        let world_body = bodies.len();
+        if has_joints {
+            joint::prepare(&mut self.joints, ctx, joints, bodies, &resolve, world_body);
+        }
+        if has_contacts {
+            self.contacts.prepare(ctx, contact_set, bodies, &self.bodies);
+        }
+        lap(&mut t, &mut times.prepare);
+
+        for substep in 0..ctx.substeps {
+            self.integrate_velocities(ctx, bodies);
+            lap(&mut t, &mut times.integrate);
+            if ctx.warm_starting {
+                joint::warm_start(&self.joints, &mut self.bodies);
+                self.contacts.warm_start(&mut self.bodies);
+                lap(&mut t, &mut times.warm_start);
+            }
+            let elapsed = ctx.h * (substep + 1) as f32;
+            for _ in 0..ctx.iterations {
+                joint::solve(&mut self.joints, &mut self.bodies, ctx, elapsed, true);
+                self.contacts.solve(&mut self.bodies, ctx, true);
+            }
+            lap(&mut t, &mut times.solve);
+            self.integrate_positions(ctx);
+            lap(&mut t, &mut times.integrate);
+            for _ in 0..ctx.relax_iterations {
+                joint::solve(&mut self.joints, &mut self.bodies, ctx, elapsed, false);
+                self.contacts.solve(&mut self.bodies, ctx, false);
+            }
+            lap(&mut t, &mut times.relax);
+        }
+
+        if has_contacts {
+            self.contacts.restitution(&mut self.bodies, ctx);
+            lap(&mut t, &mut times.restitution);
+            self.contacts.store(contact_set);
+        }
+        if has_joints {
+            joint::store(&self.joints, joints, ctx);
+        }
+        self.write_back(bodies);
+        lap(&mut t, &mut times.store);
+        times
+    }
+
+    /// Copies bodies into the solver's hot arrays, plus one static body for
+    /// world anchors.
+    fn load(&mut self, _ctx: &StepContext, bodies: &[Body]) {
+        self.bodies.clear();
+        self.frames.clear();
+        for b in bodies {
+            let moving = b.kind != BodyKind::Fixed;
+            self.bodies.push(SolverBody {
+                v: if moving { b.linear_velocity } else { Vec3::ZERO },
+                w: if moving { b.angular_velocity } else { Vec3::ZERO },
+                dp: Vec3::ZERO,
+                dq: Quat::IDENTITY,
+                inv_mass: b.inv_mass,
+                inv_i: if b.is_dynamic() { b.inv_inertia_world() } else { Mat3::ZERO },
+            });
+            self.frames.push((b.rotation, b.inv_inertia_local));
+        }
+        self.bodies.push(SolverBody::STATIC);
+        self.frames.push((Quat::IDENTITY, Mat3::ZERO));
+    }
+
+    fn integrate_velocities(&mut self, ctx: &StepContext, bodies: &[Body]) {
+        let h = ctx.h;
+        // At most a quarter turn per substep: beyond that the linearised
+        // rotation update is meaningless.
+        let max_angle = 0.25 * std::f32::consts::PI;
+        for (sb, b) in self.bodies.iter_mut().zip(bodies) {
+            if !b.is_dynamic() {
+                continue;
+            }
+            let mut v = sb.v + ctx.gravity * (b.gravity_scale * h);
+            // Implicit damping: v' = v / (1 + h c), stable for any rate.
+            v *= 1.0 / (1.0 + h * b.linear_damping);
+            let mut w = sb.w * (1.0 / (1.0 + h * b.angular_damping));
+            let speed = v.length();
+            if speed > ctx.max_linear_speed {
+                v *= ctx.max_linear_speed / speed;
+            }
+            let angle = w.length() * h;
+            if angle > max_angle {
+                w *= max_angle / angle;
+            }
+            sb.v = v;
+            sb.w = w;
+        }
+    }
+
+    fn integrate_positions(&mut self, ctx: &StepContext) {
+        let h = ctx.h;
+        for (sb, &(q0, inv_local)) in self.bodies.iter_mut().zip(&self.frames) {
+            if sb.v == Vec3::ZERO && sb.w == Vec3::ZERO {
+                continue;
+            }
+            sb.dp += sb.v * h;
+            // q' = q + ½ h (ω, 0) q, renormalised.
+            let w = sb.w * (0.5 * h);
+            let dq = sb.dq;
+            let spin = Quat::from_xyzw(w.x, w.y, w.z, 0.0) * dq;
+            sb.dq = (dq + spin).normalize();
+            if sb.inv_mass > 0.0 {
+                sb.inv_i = world_inv_inertia(inv_local, sb.dq * q0);
+            }
+        }
+    }
+
+    fn write_back(&self, bodies: &mut [Body]) {
+        for (b, sb) in bodies.iter_mut().zip(&self.bodies) {
+            if b.kind == BodyKind::Fixed {
+                continue;
+            }
+            b.center += sb.dp;
+            b.rotation = (sb.dq * b.rotation).normalize();
+            if b.is_dynamic() {
+                b.linear_velocity = sb.v;
+                b.angular_velocity = sb.w;
+            }
+        }
+    }
+}
