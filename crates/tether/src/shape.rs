@@ -80,9 +80,13 @@ impl Shape {
                 if points.iter().any(|p| !p.is_finite()) {
                     return Err(Error::invalid("points", "every point must be finite"));
                 }
-                let hull = SharedShape::convex_hull(points).ok_or_else(|| {
-                    Error::invalid("points", "need at least four points not all in one plane")
-                })?;
+                let flat = || Error::invalid("points", "need at least four points not all in one plane");
+                let hull = SharedShape::convex_hull(points).ok_or_else(flat)?;
+                // parry builds a hull of coplanar points too; it has no volume.
+                let volume = hull.mass_properties(1.0).mass();
+                if !(volume.is_finite() && volume > 0.0) {
+                    return Err(flat());
+                }
                 (self.clone(), hull)
             }
         };

@@ -129,6 +129,7 @@ fn write_config(w: &mut Writer, c: &WorldConfig) {
         w.f32(v);
     }
     w.u8(c.warm_starting as u8);
+    w.u8(c.direct_joints as u8);
 }
 
 fn read_config(r: &mut Reader) -> Result<WorldConfig, Error> {
@@ -147,6 +148,7 @@ fn read_config(r: &mut Reader) -> Result<WorldConfig, Error> {
         contact_margin: r.f32()?,
         max_linear_speed: r.f32()?,
         warm_starting: r.u8()? != 0,
+        direct_joints: r.u8()? != 0,
     })
 }
 
@@ -242,6 +244,9 @@ fn read_body(r: &mut Reader) -> Result<Body, Error> {
     // Rebuild derived data with the same code that made it, then restore
     // the exact state bits.
     let mut body = Body::from_desc(&desc, slot).map_err(|e| Error::BadSnapshot(format!("body: {e}")))?;
+    if !center.is_finite() || !rotation.is_finite() || (rotation.length() - 1.0).abs() > 1e-3 {
+        return Err(Error::BadSnapshot("body pose is not finite and unit".into()));
+    }
     body.center = center;
     body.rotation = rotation;
     body.linear_velocity = linear_velocity;
@@ -369,7 +374,7 @@ impl World {
                 count: r.u32()?,
             });
         }
-        let n = r.len(56)?;
+        let n = r.len(52)?;
         for _ in 0..n {
             world.contacts.points.push(ManifoldPoint {
                 point_a: r.vec3()?,
@@ -379,6 +384,19 @@ impl World {
                 normal_impulse: r.f32()?,
                 tangent_impulse: r.vec3()?,
             });
+        }
+        let finite = world.contacts.points.iter().all(|p| {
+            p.point_a.is_finite() && p.point_b.is_finite() && p.separation.is_finite()
+                && p.normal_impulse.is_finite() && p.tangent_impulse.is_finite()
+        }) && world.contacts.manifolds.iter().all(|m| m.normal.is_normalized())
+            && world.joints.iter().all(|j| match j.kind {
+                JointKind::Distance { length, drive_rate, impulse, .. } => {
+                    length.is_finite() && length >= 0.0 && drive_rate.is_finite() && impulse.is_finite()
+                }
+                JointKind::Ball { impulse } => impulse.is_finite(),
+            } && j.local_anchor_a.is_finite() && j.local_anchor_b.is_finite());
+        if !finite || !time.is_finite() {
+            return Err(Error::BadSnapshot("non-finite or malformed state".into()));
         }
         if !r.0.is_empty() {
             return Err(Error::BadSnapshot("trailing bytes".into()));
@@ -412,6 +430,15 @@ impl World {
             }
             if !self.contains_body(j.body_b) || j.body_a.is_some_and(|a| !self.contains_body(a)) {
                 return bad("joint bodies");
+            }
+            let dynamic = |h: BodyHandle| self.dense(h).is_ok_and(|i| self.bodies[i].is_dynamic());
+            if !dynamic(j.body_b) && !j.body_a.is_some_and(dynamic) {
+                return bad("joint bodies");
+            }
+            if let JointKind::Distance { softness: Softness::Spring { hertz, damping_ratio }, .. } = j.kind {
+                if !(hertz.is_finite() && hertz > 0.0 && damping_ratio.is_finite() && damping_ratio >= 0.0) {
+                    return bad("joint spring");
+                }
             }
         }
         if self.joint_slots.slots.iter().filter(|s| s.dense.is_some()).count() != self.joints.len() {

@@ -12,6 +12,9 @@ use crate::{BodyDesc, BodyHandle, BodyKind, BodyState, Error, JointDesc, JointHa
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
+/// Upper bound of substeps and solver passes.
+const MAX_PASSES: u32 = 1024;
+
 /// World settings. `WorldConfig::default()` is what the benchmarks call
 /// tether's defaults; each value below says why it is what it is.
 #[derive(Copy, Clone, Debug, PartialEq)]
@@ -53,6 +56,11 @@ pub struct WorldConfig {
     /// Speed limit for dynamic bodies, m/s, guarding against runaway
     /// values. Default 1000.
     pub max_linear_speed: f32,
+    /// Solve the joints of each tree-shaped island together and exactly (a
+    /// direct, linear-time solver) instead of one at a time. Joints closing
+    /// a loop and springs stay iterative. Default true: long chains and
+    /// large mass ratios then hold together.
+    pub direct_joints: bool,
 }
 
 impl Default for WorldConfig {
@@ -72,6 +80,7 @@ impl Default for WorldConfig {
             contact_margin: 0.02,
             warm_starting: true,
             max_linear_speed: 1000.0,
+            direct_joints: true,
         }
     }
 }
@@ -79,11 +88,16 @@ impl Default for WorldConfig {
 impl WorldConfig {
     pub(crate) fn validate(&self) -> Result<(), Error> {
         finite_vec("gravity", self.gravity)?;
-        if self.substeps == 0 {
-            return Err(Error::invalid("substeps", "must be at least 1"));
+        // The upper bounds only refuse values no scene needs, which would
+        // make a step take practically forever.
+        if !(1..=MAX_PASSES).contains(&self.substeps) {
+            return Err(Error::invalid("substeps", format!("must be in 1..={MAX_PASSES}, got {}", self.substeps)));
         }
-        if self.iterations == 0 {
-            return Err(Error::invalid("iterations", "must be at least 1"));
+        if !(1..=MAX_PASSES).contains(&self.iterations) {
+            return Err(Error::invalid("iterations", format!("must be in 1..={MAX_PASSES}, got {}", self.iterations)));
+        }
+        if self.relax_iterations > MAX_PASSES {
+            return Err(Error::invalid("relax_iterations", format!("must be at most {MAX_PASSES}")));
         }
         non_negative("contact_hertz", self.contact_hertz)?;
         non_negative("contact_damping_ratio", self.contact_damping_ratio)?;
@@ -524,6 +538,7 @@ impl World {
             linear_slop: c.linear_slop,
             warm_starting: c.warm_starting,
             max_linear_speed: c.max_linear_speed,
+            direct_joints: c.direct_joints,
         }
     }
 

@@ -35,7 +35,7 @@ use crate::math::recip_or_zero;
 use crate::{BodyHandle, Mat3, Vec3};
 
 #[derive(Copy, Clone, Debug)]
-enum Row {
+pub(super) enum Row {
     Distance { length: f32, drive_rate: f32, spring: Option<Soft>, impulse: f32 },
     Ball { impulse: Vec3 },
 }
@@ -43,14 +43,115 @@ enum Row {
 /// A joint ready for solving.
 #[derive(Copy, Clone, Debug)]
 pub(crate) struct JointConstraint {
-    a: u32,
-    b: u32,
+    pub(super) a: u32,
+    pub(super) b: u32,
     /// Anchors relative to the centres of mass, world frame, step start.
     r_a: Vec3,
     r_b: Vec3,
     /// `center_b − center_a` at the step start.
     delta_center: Vec3,
-    row: Row,
+    pub(super) row: Row,
+}
+
+impl JointConstraint {
+    /// Current anchors (re-rotated by each body's rotation so far) and the
+    /// separation vector `d = x_b − x_a`.
+    fn geometry(&self, a: &SolverBody, b: &SolverBody) -> (Vec3, Vec3, Vec3) {
+        let r_a = a.dq * self.r_a;
+        let r_b = b.dq * self.r_b;
+        (r_a, r_b, self.delta_center + (b.dp - a.dp) + r_b - r_a)
+    }
+
+    /// The rest length at `elapsed` into the step and its rate of change
+    /// (a driven length stops at zero).
+    fn rest_length(length: f32, drive_rate: f32, elapsed: f32) -> (f32, f32) {
+        let l = length + drive_rate * elapsed;
+        if l > 0.0 {
+            (l, drive_rate)
+        } else {
+            (0.0, 0.0)
+        }
+    }
+
+    /// `JV + b` per row (1 row for distance, 3 for ball): what the direct
+    /// solver drives to zero. `b` is the position bias when `use_bias`,
+    /// minus any drive rate.
+    pub(super) fn velocity_error(
+        &self,
+        a: &SolverBody,
+        b: &SolverBody,
+        ctx: &StepContext,
+        elapsed: f32,
+        use_bias: bool,
+    ) -> [f32; 3] {
+        let (r_a, r_b, d) = self.geometry(a, b);
+        let dv = b.point_velocity(r_b) - a.point_velocity(r_a);
+        let bias_rate = if use_bias { ctx.joint_soft.bias_rate } else { 0.0 };
+        match self.row {
+            Row::Distance { length, drive_rate, .. } => {
+                let len = d.length();
+                if len < 1e-6 {
+                    return [0.0; 3];
+                }
+                let (rest, rate) = Self::rest_length(length, drive_rate, elapsed);
+                [(d / len).dot(dv) + bias_rate * (len - rest) - rate, 0.0, 0.0]
+            }
+            Row::Ball { .. } => (dv + d * bias_rate).to_array(),
+        }
+    }
+
+    /// The position error `C` per row: `|d| − L` for distance, `d` for ball.
+    pub(super) fn position_error(&self, a: &SolverBody, b: &SolverBody, elapsed: f32) -> [f32; 3] {
+        let (_, _, d) = self.geometry(a, b);
+        match self.row {
+            Row::Distance { length, drive_rate, .. } => {
+                let len = d.length();
+                if len < 1e-6 {
+                    return [0.0; 3];
+                }
+                [len - Self::rest_length(length, drive_rate, elapsed).0, 0.0, 0.0]
+            }
+            Row::Ball { .. } => d.to_array(),
+        }
+    }
+
+    /// The Jacobian blocks `(J_a, J_b)`, rows × 6 (linear, then angular),
+    /// row-major.
+    pub(super) fn jacobian(&self, a: &SolverBody, b: &SolverBody) -> ([f64; 36], [f64; 36]) {
+        let (r_a, r_b, d) = self.geometry(a, b);
+        let (mut ja, mut jb) = ([0.0f64; 36], [0.0f64; 36]);
+        let put = |m: &mut [f64; 36], row: usize, lin: Vec3, ang: Vec3| {
+            for k in 0..3 {
+                m[row * 6 + k] = f64::from(lin[k]);
+                m[row * 6 + 3 + k] = f64::from(ang[k]);
+            }
+        };
+        match self.row {
+            Row::Distance { .. } => {
+                let n = d.normalize_or_zero();
+                put(&mut ja, 0, -n, -r_a.cross(n));
+                put(&mut jb, 0, n, r_b.cross(n));
+            }
+            Row::Ball { .. } => {
+                // Row k: e_k·(v_b + ω_b × r_b − v_a − ω_a × r_a), and
+                // e_k·(ω × r) = (r × e_k)·ω.
+                for k in 0..3 {
+                    let e = Vec3::AXES[k];
+                    put(&mut ja, k, -e, -r_a.cross(e));
+                    put(&mut jb, k, e, r_b.cross(e));
+                }
+            }
+        }
+        (ja, jb)
+    }
+
+    /// Adds to the accumulated impulse (first component only for distance).
+    pub(super) fn add_impulse(&mut self, lambda: Vec3) {
+        match &mut self.row {
+            Row::Distance { impulse, .. } => *impulse += lambda.x,
+            Row::Ball { impulse } => *impulse += lambda,
+        }
+    }
 }
 
 pub(crate) fn prepare(
@@ -93,13 +194,9 @@ pub(crate) fn prepare(
 pub(crate) fn warm_start(joints: &[JointConstraint], bodies: &mut [SolverBody]) {
     for j in joints {
         let (mut a, mut b) = (bodies[j.a as usize], bodies[j.b as usize]);
-        let r_a = a.dq * j.r_a;
-        let r_b = b.dq * j.r_b;
+        let (r_a, r_b, d) = j.geometry(&a, &b);
         let impulse = match j.row {
-            Row::Distance { impulse, .. } => {
-                let d = j.delta_center + (b.dp - a.dp) + r_b - r_a;
-                d.normalize_or_zero() * impulse
-            }
+            Row::Distance { impulse, .. } => d.normalize_or_zero() * impulse,
             Row::Ball { impulse } => impulse,
         };
         a.apply(-impulse, r_a);
@@ -109,14 +206,23 @@ pub(crate) fn warm_start(joints: &[JointConstraint], bodies: &mut [SolverBody]) 
     }
 }
 
-/// One pass over the joints. `elapsed` is the time from the step start to
-/// the end of this substep (where a driven rest length has got to).
-pub(crate) fn solve(joints: &mut [JointConstraint], bodies: &mut [SolverBody], ctx: &StepContext, elapsed: f32, use_bias: bool) {
-    for j in joints {
+/// One pass over the joints the direct solver does not take
+/// (`in_forest[k]` false). `elapsed` is the time from the step start to the
+/// end of this substep (where a driven rest length has got to).
+pub(crate) fn solve(
+    joints: &mut [JointConstraint],
+    in_forest: &[bool],
+    bodies: &mut [SolverBody],
+    ctx: &StepContext,
+    elapsed: f32,
+    use_bias: bool,
+) {
+    for (k, j) in joints.iter_mut().enumerate() {
+        if in_forest.get(k).copied().unwrap_or(false) {
+            continue;
+        }
         let (mut a, mut b) = (bodies[j.a as usize], bodies[j.b as usize]);
-        let r_a = a.dq * j.r_a;
-        let r_b = b.dq * j.r_b;
-        let d = j.delta_center + (b.dp - a.dp) + r_b - r_a;
+        let (r_a, r_b, d) = j.geometry(&a, &b);
         let dv = b.point_velocity(r_b) - a.point_velocity(r_a);
         match &mut j.row {
             Row::Distance { length, drive_rate, spring, impulse } => {
@@ -126,9 +232,7 @@ pub(crate) fn solve(joints: &mut [JointConstraint], bodies: &mut [SolverBody], c
                     continue;
                 }
                 let n = d / len;
-                // The driven rest length stops at zero.
-                let rest = (*length + *drive_rate * elapsed).max(0.0);
-                let rate = if *length + *drive_rate * elapsed > 0.0 { *drive_rate } else { 0.0 };
+                let (rest, rate) = JointConstraint::rest_length(*length, *drive_rate, elapsed);
                 let c = len - rest;
                 let soft = match spring {
                     Some(s) => *s,
@@ -136,12 +240,13 @@ pub(crate) fn solve(joints: &mut [JointConstraint], bodies: &mut [SolverBody], c
                     None => Soft::RIGID,
                 };
                 let position_bias = if spring.is_some() || use_bias { soft.bias_rate * c } else { 0.0 };
-                let b_term = position_bias - rate;
+                let bias = position_bias - rate;
                 let j2 = r_a.cross(n);
                 let j4 = r_b.cross(n);
                 let m_c = a.inv_mass + j2.dot(a.inv_i * j2) + b.inv_mass + j4.dot(b.inv_i * j4);
                 let jv = n.dot(dv);
-                let lambda = -soft.mass_scale * recip_or_zero(m_c) * (jv + b_term) - soft.impulse_scale * *impulse;
+                // The seed's λ = −(JV + b)/m_c, softened (see `Soft`).
+                let lambda = -soft.mass_scale * recip_or_zero(m_c) * (jv + bias) - soft.impulse_scale * *impulse;
                 *impulse += lambda;
                 let p = n * lambda;
                 a.apply(-p, r_a);

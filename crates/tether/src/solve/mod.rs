@@ -22,6 +22,7 @@
 //! joints out of the iterative pass.
 
 mod contact;
+mod island;
 mod joint;
 mod soft;
 
@@ -116,6 +117,7 @@ pub(crate) struct StepContext {
     pub(crate) linear_slop: f32,
     pub(crate) warm_starting: bool,
     pub(crate) max_linear_speed: f32,
+    pub(crate) direct_joints: bool,
 }
 
 /// Time spent in the solver's stages during the last step.
@@ -138,6 +140,8 @@ pub(crate) struct Solver {
     frames: Vec<(Quat, Mat3)>,
     contacts: contact::ContactConstraints,
     joints: Vec<joint::JointConstraint>,
+    forest: island::JointForest,
+    dynamic: Vec<bool>,
 }
 
 fn lap(t: &mut Instant, into: &mut Duration) {
@@ -166,6 +170,20 @@ impl Solver {
         let world_body = bodies.len();
         if has_joints {
             joint::prepare(&mut self.joints, ctx, joints, bodies, &resolve, world_body);
+            self.forest.in_forest.clear();
+            if ctx.direct_joints {
+                self.dynamic.clear();
+                self.dynamic.extend(bodies.iter().map(Body::is_dynamic));
+                self.dynamic.push(false);
+                self.forest.build(&self.joints, &self.dynamic);
+            }
+        }
+        let direct = has_joints && !self.forest.is_empty();
+        // The direct solver's factorisation follows the poses: made here,
+        // and again each time positions move (so the relax pass of one
+        // substep and the solve of the next share it).
+        if direct {
+            self.forest.factor(&self.joints, &self.bodies);
         }
         if has_contacts {
             self.contacts.prepare(ctx, contact_set, bodies, &self.bodies);
@@ -182,15 +200,17 @@ impl Solver {
             }
             let elapsed = ctx.h * (substep + 1) as f32;
             for _ in 0..ctx.iterations {
-                joint::solve(&mut self.joints, &mut self.bodies, ctx, elapsed, true);
-                self.contacts.solve(&mut self.bodies, ctx, true);
+                self.solve_pass(ctx, elapsed, true, direct);
             }
             lap(&mut t, &mut times.solve);
             self.integrate_positions(ctx);
+            if direct {
+                self.forest.factor(&self.joints, &self.bodies);
+                self.forest.project_positions(&self.joints, &mut self.bodies, elapsed);
+            }
             lap(&mut t, &mut times.integrate);
             for _ in 0..ctx.relax_iterations {
-                joint::solve(&mut self.joints, &mut self.bodies, ctx, elapsed, false);
-                self.contacts.solve(&mut self.bodies, ctx, false);
+                self.solve_pass(ctx, elapsed, false, direct);
             }
             lap(&mut t, &mut times.relax);
         }
@@ -206,6 +226,18 @@ impl Solver {
         self.write_back(bodies);
         lap(&mut t, &mut times.store);
         times
+    }
+
+    /// One pass over every constraint: iterative joints, contacts, then the
+    /// direct joint solve, so the tree joints hold exactly after each pass.
+    fn solve_pass(&mut self, ctx: &StepContext, elapsed: f32, use_bias: bool, direct: bool) {
+        if !self.joints.is_empty() {
+            joint::solve(&mut self.joints, &self.forest.in_forest, &mut self.bodies, ctx, elapsed, use_bias);
+        }
+        self.contacts.solve(&mut self.bodies, ctx, use_bias);
+        if direct {
+            self.forest.solve(&mut self.joints, &mut self.bodies, ctx, elapsed, use_bias);
+        }
     }
 
     /// Copies bodies into the solver's hot arrays, plus one static body for

@@ -1,0 +1,962 @@
+//! The scene catalog: every benchmark scene described once, as engine-neutral data.
+//!
+//! A [`Scene`] lists bodies (shape, mass, pose, velocity, material, fixed or dynamic) and
+//! joints (ball or distance, with their anchors), plus what the metrics need to judge a run:
+//! which bodies should stay at rest, which regions bodies must never leave (tunnelling),
+//! the speed above which the scene counts as exploded, and which error is the scene's main one.
+//! The builders in `rapier_engine.rs` and `tether_engine.rs` turn the same data into each engine.
+
+use glam::{Quat, Vec3};
+use std::f32::consts::{FRAC_PI_2, PI};
+
+/// Standard gravity used by every scene that has gravity (m/s²).
+pub const GRAVITY: Vec3 = Vec3::new(0.0, -9.81, 0.0);
+/// Default step length (s): 60 Hz, rapier's default.
+pub const DT: f32 = 1.0 / 60.0;
+/// Friction coefficient given to every body, in both engines.
+pub const FRICTION: f32 = 0.5;
+/// Density used where a scene derives masses from volumes (kg/m³).
+pub const DENSITY: f32 = 1000.0;
+/// Whether two bodies held by a joint also collide. Both builders use it (tether:
+/// `collide_connected`, rapier: `contacts_enabled`), so both engines solve the same problem.
+pub const JOINTED_BODIES_COLLIDE: bool = false;
+
+/// Every scene of the catalog, in report order.
+pub const SCENE_NAMES: &[&str] = &[
+    "balls",
+    "pyramid",
+    "stack",
+    "wall",
+    "chain",
+    "joint_grid",
+    "ragdoll_pile",
+    "mass_ratio",
+    "heavy_on_light",
+    "fast_projectile",
+    "deep_overlap",
+    "long_chain",
+    "big_dt",
+    "tiny_and_huge",
+];
+
+/// Which size of a scene to build.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Size {
+    /// The sizes the benchmarks and the report use (at least those asked for in the issue).
+    Full,
+    /// A few bodies and steps, for the fast tests.
+    Small,
+}
+
+/// A collision shape, in the body's local frame.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ShapeDesc {
+    /// A ball.
+    Sphere { radius: f32 },
+    /// A box.
+    Cuboid { half_extents: Vec3 },
+    /// A capsule whose axis is the local Y axis (segment from -half_height to +half_height).
+    Capsule { radius: f32, half_height: f32 },
+    /// The half-space below a plane through the body origin; `normal` points out of the solid.
+    /// Only for fixed bodies.
+    Plane { normal: Vec3 },
+}
+
+impl ShapeDesc {
+    /// Volume in m³ (infinite for a plane).
+    pub fn volume(&self) -> f32 {
+        match *self {
+            ShapeDesc::Sphere { radius } => 4.0 / 3.0 * PI * radius.powi(3),
+            ShapeDesc::Cuboid { half_extents: h } => 8.0 * h.x * h.y * h.z,
+            ShapeDesc::Capsule {
+                radius,
+                half_height,
+            } => PI * radius * radius * (2.0 * half_height) + 4.0 / 3.0 * PI * radius.powi(3),
+            ShapeDesc::Plane { .. } => f32::INFINITY,
+        }
+    }
+
+    /// A length that says how big the shape is: its smallest half-size.
+    pub fn small_size(&self) -> f32 {
+        match *self {
+            ShapeDesc::Sphere { radius } => radius,
+            ShapeDesc::Cuboid { half_extents: h } => h.min_element(),
+            ShapeDesc::Capsule { radius, .. } => radius,
+            ShapeDesc::Plane { .. } => f32::INFINITY,
+        }
+    }
+}
+
+/// Whether a body moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Motion {
+    /// Never moves; infinite mass.
+    Fixed,
+    /// Moved by gravity, contacts and joints.
+    Dynamic,
+}
+
+/// One rigid body of a scene.
+#[derive(Clone, Debug)]
+pub struct BodySpec {
+    /// Collision shape (its mass properties follow from a uniform density).
+    pub shape: ShapeDesc,
+    /// Fixed or dynamic.
+    pub motion: Motion,
+    /// Total mass in kg (ignored for fixed bodies).
+    pub mass: f32,
+    /// World position of the body origin (= centre of mass).
+    pub position: Vec3,
+    /// World orientation.
+    pub rotation: Quat,
+    /// Initial linear velocity (m/s).
+    pub linear_velocity: Vec3,
+    /// Initial angular velocity (rad/s, world frame).
+    pub angular_velocity: Vec3,
+    /// Friction coefficient.
+    pub friction: f32,
+    /// Restitution coefficient.
+    pub restitution: f32,
+    /// Multiplier of the scene gravity for this body.
+    pub gravity_scale: f32,
+    /// Ask the engine for continuous collision detection on this body, where it has it.
+    pub ccd: bool,
+    /// The body should stay where it starts (counts in the rest drift and jitter metrics).
+    pub rests: bool,
+}
+
+impl BodySpec {
+    /// A dynamic body at `position`, identity rotation, at rest, default material.
+    pub fn dynamic(shape: ShapeDesc, mass: f32, position: Vec3) -> Self {
+        BodySpec {
+            shape,
+            motion: Motion::Dynamic,
+            mass,
+            position,
+            rotation: Quat::IDENTITY,
+            linear_velocity: Vec3::ZERO,
+            angular_velocity: Vec3::ZERO,
+            friction: FRICTION,
+            restitution: 0.0,
+            gravity_scale: 1.0,
+            ccd: false,
+            rests: false,
+        }
+    }
+
+    /// A dynamic body whose mass is `DENSITY` times its volume.
+    pub fn dense(shape: ShapeDesc, position: Vec3) -> Self {
+        let mass = DENSITY * shape.volume();
+        Self::dynamic(shape, mass, position)
+    }
+
+    /// A fixed body.
+    pub fn fixed(shape: ShapeDesc, position: Vec3) -> Self {
+        BodySpec {
+            motion: Motion::Fixed,
+            mass: 0.0,
+            ..Self::dynamic(shape, 0.0, position)
+        }
+    }
+
+    /// The ground: a fixed half-space below y = 0.
+    pub fn ground() -> Self {
+        Self::fixed(ShapeDesc::Plane { normal: Vec3::Y }, Vec3::ZERO)
+    }
+
+    /// Same body, with another rotation.
+    pub fn rotated(mut self, rotation: Quat) -> Self {
+        self.rotation = rotation;
+        self
+    }
+
+    /// Same body, marked as one that should stay at rest.
+    pub fn resting(mut self) -> Self {
+        self.rests = true;
+        self
+    }
+
+    /// Is it dynamic?
+    pub fn is_dynamic(&self) -> bool {
+        self.motion == Motion::Dynamic
+    }
+}
+
+/// What a joint holds together.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum JointKind {
+    /// The two anchor points coincide (rapier: `SphericalJoint`).
+    Ball,
+    /// The anchor points stay `length` apart (rapier has no two-sided twin: `RopeJoint` with
+    /// that maximum length is used, so only stretching is compared).
+    Distance { length: f32 },
+}
+
+/// One joint of a scene.
+#[derive(Clone, Debug)]
+pub struct JointSpec {
+    /// Ball or distance.
+    pub kind: JointKind,
+    /// Index of the first body, or `None` for the world.
+    pub body_a: Option<usize>,
+    /// Index of the second body.
+    pub body_b: usize,
+    /// Anchor in body A's frame (a world point when `body_a` is `None`).
+    pub anchor_a: Vec3,
+    /// Anchor in body B's frame.
+    pub anchor_b: Vec3,
+    /// The length a violation is measured against (the link length).
+    pub ref_length: f32,
+}
+
+/// A region that some bodies' centres must never leave: `dot(x - point, normal) >= 0`.
+/// Leaving it means the body went through something (tunnelled).
+#[derive(Clone, Debug)]
+pub struct Containment {
+    /// Bodies concerned: `None` = every dynamic body.
+    pub bodies: Option<Vec<usize>>,
+    /// A point on the boundary plane.
+    pub point: Vec3,
+    /// Inward normal.
+    pub normal: Vec3,
+}
+
+/// How far one body's surface goes past a wall face, tracked every step:
+/// `max(0, offset - dot(x - point, normal))` where `normal` points out of the wall.
+#[derive(Clone, Debug)]
+pub struct IntrusionProbe {
+    /// The body tracked.
+    pub body: usize,
+    /// A point on the wall's front face.
+    pub point: Vec3,
+    /// Outward normal of that face.
+    pub normal: Vec3,
+    /// The body's extent along the normal (its radius).
+    pub offset: f32,
+}
+
+/// The error a scene is judged by first (in the default table and on the plots).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MainMetric {
+    /// Largest penetration depth between any two bodies at the final poses (m).
+    Penetration,
+    /// Largest distance a resting body moved from where it started (m).
+    Drift,
+    /// Largest joint violation over the run, relative to the link length.
+    JointViolation,
+    /// Largest intrusion of the probe body into the wall over the run (m).
+    Intrusion,
+    /// Largest body speed over the run (m/s).
+    MaxSpeed,
+}
+
+impl MainMetric {
+    /// Name with unit, for tables and plot axes.
+    pub fn label(self) -> &'static str {
+        match self {
+            MainMetric::Penetration => "max penetration (m)",
+            MainMetric::Drift => "rest drift (m)",
+            MainMetric::JointViolation => "max joint violation (rel.)",
+            MainMetric::Intrusion => "projectile intrusion (m)",
+            MainMetric::MaxSpeed => "max speed (m/s)",
+        }
+    }
+}
+
+/// A complete scene.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Catalog name.
+    pub name: &'static str,
+    /// Step length (s).
+    pub dt: f32,
+    /// Gravity (m/s²).
+    pub gravity: Vec3,
+    /// Steps in one run.
+    pub steps: usize,
+    /// Bodies, indexed by position.
+    pub bodies: Vec<BodySpec>,
+    /// Joints.
+    pub joints: Vec<JointSpec>,
+    /// A body faster than this (m/s) means the scene exploded.
+    pub explode_speed: f32,
+    /// The error the scene is judged by first.
+    pub main: MainMetric,
+    /// Regions bodies must stay in.
+    pub containment: Vec<Containment>,
+    /// Intrusion probe (fast projectile only).
+    pub probe: Option<IntrusionProbe>,
+    /// Total mechanical energy should be conserved; drift is reported relative to this scale (J).
+    pub energy_scale: Option<f32>,
+    /// Pairs closer than this (m) count as touching in the mean penetration.
+    pub touch_tolerance: f32,
+    /// Compute the penetration every this many steps (0 = only on the final poses).
+    pub penetration_every: usize,
+    /// Penetration below which the bodies count as separated (deep_overlap's separation time).
+    pub separated_below: Option<f32>,
+    /// Steps after which the scene counts as settled, for the "settled" benchmark.
+    pub settle_steps: usize,
+    /// First and one-past-last step of the "moving" benchmark window.
+    pub moving_window: (usize, usize),
+    /// What the scene is, for the report.
+    pub description: String,
+}
+
+impl Scene {
+    fn new(name: &'static str, steps: usize, main: MainMetric) -> Self {
+        Scene {
+            name,
+            dt: DT,
+            gravity: GRAVITY,
+            steps,
+            bodies: Vec::new(),
+            joints: Vec::new(),
+            explode_speed: 50.0,
+            main,
+            containment: Vec::new(),
+            probe: None,
+            energy_scale: None,
+            touch_tolerance: 0.005,
+            penetration_every: 0,
+            separated_below: None,
+            settle_steps: steps,
+            moving_window: (5, 5 + steps / 4),
+            description: String::new(),
+        }
+    }
+
+    /// Number of dynamic bodies.
+    pub fn dynamic_count(&self) -> usize {
+        self.bodies.iter().filter(|b| b.is_dynamic()).count()
+    }
+
+    /// Add a body, returning its index.
+    pub fn push(&mut self, body: BodySpec) -> usize {
+        self.bodies.push(body);
+        self.bodies.len() - 1
+    }
+
+    /// Every dynamic body centre stays above the ground plane y = 0.
+    fn keep_above_ground(&mut self) {
+        self.containment.push(Containment {
+            bodies: None,
+            point: Vec3::ZERO,
+            normal: Vec3::Y,
+        });
+    }
+}
+
+/// Builds a scene of the catalog by name.
+pub fn scene(name: &str, size: Size) -> Scene {
+    let full = size == Size::Full;
+    match name {
+        "balls" => balls(if full { 10 } else { 4 }, if full { 360 } else { 150 }),
+        "pyramid" => pyramid(if full { 20 } else { 5 }, if full { 300 } else { 120 }),
+        "stack" => stack(if full { 20 } else { 5 }, if full { 300 } else { 120 }),
+        "wall" => wall(
+            if full { (20, 10) } else { (5, 4) },
+            if full { 300 } else { 120 },
+        ),
+        "chain" => chain(
+            "chain",
+            if full { 100 } else { 10 },
+            DT,
+            if full { 180 } else { 60 },
+        ),
+        "joint_grid" => joint_grid(if full { 30 } else { 6 }, if full { 180 } else { 60 }),
+        "ragdoll_pile" => ragdoll_pile(if full { 10 } else { 2 }, if full { 240 } else { 90 }),
+        "mass_ratio" => mass_ratio(if full { 240 } else { 90 }),
+        "heavy_on_light" => heavy_on_light(if full { 300 } else { 90 }),
+        "fast_projectile" => fast_projectile(60),
+        "deep_overlap" => deep_overlap(if full { 50 } else { 10 }, if full { 180 } else { 90 }),
+        "long_chain" => chain(
+            "long_chain",
+            if full { 500 } else { 50 },
+            DT,
+            if full { 120 } else { 30 },
+        ),
+        "big_dt" => chain(
+            "big_dt",
+            if full { 100 } else { 10 },
+            0.1,
+            if full { 30 } else { 10 },
+        ),
+        "tiny_and_huge" => tiny_and_huge(if full { 5 } else { 3 }, if full { 180 } else { 60 }),
+        other => panic!("no scene named {other:?}"),
+    }
+}
+
+/// Every scene of the catalog at one size.
+pub fn catalog(size: Size) -> Vec<Scene> {
+    SCENE_NAMES.iter().map(|n| scene(n, size)).collect()
+}
+
+/// A small deterministic generator (xorshift) for the jitter of loose grids.
+pub struct Jitter(u64);
+
+impl Jitter {
+    /// A generator from a seed.
+    pub fn new(seed: u64) -> Self {
+        Jitter(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+
+    /// Uniform in [-1, 1).
+    pub fn next(&mut self) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        ((self.0 >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+    }
+
+    /// A vector with components uniform in [-scale, scale).
+    pub fn vec3(&mut self, scale: f32) -> Vec3 {
+        Vec3::new(self.next(), self.next(), self.next()) * scale
+    }
+}
+
+/// `n³` balls dropped as a loose grid into a pit with four box walls.
+fn balls(n: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("balls", steps, MainMetric::Penetration);
+    let radius = 0.25;
+    let spacing = 0.6;
+    let inner = n as f32 * spacing / 2.0 + 0.5; // inner half-width of the pit
+    let thick = 0.25; // wall half-thickness
+    let top = 1.0 + n as f32 * spacing + 1.0;
+    s.push(BodySpec::ground());
+    for (axis, side) in [(0usize, 1.0f32), (0, -1.0), (2, 1.0), (2, -1.0)] {
+        let mut half = Vec3::new(inner + 2.0 * thick, top / 2.0, inner + 2.0 * thick);
+        half[axis] = thick;
+        let mut centre = Vec3::new(0.0, top / 2.0, 0.0);
+        centre[axis] = side * (inner + thick);
+        s.push(BodySpec::fixed(
+            ShapeDesc::Cuboid { half_extents: half },
+            centre,
+        ));
+    }
+    let mut jitter = Jitter::new(1);
+    let start = -(n as f32 - 1.0) / 2.0 * spacing;
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                let p = Vec3::new(
+                    start + i as f32 * spacing,
+                    1.0 + j as f32 * spacing,
+                    start + k as f32 * spacing,
+                ) + jitter.vec3(0.04);
+                s.push(BodySpec::dense(ShapeDesc::Sphere { radius }, p));
+            }
+        }
+    }
+    s.keep_above_ground();
+    for (axis, side) in [
+        (Vec3::X, 1.0f32),
+        (Vec3::X, -1.0),
+        (Vec3::Z, 1.0),
+        (Vec3::Z, -1.0),
+    ] {
+        // Centres must stay on the inner side of each wall's outer face.
+        s.containment.push(Containment {
+            bodies: None,
+            point: axis * side * (inner + 2.0 * thick),
+            normal: -axis * side,
+        });
+    }
+    s.explode_speed = 30.0;
+    s.settle_steps = steps * 2 / 3;
+    s.moving_window = (30, 90);
+    s.description = format!(
+        "{} spheres r={radius} m in a loose grid (spacing {spacing} m, jitter ±4 cm) dropped into a {:.1} m wide pit",
+        n * n * n,
+        2.0 * inner
+    );
+    s
+}
+
+/// A pyramid of 1 m boxes with `base` boxes in the bottom row (base·(base+1)/2 boxes).
+fn pyramid(base: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("pyramid", steps, MainMetric::Drift);
+    s.push(BodySpec::ground());
+    let half = Vec3::splat(0.5);
+    let gap = 0.01;
+    for row in 0..base {
+        let count = base - row;
+        for i in 0..count {
+            let x = (i as f32 - (count as f32 - 1.0) / 2.0) * (1.0 + gap);
+            let y = 0.5 + row as f32;
+            s.push(
+                BodySpec::dense(
+                    ShapeDesc::Cuboid { half_extents: half },
+                    Vec3::new(x, y, 0.0),
+                )
+                .resting(),
+            );
+        }
+    }
+    s.keep_above_ground();
+    s.explode_speed = 10.0;
+    s.description = format!(
+        "{} boxes of 1 m in a 2D pyramid, base {base}, rows touching, 1 cm gaps in a row",
+        base * (base + 1) / 2
+    );
+    s
+}
+
+/// A tower of `n` 1 m boxes standing on the ground, each touching the next.
+fn stack(n: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("stack", steps, MainMetric::Drift);
+    s.push(BodySpec::ground());
+    for i in 0..n {
+        let p = Vec3::new(0.0, 0.5 + i as f32, 0.0);
+        s.push(
+            BodySpec::dense(
+                ShapeDesc::Cuboid {
+                    half_extents: Vec3::splat(0.5),
+                },
+                p,
+            )
+            .resting(),
+        );
+    }
+    s.keep_above_ground();
+    s.explode_speed = 10.0;
+    s.description = format!("a tower of {n} boxes of 1 m, touching");
+    s
+}
+
+/// A staggered brick wall, `width` bricks per row and `height` rows; odd rows shifted by half a brick.
+fn wall((width, height): (usize, usize), steps: usize) -> Scene {
+    let mut s = Scene::new("wall", steps, MainMetric::Drift);
+    s.push(BodySpec::ground());
+    let half = Vec3::new(0.5, 0.25, 0.25);
+    let gap = 0.01;
+    let pitch = 1.0 + gap;
+    let column = |i: usize| (i as f32 - (width as f32 - 1.0) / 2.0) * pitch;
+    for row in 0..height {
+        let y = 0.25 + 0.5 * row as f32;
+        let brick = |s: &mut Scene, x: f32, half: Vec3| {
+            s.push(
+                BodySpec::dense(
+                    ShapeDesc::Cuboid { half_extents: half },
+                    Vec3::new(x, y, 0.0),
+                )
+                .resting(),
+            );
+        };
+        if row % 2 == 0 {
+            for i in 0..width {
+                brick(&mut s, column(i), half);
+            }
+        } else {
+            // Shifted by half a brick, with a half brick at each end so nothing overhangs.
+            let half_brick = Vec3::new(0.25, half.y, half.z);
+            brick(&mut s, column(0) - 0.25, half_brick);
+            for i in 0..width - 1 {
+                brick(&mut s, column(i) + pitch / 2.0, half);
+            }
+            brick(&mut s, column(width - 1) + 0.25, half_brick);
+        }
+    }
+    s.keep_above_ground();
+    s.explode_speed = 10.0;
+    s.description = format!(
+        "{width} bricks wide × {height} rows, staggered (odd rows {} bricks and two half bricks), bricks 1 × 0.5 × 0.5 m, 1 cm gaps in a row, {} bodies",
+        width - 1,
+        s.bodies.len() - 1
+    );
+    s
+}
+
+/// Capsule link used by the chains: radius, half-height, joint spacing and mass.
+const LINK_RADIUS: f32 = 0.05;
+const LINK_HALF_HEIGHT: f32 = 0.15;
+const LINK_LENGTH: f32 = 0.5;
+const LINK_MASS: f32 = 1.0;
+
+fn link_shape() -> ShapeDesc {
+    ShapeDesc::Capsule {
+        radius: LINK_RADIUS,
+        half_height: LINK_HALF_HEIGHT,
+    }
+}
+
+/// `n` capsule links joined by ball joints, hanging from a fixed point, released horizontally.
+///
+/// The joints sit 5 cm beyond each capsule tip, so neighbouring links only touch when the chain
+/// folds sharply (by more than about 120°).
+fn chain(name: &'static str, n: usize, dt: f32, steps: usize) -> Scene {
+    let mut s = Scene::new(name, steps, MainMetric::JointViolation);
+    s.dt = dt;
+    let pivot = Vec3::new(0.0, n as f32 * LINK_LENGTH + 1.0, 0.0);
+    // Local +Y along world +X.
+    let along_x = Quat::from_rotation_z(-FRAC_PI_2);
+    let half = LINK_LENGTH / 2.0;
+    for i in 0..n {
+        let p = pivot + Vec3::X * (LINK_LENGTH * (i as f32 + 0.5));
+        let b = s.push(BodySpec::dynamic(link_shape(), LINK_MASS, p).rotated(along_x));
+        let (body_a, anchor_a) = if i == 0 {
+            (None, pivot)
+        } else {
+            (Some(b - 1), Vec3::Y * half)
+        };
+        s.joints.push(JointSpec {
+            kind: JointKind::Ball,
+            body_a,
+            body_b: b,
+            anchor_a,
+            anchor_b: -Vec3::Y * half,
+            ref_length: LINK_LENGTH,
+        });
+    }
+    let length = n as f32 * LINK_LENGTH;
+    s.energy_scale = Some(n as f32 * LINK_MASS * GRAVITY.length() * length);
+    // Free fall from the chain's length gives sqrt(2 g L); the whip at the free end goes faster.
+    s.explode_speed = 4.0 * (2.0 * GRAVITY.length() * length).sqrt();
+    s.settle_steps = steps;
+    s.moving_window = (1, steps.min(60));
+    s.description = format!(
+        "{n} capsule links (r {LINK_RADIUS} m, {LINK_LENGTH} m apart, {LINK_MASS} kg) on ball joints, hanging from a fixed point, released horizontally, dt = {dt:.4} s; no ground"
+    );
+    s
+}
+
+/// An `n × n` net of small balls joined by distance constraints, pinned at two corners.
+fn joint_grid(n: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("joint_grid", steps, MainMetric::JointViolation);
+    let spacing = 0.25;
+    let radius = 0.05;
+    let mass = 0.1;
+    let height = 2.0 * n as f32 * spacing + 2.0;
+    let start = -(n as f32 - 1.0) / 2.0 * spacing;
+    let index = |i: usize, j: usize| i * n + j;
+    for i in 0..n {
+        for j in 0..n {
+            let p = Vec3::new(
+                start + i as f32 * spacing,
+                height,
+                start + j as f32 * spacing,
+            );
+            s.push(BodySpec::dynamic(ShapeDesc::Sphere { radius }, mass, p));
+        }
+    }
+    for i in 0..n {
+        for j in 0..n {
+            let here = index(i, j);
+            for (di, dj) in [(1usize, 0usize), (0, 1)] {
+                if i + di < n && j + dj < n {
+                    s.joints.push(JointSpec {
+                        kind: JointKind::Distance { length: spacing },
+                        body_a: Some(here),
+                        body_b: index(i + di, j + dj),
+                        anchor_a: Vec3::ZERO,
+                        anchor_b: Vec3::ZERO,
+                        ref_length: spacing,
+                    });
+                }
+            }
+        }
+    }
+    for corner in [index(0, 0), index(n - 1, 0)] {
+        s.joints.push(JointSpec {
+            kind: JointKind::Ball,
+            body_a: None,
+            body_b: corner,
+            anchor_a: s.bodies[corner].position,
+            anchor_b: Vec3::ZERO,
+            ref_length: spacing,
+        });
+    }
+    let side = (n - 1) as f32 * spacing;
+    s.energy_scale = Some((n * n) as f32 * mass * GRAVITY.length() * side);
+    s.explode_speed = 4.0 * (2.0 * GRAVITY.length() * side * 1.5).sqrt();
+    s.moving_window = (1, steps.min(60));
+    s.description = format!(
+        "{n}×{n} balls (r {radius} m, {mass} kg) {spacing} m apart joined by {} distance constraints (rapier: rope joints of that length), two corners pinned by ball joints to the world; no ground",
+        2 * n * (n - 1)
+    );
+    s
+}
+
+/// A ragdoll part: its shape and its centre in the standing frame.
+type Part = (ShapeDesc, Vec3);
+/// A ragdoll joint: parent part, child part, joint point in the standing frame.
+type PartJoint = (usize, usize, Vec3);
+
+/// One ragdoll's parts in its standing frame (feet near y = 0), and its joints.
+fn ragdoll_parts() -> (Vec<Part>, Vec<PartJoint>) {
+    let cap = |radius, half_height| ShapeDesc::Capsule {
+        radius,
+        half_height,
+    };
+    let cube = |x, y, z| ShapeDesc::Cuboid {
+        half_extents: Vec3::new(x, y, z),
+    };
+    let parts = vec![
+        (cube(0.15, 0.1, 0.1), Vec3::new(0.0, 1.05, 0.0)), // 0 pelvis
+        (cube(0.18, 0.2, 0.1), Vec3::new(0.0, 1.4, 0.0)),  // 1 torso
+        (ShapeDesc::Sphere { radius: 0.1 }, Vec3::new(0.0, 1.75, 0.0)), // 2 head
+        (cap(0.05, 0.12), Vec3::new(0.28, 1.4, 0.0)),      // 3 upper arm R
+        (cap(0.05, 0.12), Vec3::new(-0.28, 1.4, 0.0)),     // 4 upper arm L
+        (cap(0.045, 0.12), Vec3::new(0.28, 1.02, 0.0)),    // 5 forearm R
+        (cap(0.045, 0.12), Vec3::new(-0.28, 1.02, 0.0)),   // 6 forearm L
+        (cap(0.06, 0.16), Vec3::new(0.09, 0.71, 0.0)),     // 7 thigh R
+        (cap(0.06, 0.16), Vec3::new(-0.09, 0.71, 0.0)),    // 8 thigh L
+        (cap(0.05, 0.16), Vec3::new(0.09, 0.25, 0.0)),     // 9 shin R
+        (cap(0.05, 0.16), Vec3::new(-0.09, 0.25, 0.0)),    // 10 shin L
+    ];
+    // (parent, child, joint point in the standing frame), each in a gap between the two parts.
+    let joints = vec![
+        (0, 1, Vec3::new(0.0, 1.175, 0.0)),
+        (1, 2, Vec3::new(0.0, 1.625, 0.0)),
+        (1, 3, Vec3::new(0.28, 1.59, 0.0)),
+        (1, 4, Vec3::new(-0.28, 1.59, 0.0)),
+        (3, 5, Vec3::new(0.28, 1.2075, 0.0)),
+        (4, 6, Vec3::new(-0.28, 1.2075, 0.0)),
+        (0, 7, Vec3::new(0.09, 0.94, 0.0)),
+        (0, 8, Vec3::new(-0.09, 0.94, 0.0)),
+        (7, 9, Vec3::new(0.09, 0.475, 0.0)),
+        (8, 10, Vec3::new(-0.09, 0.475, 0.0)),
+    ];
+    (parts, joints)
+}
+
+/// `count` ragdolls (11 parts, 10 ball joints each) dropped lying down onto each other.
+fn ragdoll_pile(count: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("ragdoll_pile", steps, MainMetric::JointViolation);
+    s.push(BodySpec::ground());
+    let (parts, joints) = ragdoll_parts();
+    let middle = Vec3::new(0.0, 0.9, 0.0);
+    for k in 0..count {
+        // Lie on the back (standing Y axis along world Z), then turn about the vertical.
+        let turn = Quat::from_rotation_y(k as f32 * 0.37 * PI) * Quat::from_rotation_x(FRAC_PI_2);
+        let base = Vec3::new(0.0, 0.3 + 0.45 * k as f32, 0.0);
+        let first = s.bodies.len();
+        for (shape, centre) in &parts {
+            let p = base + turn * (*centre - middle);
+            s.push(BodySpec::dense(shape.clone(), p).rotated(turn));
+        }
+        for &(a, b, point) in &joints {
+            s.joints.push(JointSpec {
+                kind: JointKind::Ball,
+                body_a: Some(first + a),
+                body_b: first + b,
+                anchor_a: point - parts[a].1,
+                anchor_b: point - parts[b].1,
+                ref_length: (parts[a].1 - parts[b].1).length(),
+            });
+        }
+    }
+    s.keep_above_ground();
+    s.explode_speed = 30.0;
+    s.moving_window = (5, 65);
+    s.description = format!(
+        "{count} ragdolls of 11 parts (boxes, sphere, capsules) and 10 ball joints each, dropped lying down in a pile onto the ground"
+    );
+    s
+}
+
+/// A 1000 kg ball hanging from a chain of ten 1 kg links, released 30° from the vertical.
+fn mass_ratio(steps: usize) -> Scene {
+    let mut s = Scene::new("mass_ratio", steps, MainMetric::JointViolation);
+    let n = 10;
+    let ball_radius = 0.5;
+    let ball_mass = 1000.0;
+    let pivot = Vec3::new(0.0, n as f32 * LINK_LENGTH + 2.0 * ball_radius + 2.0, 0.0);
+    let tilt = Quat::from_rotation_z(PI / 6.0);
+    let half = LINK_LENGTH / 2.0;
+    for i in 0..n {
+        let p = pivot + tilt * (-Vec3::Y * (LINK_LENGTH * (i as f32 + 0.5)));
+        let b = s.push(BodySpec::dynamic(link_shape(), LINK_MASS, p).rotated(tilt));
+        let (body_a, anchor_a) = if i == 0 {
+            (None, pivot)
+        } else {
+            (Some(b - 1), -Vec3::Y * half)
+        };
+        s.joints.push(JointSpec {
+            kind: JointKind::Ball,
+            body_a,
+            body_b: b,
+            anchor_a,
+            anchor_b: Vec3::Y * half,
+            ref_length: LINK_LENGTH,
+        });
+    }
+    let hook = ball_radius + 0.05;
+    let end = pivot + tilt * (-Vec3::Y * (LINK_LENGTH * n as f32));
+    let ball = s.push(
+        BodySpec::dynamic(
+            ShapeDesc::Sphere {
+                radius: ball_radius,
+            },
+            ball_mass,
+            end + tilt * (-Vec3::Y * hook),
+        )
+        .rotated(tilt),
+    );
+    s.joints.push(JointSpec {
+        kind: JointKind::Ball,
+        body_a: Some(ball - 1),
+        body_b: ball,
+        anchor_a: -Vec3::Y * half,
+        anchor_b: Vec3::Y * hook,
+        ref_length: LINK_LENGTH,
+    });
+    let drop = (n as f32 * LINK_LENGTH + hook) * (1.0 - (PI / 6.0).cos());
+    s.energy_scale = Some(ball_mass * GRAVITY.length() * drop);
+    s.explode_speed = 20.0;
+    s.moving_window = (1, 61);
+    s.description = format!(
+        "a {ball_mass} kg ball (r {ball_radius} m) on a chain of {n} capsule links of {LINK_MASS} kg (ratio 1:1000), ball joints, released from rest 30° off the vertical; no ground"
+    );
+    s
+}
+
+/// A 1000 kg slab resting on four 1 kg cubes standing on the ground.
+fn heavy_on_light(steps: usize) -> Scene {
+    let mut s = Scene::new("heavy_on_light", steps, MainMetric::Penetration);
+    s.push(BodySpec::ground());
+    let small = 0.25;
+    for (x, z) in [(-0.6, -0.6), (0.6, -0.6), (-0.6, 0.6), (0.6, 0.6)] {
+        let p = Vec3::new(x, small, z);
+        s.push(
+            BodySpec::dynamic(
+                ShapeDesc::Cuboid {
+                    half_extents: Vec3::splat(small),
+                },
+                1.0,
+                p,
+            )
+            .resting(),
+        );
+    }
+    let slab = Vec3::new(1.0, 0.25, 1.0);
+    s.push(
+        BodySpec::dynamic(
+            ShapeDesc::Cuboid { half_extents: slab },
+            1000.0,
+            Vec3::new(0.0, 2.0 * small + slab.y, 0.0),
+        )
+        .resting(),
+    );
+    s.keep_above_ground();
+    s.explode_speed = 10.0;
+    s.description =
+        "a 1000 kg slab (2 × 0.5 × 2 m) resting on four 1 kg cubes of 0.5 m (ratio 1000:1), all touching at start".into();
+    s
+}
+
+/// A 0.1 m ball at 300 m/s flying at a fixed wall 0.1 m thick (no gravity).
+fn fast_projectile(steps: usize) -> Scene {
+    let mut s = Scene::new("fast_projectile", steps, MainMetric::Intrusion);
+    let radius = 0.1;
+    let wall_x = 7.3;
+    let thick = 0.05;
+    s.push(BodySpec::fixed(
+        ShapeDesc::Cuboid {
+            half_extents: Vec3::new(thick, 1.0, 1.0),
+        },
+        Vec3::new(wall_x, 1.0, 0.0),
+    ));
+    let mut ball = BodySpec::dynamic(ShapeDesc::Sphere { radius }, 1.0, Vec3::new(0.0, 1.0, 0.0));
+    ball.linear_velocity = Vec3::new(300.0, 0.0, 0.0);
+    ball.gravity_scale = 0.0;
+    ball.ccd = true;
+    let b = s.push(ball);
+    s.containment.push(Containment {
+        bodies: Some(vec![b]),
+        point: Vec3::new(wall_x + thick, 0.0, 0.0),
+        normal: -Vec3::X,
+    });
+    s.probe = Some(IntrusionProbe {
+        body: b,
+        point: Vec3::new(wall_x - thick, 0.0, 0.0),
+        normal: -Vec3::X,
+        offset: radius,
+    });
+    s.penetration_every = 1;
+    s.explode_speed = 310.0;
+    s.settle_steps = 10;
+    s.moving_window = (0, 2);
+    s.description = format!(
+        "a ball r {radius} m, 1 kg, at 300 m/s (5 m per step) towards a fixed wall {} m thick {wall_x} m away; no gravity on the ball; rapier: CCD enabled on the ball",
+        2.0 * thick
+    );
+    s
+}
+
+/// `n` balls spawned at (almost) one point, no gravity: how fast do they fly apart?
+fn deep_overlap(n: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("deep_overlap", steps, MainMetric::MaxSpeed);
+    s.gravity = Vec3::ZERO;
+    let radius = 0.5;
+    let mut jitter = Jitter::new(7);
+    for _ in 0..n {
+        s.push(BodySpec::dynamic(
+            ShapeDesc::Sphere { radius },
+            1.0,
+            jitter.vec3(0.001),
+        ));
+    }
+    s.penetration_every = 1;
+    s.separated_below = Some(0.01 * radius);
+    s.explode_speed = 50.0;
+    s.moving_window = (0, steps.min(60));
+    s.description = format!(
+        "{n} balls r {radius} m, 1 kg, spawned within 1 mm of one point, no gravity, no ground"
+    );
+    s
+}
+
+/// A 100 m slab on the ground with 0.01 m balls and cubes on top.
+fn tiny_and_huge(n: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("tiny_and_huge", steps, MainMetric::Penetration);
+    s.push(BodySpec::ground());
+    let slab = Vec3::new(50.0, 1.0, 50.0);
+    s.push(
+        BodySpec::dense(
+            ShapeDesc::Cuboid { half_extents: slab },
+            Vec3::new(0.0, slab.y, 0.0),
+        )
+        .resting(),
+    );
+    let top = 2.0 * slab.y;
+    let tiny = 0.005;
+    let spacing = 0.05;
+    let mut small = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            let x = (i as f32 - (n as f32 - 1.0) / 2.0) * spacing;
+            let z = (j as f32 - (n as f32 - 1.0) / 2.0) * spacing;
+            // A cube resting on the slab and a ball dropped from 2 cm next to it.
+            small.push(
+                s.push(
+                    BodySpec::dense(
+                        ShapeDesc::Cuboid {
+                            half_extents: Vec3::splat(tiny),
+                        },
+                        Vec3::new(x, top + tiny, z),
+                    )
+                    .resting(),
+                ),
+            );
+            small.push(s.push(BodySpec::dense(
+                ShapeDesc::Sphere { radius: tiny },
+                Vec3::new(x + spacing / 2.0, top + tiny + 0.02, z),
+            )));
+        }
+    }
+    s.keep_above_ground();
+    s.containment.push(Containment {
+        bodies: Some(small),
+        point: Vec3::new(0.0, top, 0.0),
+        normal: Vec3::Y,
+    });
+    s.touch_tolerance = 0.0005;
+    s.explode_speed = 10.0;
+    s.description = format!(
+        "a dynamic 100 × 2 × 100 m slab ({:.0e} kg) on the ground with {} cubes and {} balls of 0.01 m on top (balls dropped from 2 cm)",
+        DENSITY * 8.0 * slab.x * slab.y * slab.z,
+        n * n,
+        n * n
+    );
+    s
+}

@@ -1,0 +1,26 @@
+//! Python bindings for tether: the extension module `tether._tether`, which
+//! the `tether` package (python/tether) re-exports. Thin wrappers only: every
+//! physical computation and every value check lives in the core crate; this
+//! crate converts arguments, names them in errors, keeps Python ids and
+//! World identities, and releases the GIL while stepping.
+//!
+//! Layout: `convert` (arguments and errors), `world` (`tether.World`),
+//! `objects` (`Body`, `Constraint`, `Contact`), `snapshot` (the pickle format).
+
+mod convert;
+mod objects;
+mod snapshot;
+mod world;
+
+use pyo3::prelude::*;
+
+/// tether's Python extension module; import it as `tether`.
+#[pymodule]
+fn _tether(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<world::PyWorld>()?;
+    m.add_class::<objects::PyBody>()?;
+    m.add_class::<objects::PyConstraint>()?;
+    m.add_class::<objects::PyContact>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

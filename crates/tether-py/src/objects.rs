@@ -1,0 +1,376 @@
+//! `tether.Body`, `tether.Constraint` and `tether.Contact`: small views that
+//! name something inside a World. A Body or Constraint holds its World and the
+//! World's identity at creation, so every access first checks that it still
+//! belongs to that World and is still in it.
+
+use crate::convert::{core_err, quat, tuple3, tuple4, vec3, Tuple3, Tuple4, BODY_RENAMES};
+use crate::world::{describe_shape, kind_name, shape_kind, PyWorld};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use tether::{BodyHandle, BodyKind, BodyState, JointHandle, Shape};
+
+/// A body of a World, returned by World.add_*. Its state is read and written
+/// through properties (tuples of floats); a Body of a removed body, or of
+/// another World, raises ValueError when used. Bodies compare equal when they
+/// name the same body of the same World.
+#[pyclass(name = "Body", module = "tether", frozen)]
+pub struct PyBody {
+    pub(crate) world: Py<PyWorld>,
+    pub(crate) uid: u64,
+    pub(crate) handle: BodyHandle,
+    pub(crate) id: u64,
+}
+
+/// The error for touching a World while another thread steps it (step holds
+/// it mutably with the GIL released).
+fn busy<E>(_: E) -> PyErr {
+    pyo3::exceptions::PyRuntimeError::new_err("World is busy: another thread is inside World.step")
+}
+
+impl PyBody {
+    /// Runs `f` on the live body's World and handle.
+    fn with<R>(&self, py: Python<'_>, f: impl FnOnce(&PyWorld, BodyHandle) -> PyResult<R>) -> PyResult<R> {
+        let w = self.world.bind(py).try_borrow().map_err(busy)?;
+        let h = w.live_body(self)?;
+        f(&w, h)
+    }
+
+    fn with_mut<R>(&self, py: Python<'_>, f: impl FnOnce(&mut PyWorld, BodyHandle) -> PyResult<R>) -> PyResult<R> {
+        let mut w = self.world.bind(py).try_borrow_mut().map_err(busy)?;
+        let h = w.live_body(self)?;
+        f(&mut w, h)
+    }
+
+    fn state(&self, py: Python<'_>) -> PyResult<BodyState> {
+        self.with(py, |w, h| w.core.body(h).map_err(|e| core_err(e, &[])))
+    }
+}
+
+#[pymethods]
+impl PyBody {
+    /// Position of the body origin (x, y, z) in metres. Assignable (a
+    /// teleport: velocities are kept).
+    #[getter]
+    fn get_position(&self, py: Python<'_>) -> PyResult<Tuple3> {
+        Ok(tuple3(self.state(py)?.position))
+    }
+
+    #[setter]
+    fn set_position(&self, py: Python<'_>, value: Bound<'_, PyAny>) -> PyResult<()> {
+        let p = vec3(&value, "position")?;
+        self.with_mut(py, |w, h| w.core.set_position(h, p).map_err(|e| core_err(e, &[])))
+    }
+
+    /// Orientation as a unit quaternion (x, y, z, w). Assignable; a
+    /// non-unit quaternion is normalised.
+    #[getter]
+    fn get_rotation(&self, py: Python<'_>) -> PyResult<Tuple4> {
+        Ok(tuple4(self.state(py)?.rotation))
+    }
+
+    #[setter]
+    fn set_rotation(&self, py: Python<'_>, value: Bound<'_, PyAny>) -> PyResult<()> {
+        let q = quat(&value, "rotation")?;
+        self.with_mut(py, |w, h| w.core.set_rotation(h, q).map_err(|e| core_err(e, &[])))
+    }
+
+    /// Linear velocity of the centre of mass (x, y, z) in m/s. Assignable,
+    /// except on fixed bodies.
+    #[getter]
+    fn get_velocity(&self, py: Python<'_>) -> PyResult<Tuple3> {
+        Ok(tuple3(self.state(py)?.linear_velocity))
+    }
+
+    #[setter]
+    fn set_velocity(&self, py: Python<'_>, value: Bound<'_, PyAny>) -> PyResult<()> {
+        let v = vec3(&value, "velocity")?;
+        self.with_mut(py, |w, h| w.core.set_linear_velocity(h, v).map_err(|e| core_err(e, BODY_RENAMES)))
+    }
+
+    /// Angular velocity (x, y, z) in rad/s, world frame. Assignable, except
+    /// on fixed bodies.
+    #[getter]
+    fn get_angular_velocity(&self, py: Python<'_>) -> PyResult<Tuple3> {
+        Ok(tuple3(self.state(py)?.angular_velocity))
+    }
+
+    #[setter]
+    fn set_angular_velocity(&self, py: Python<'_>, value: Bound<'_, PyAny>) -> PyResult<()> {
+        let v = vec3(&value, "angular_velocity")?;
+        self.with_mut(py, |w, h| w.core.set_angular_velocity(h, v).map_err(|e| core_err(e, BODY_RENAMES)))
+    }
+
+    /// Mass in kg; inf for fixed and kinematic bodies.
+    #[getter]
+    fn mass(&self, py: Python<'_>) -> PyResult<f64> {
+        Ok(f64::from(self.state(py)?.mass))
+    }
+
+    /// The body's id: unique in its World, in add order, never reused (kept
+    /// by snapshots).
+    #[getter]
+    fn id(&self) -> u64 {
+        self.id
+    }
+
+    /// True for a fixed body (one that never moves).
+    #[getter]
+    fn fixed(&self, py: Python<'_>) -> PyResult<bool> {
+        Ok(self.state(py)?.kind == BodyKind::Fixed)
+    }
+
+    /// "dynamic", "fixed" or "kinematic".
+    #[getter]
+    fn kind(&self, py: Python<'_>) -> PyResult<&'static str> {
+        Ok(kind_name(self.state(py)?.kind))
+    }
+
+    /// "sphere", "box", "capsule", "plane" or "convex_hull".
+    #[getter]
+    fn shape(&self, py: Python<'_>) -> PyResult<&'static str> {
+        self.with(py, |w, h| Ok(shape_kind(w.core.shape(h).map_err(|e| core_err(e, &[]))?)))
+    }
+
+    /// The shape's dimensions as a dict: radius (sphere), half_extents (box),
+    /// radius and half_height (capsule), normal (plane), points (convex hull).
+    #[getter]
+    fn geometry<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let shape = self.with(py, |w, h| Ok(w.core.shape(h).map_err(|e| core_err(e, &[]))?.clone()))?;
+        let d = PyDict::new(py);
+        match shape {
+            Shape::Sphere { radius } => d.set_item("radius", f64::from(radius))?,
+            Shape::Cuboid { half_extents } => d.set_item("half_extents", tuple3(half_extents))?,
+            Shape::Plane { normal } => d.set_item("normal", tuple3(normal))?,
+            Shape::Capsule { radius, half_height } => {
+                d.set_item("radius", f64::from(radius))?;
+                d.set_item("half_height", f64::from(half_height))?;
+            }
+            Shape::ConvexHull { points } => {
+                d.set_item("points", points.iter().map(|&p| tuple3(p)).collect::<Vec<_>>())?
+            }
+        }
+        Ok(d)
+    }
+
+    /// Coulomb friction coefficient.
+    #[getter]
+    fn friction(&self, py: Python<'_>) -> PyResult<f64> {
+        self.with(py, |w, h| Ok(f64::from(w.core.material(h).map_err(|e| core_err(e, &[]))?.0)))
+    }
+
+    /// Coefficient of restitution.
+    #[getter]
+    fn restitution(&self, py: Python<'_>) -> PyResult<f64> {
+        self.with(py, |w, h| Ok(f64::from(w.core.material(h).map_err(|e| core_err(e, &[]))?.1)))
+    }
+
+    /// The World this body was created in.
+    #[getter]
+    fn world(&self, py: Python<'_>) -> Py<PyWorld> {
+        self.world.clone_ref(py)
+    }
+
+    fn __eq__(&self, other: PyRef<'_, PyBody>) -> bool {
+        self.uid == other.uid && self.handle == other.handle
+    }
+
+    fn __hash__(&self) -> u64 {
+        self.uid.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ (u64::from(self.handle.index()) << 32 | u64::from(self.handle.generation()))
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let described = self.with(py, |w, h| {
+            let s = w.core.body(h).map_err(|e| core_err(e, &[]))?;
+            let shape = w.core.shape(h).map_err(|e| core_err(e, &[]))?;
+            let p = s.position;
+            Ok(format!("{}, {}, position=({}, {}, {})", describe_shape(shape), kind_name(s.kind), p.x, p.y, p.z))
+        });
+        match described {
+            Ok(text) => format!("Body(id={}, {text})", self.id),
+            Err(_) => format!("Body(id={}, removed or of another World)", self.id),
+        }
+    }
+}
+
+/// A constraint between two bodies (or a body and the world), returned by
+/// World.add_distance_constraint and World.add_ball_constraint.
+#[pyclass(name = "Constraint", module = "tether", frozen)]
+pub struct PyConstraint {
+    pub(crate) world: Py<PyWorld>,
+    pub(crate) uid: u64,
+    pub(crate) handle: JointHandle,
+    pub(crate) id: u64,
+}
+
+impl PyConstraint {
+    fn with<R>(&self, py: Python<'_>, f: impl FnOnce(&PyWorld, JointHandle) -> PyResult<R>) -> PyResult<R> {
+        let w = self.world.bind(py).try_borrow().map_err(busy)?;
+        let h = w.live_joint(self)?;
+        f(&w, h)
+    }
+
+    fn body(
+        &self,
+        py: Python<'_>,
+        which: impl Fn(&crate::world::JointRecord) -> Option<BodyHandle>,
+    ) -> PyResult<Option<PyBody>> {
+        self.with(py, |w, h| {
+            let record = w.record(h).expect("live joints have records");
+            Ok(which(record).map(|b| PyBody {
+                world: self.world.clone_ref(py),
+                uid: w.uid,
+                handle: b,
+                id: w.body_ids[&b],
+            }))
+        })
+    }
+}
+
+#[pymethods]
+impl PyConstraint {
+    /// The constraint's id: unique in its World, in add order, never reused.
+    #[getter]
+    fn id(&self) -> u64 {
+        self.id
+    }
+
+    /// "distance" or "ball".
+    #[getter]
+    fn kind(&self, py: Python<'_>) -> PyResult<&'static str> {
+        self.with(py, |w, h| {
+            Ok(if w.core.joint_length(h).map_err(|e| core_err(e, &[]))?.is_some() { "distance" } else { "ball" })
+        })
+    }
+
+    /// The first Body, or None when anchored to the world.
+    #[getter]
+    fn body_a(&self, py: Python<'_>) -> PyResult<Option<PyBody>> {
+        self.body(py, |r| r.body_a)
+    }
+
+    /// The second Body.
+    #[getter]
+    fn body_b(&self, py: Python<'_>) -> PyResult<PyBody> {
+        Ok(self.body(py, |r| Some(r.body_b))?.expect("body b always exists"))
+    }
+
+    /// Rest length in metres of a distance constraint; None for a ball joint.
+    #[getter]
+    fn length(&self, py: Python<'_>) -> PyResult<Option<f64>> {
+        self.with(py, |w, h| Ok(w.core.joint_length(h).map_err(|e| core_err(e, &[]))?.map(f64::from)))
+    }
+
+    /// The two anchors in world coordinates, ((x, y, z), (x, y, z)).
+    #[getter]
+    fn anchors(&self, py: Python<'_>) -> PyResult<(Tuple3, Tuple3)> {
+        self.with(py, |w, h| {
+            let (a, b) = w.core.joint_anchors(h).map_err(|e| core_err(e, &[]))?;
+            Ok((tuple3(a), tuple3(b)))
+        })
+    }
+
+    /// How far from satisfied, in metres: |distance - length| for a distance
+    /// constraint, the anchors' separation for a ball joint.
+    #[getter]
+    fn violation(&self, py: Python<'_>) -> PyResult<f64> {
+        self.with(py, |w, h| Ok(f64::from(w.core.joint_violation(h).map_err(|e| core_err(e, &[]))?)))
+    }
+
+    /// The World this constraint was created in.
+    #[getter]
+    fn world(&self, py: Python<'_>) -> Py<PyWorld> {
+        self.world.clone_ref(py)
+    }
+
+    fn __eq__(&self, other: PyRef<'_, PyConstraint>) -> bool {
+        self.uid == other.uid && self.handle == other.handle
+    }
+
+    fn __hash__(&self) -> u64 {
+        self.uid.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ (u64::from(self.handle.index()) << 32 | u64::from(self.handle.generation()))
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let described = self.with(py, |w, h| {
+            let r = w.record(h).expect("live joints have records");
+            let a = r.body_a.map_or("world".to_string(), |a| format!("Body {}", w.body_ids[&a]));
+            let b = w.body_ids[&r.body_b];
+            Ok(match w.core.joint_length(h).map_err(|e| core_err(e, &[]))? {
+                Some(l) => format!("distance, {a} to Body {b}, length={l}"),
+                None => format!("ball, {a} to Body {b}"),
+            })
+        });
+        match described {
+            Ok(text) => format!("Constraint(id={}, {text})", self.id),
+            Err(_) => format!("Constraint(id={}, removed or of another World)", self.id),
+        }
+    }
+}
+
+/// A contact point found by the last step: body_a and body_b (Body), point
+/// (x, y, z) on body_a's surface, normal (unit, from body_a to body_b), depth
+/// in metres (> 0 when overlapping, slightly negative for a point within the
+/// contact margin), and impulse: the normal impulse applied, N·s.
+#[pyclass(name = "Contact", module = "tether", frozen)]
+pub struct PyContact {
+    pub(crate) body_a: Py<PyBody>,
+    pub(crate) body_b: Py<PyBody>,
+    pub(crate) point: Tuple3,
+    pub(crate) normal: Tuple3,
+    pub(crate) depth: f64,
+    pub(crate) impulse: f64,
+}
+
+#[pymethods]
+impl PyContact {
+    /// The first Body; the normal points away from it.
+    #[getter]
+    fn body_a(&self, py: Python<'_>) -> Py<PyBody> {
+        self.body_a.clone_ref(py)
+    }
+
+    /// The second Body.
+    #[getter]
+    fn body_b(&self, py: Python<'_>) -> Py<PyBody> {
+        self.body_b.clone_ref(py)
+    }
+
+    /// Contact point (x, y, z) on body_a's surface, world frame.
+    #[getter]
+    fn point(&self) -> Tuple3 {
+        self.point
+    }
+
+    /// Unit normal (x, y, z) from body_a to body_b.
+    #[getter]
+    fn normal(&self) -> Tuple3 {
+        self.normal
+    }
+
+    /// Penetration depth in metres: > 0 when overlapping.
+    #[getter]
+    fn depth(&self) -> f64 {
+        self.depth
+    }
+
+    /// Normal impulse the solver applied at this point in the step, N·s.
+    #[getter]
+    fn impulse(&self) -> f64 {
+        self.impulse
+    }
+
+    fn __repr__(&self) -> String {
+        // The values are f32s widened to f64: print them as the f32s they are.
+        let f = |v: Tuple3| format!("({}, {}, {})", v.0 as f32, v.1 as f32, v.2 as f32);
+        format!(
+            "Contact(body_a={}, body_b={}, point={}, normal={}, depth={})",
+            self.body_a.get().id,
+            self.body_b.get().id,
+            f(self.point),
+            f(self.normal),
+            self.depth as f32
+        )
+    }
+}

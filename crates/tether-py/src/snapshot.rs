@@ -1,0 +1,203 @@
+//! The Python snapshot format: the core's snapshot wrapped with what only the
+//! binding knows (the default `dt`, the Python ids of bodies and constraints,
+//! and which bodies each constraint joins, by id).
+//!
+//! Layout, little endian: magic `TETHERPY`, format version (u32), dt (f32 bits),
+//! next body id (u64), next constraint id (u64), body count (u32) and one id per
+//! body in the core's body order, constraint count (u32) and per constraint in
+//! the core's joint order its id, body A's id (`u64::MAX` for the world) and
+//! body B's id, then the core snapshot's length (u64) and bytes.
+
+const MAGIC: &[u8; 8] = b"TETHERPY";
+const VERSION: u32 = 1;
+/// Body A of a constraint anchored to the world.
+pub const NO_BODY: u64 = u64::MAX;
+
+/// A constraint as the binding records it: its id and the ids of its bodies.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConstraintIds {
+    pub id: u64,
+    pub body_a: Option<u64>,
+    pub body_b: u64,
+}
+
+/// Everything the Python snapshot holds besides the core's bytes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Header {
+    pub dt: f32,
+    pub next_body_id: u64,
+    pub next_constraint_id: u64,
+    /// Body ids, in the core's body order.
+    pub bodies: Vec<u64>,
+    /// Constraints, in the core's joint order.
+    pub constraints: Vec<ConstraintIds>,
+}
+
+/// Wraps a core snapshot with the header.
+pub fn encode(header: &Header, core: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(48 + 8 * header.bodies.len() + 24 * header.constraints.len() + core.len());
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&VERSION.to_le_bytes());
+    out.extend_from_slice(&header.dt.to_bits().to_le_bytes());
+    out.extend_from_slice(&header.next_body_id.to_le_bytes());
+    out.extend_from_slice(&header.next_constraint_id.to_le_bytes());
+    out.extend_from_slice(&(header.bodies.len() as u32).to_le_bytes());
+    for id in &header.bodies {
+        out.extend_from_slice(&id.to_le_bytes());
+    }
+    out.extend_from_slice(&(header.constraints.len() as u32).to_le_bytes());
+    for c in &header.constraints {
+        out.extend_from_slice(&c.id.to_le_bytes());
+        out.extend_from_slice(&c.body_a.unwrap_or(NO_BODY).to_le_bytes());
+        out.extend_from_slice(&c.body_b.to_le_bytes());
+    }
+    out.extend_from_slice(&(core.len() as u64).to_le_bytes());
+    out.extend_from_slice(core);
+    out
+}
+
+struct Reader<'a>(&'a [u8]);
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+        if self.0.len() < n {
+            return Err("truncated".into());
+        }
+        let (head, rest) = self.0.split_at(n);
+        self.0 = rest;
+        Ok(head)
+    }
+    fn u32(&mut self) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes")))
+    }
+    fn u64(&mut self) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes")))
+    }
+    /// A count of items of `size` bytes each, refused if the rest is too short
+    /// to hold them (so a corrupt count cannot make us allocate wildly).
+    fn count(&mut self, size: usize) -> Result<usize, String> {
+        let n = self.u32()? as usize;
+        if n.saturating_mul(size) > self.0.len() {
+            return Err("truncated".into());
+        }
+        Ok(n)
+    }
+}
+
+/// Splits a Python snapshot into its header and the core's bytes. The header
+/// is checked for internal consistency; matching it against the restored core
+/// world is the caller's job.
+pub fn decode(blob: &[u8]) -> Result<(Header, &[u8]), String> {
+    let mut r = Reader(blob);
+    if r.take(MAGIC.len()).map_err(|_| "too short")? != MAGIC {
+        return Err("it does not start with the tether Python snapshot magic".into());
+    }
+    let version = r.u32()?;
+    if version != VERSION {
+        return Err(format!("format version {version}, this tether reads version {VERSION}"));
+    }
+    let dt = f32::from_bits(r.u32()?);
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(format!("dt {dt} is not a positive number"));
+    }
+    let next_body_id = r.u64()?;
+    let next_constraint_id = r.u64()?;
+    let n = r.count(8)?;
+    let bodies = (0..n).map(|_| r.u64()).collect::<Result<Vec<_>, _>>()?;
+    let n = r.count(24)?;
+    let mut constraints = Vec::with_capacity(n);
+    for _ in 0..n {
+        let id = r.u64()?;
+        let a = r.u64()?;
+        let body_b = r.u64()?;
+        constraints.push(ConstraintIds { id, body_a: (a != NO_BODY).then_some(a), body_b });
+    }
+    let core_len = r.u64()?;
+    if core_len != r.0.len() as u64 {
+        return Err(format!("the core snapshot should be {core_len} bytes, {} remain", r.0.len()));
+    }
+    let header = Header { dt, next_body_id, next_constraint_id, bodies, constraints };
+    check(&header)?;
+    Ok((header, r.0))
+}
+
+fn check(h: &Header) -> Result<(), String> {
+    let mut seen = std::collections::HashSet::new();
+    for &id in &h.bodies {
+        if id >= h.next_body_id || !seen.insert(id) {
+            return Err(format!("body id {id} is repeated or not below the next id"));
+        }
+    }
+    let mut seen_c = std::collections::HashSet::new();
+    for c in &h.constraints {
+        if c.id >= h.next_constraint_id || !seen_c.insert(c.id) {
+            return Err(format!("constraint id {} is repeated or not below the next id", c.id));
+        }
+        if c.body_a.is_some_and(|a| !seen.contains(&a)) || !seen.contains(&c.body_b) {
+            return Err(format!("constraint {} joins a body that is not in the snapshot", c.id));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn header() -> Header {
+        Header {
+            dt: 1.0 / 60.0,
+            next_body_id: 5,
+            next_constraint_id: 2,
+            bodies: vec![0, 2, 4],
+            constraints: vec![
+                ConstraintIds { id: 0, body_a: None, body_b: 2 },
+                ConstraintIds { id: 1, body_a: Some(0), body_b: 4 },
+            ],
+        }
+    }
+
+    #[test]
+    fn round_trips() {
+        let blob = encode(&header(), b"core bytes");
+        let (h, core) = decode(&blob).unwrap();
+        assert_eq!(h, header());
+        assert_eq!(core, b"core bytes");
+    }
+
+    #[test]
+    fn every_truncation_and_extension_is_refused() {
+        let blob = encode(&header(), b"core bytes");
+        for n in 0..blob.len() {
+            assert!(decode(&blob[..n]).is_err(), "accepted a blob cut to {n} bytes");
+        }
+        let mut longer = blob.clone();
+        longer.push(0);
+        assert!(decode(&longer).is_err());
+    }
+
+    #[test]
+    fn inconsistent_headers_are_refused() {
+        let mut h = header();
+        h.bodies.push(2);
+        assert!(decode(&encode(&h, b"")).unwrap_err().contains("repeated"));
+        let mut h = header();
+        h.constraints[1].body_b = 3;
+        assert!(decode(&encode(&h, b"")).unwrap_err().contains("not in the snapshot"));
+        let mut h = header();
+        h.dt = 0.0;
+        assert!(decode(&encode(&h, b"")).is_err());
+        let mut blob = encode(&header(), b"");
+        blob[0] = b'X';
+        assert!(decode(&blob).unwrap_err().contains("magic"));
+    }
+
+    #[test]
+    fn a_huge_count_is_refused_without_allocating() {
+        let mut blob = encode(&Header { bodies: vec![], constraints: vec![], ..header() }, b"");
+        // The body count sits after magic, version, dt and the two next ids.
+        let at = 8 + 4 + 4 + 8 + 8;
+        blob[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert_eq!(decode(&blob).unwrap_err(), "truncated");
+    }
+}

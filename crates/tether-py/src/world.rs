@@ -1,0 +1,991 @@
+//! `tether.World`: owns a core [`tether::World`] plus the little the binding
+//! adds (the default `dt`, Python ids in add order, which bodies each
+//! constraint joins) and an identity that Body and Constraint objects carry so
+//! a foreign or stale one is refused.
+
+use crate::convert::{
+    self, core_err, floats, integer, opt_real, opt_vec3, quat, real, tuple3, value_error, vec3, BODY_RENAMES,
+};
+use crate::objects::{PyBody, PyConstraint, PyContact};
+use crate::snapshot::{self, ConstraintIds, Header};
+use numpy::ndarray::Array2;
+use numpy::PyArray2;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict, PyTuple};
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, Ordering};
+use tether::{
+    BallJointDesc, BodyDesc, BodyHandle, BodyKind, DistanceJointDesc, JointHandle, Shape, Softness, Vec3, WorldConfig,
+};
+
+/// Every World (and every state a World takes through `__setstate__`) gets a
+/// fresh identity, so Body objects of another world are told apart.
+static NEXT_UID: AtomicU64 = AtomicU64::new(1);
+
+fn fresh_uid() -> u64 {
+    NEXT_UID.fetch_add(1, Ordering::Relaxed)
+}
+
+const JOINT_RENAMES: &[(&str, &str)] =
+    &[("local_anchor_a", "anchor_a"), ("local_anchor_b", "anchor_b"), ("body_a", "a"), ("body_b", "b")];
+
+/// What the binding remembers of a constraint.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct JointRecord {
+    pub(crate) id: u64,
+    pub(crate) body_a: Option<BodyHandle>,
+    pub(crate) body_b: BodyHandle,
+}
+
+/// A physics world: bodies, constraints and the step that moves them.
+///
+/// Every option is keyword-only and maps to the core's `WorldConfig`; an
+/// option left out (or None) keeps the core default:
+///
+///     gravity=(0.0, -9.81, 0.0)   m/s²
+///     dt=1/60                     default step length, s (a World setting)
+///     substeps=4                  substeps per step
+///     iterations=1                solver passes with bias per substep
+///     relax_iterations=1          passes without bias per substep
+///     contact_hertz=30.0          contact stiffness, Hz
+///     contact_damping_ratio=10.0  contact damping ratio
+///     joint_hertz=60.0            rigid-constraint stiffness, Hz
+///     joint_damping_ratio=5.0     rigid-constraint damping ratio
+///     max_contact_push_speed=3.0  fastest overlap push-out, m/s
+///     restitution_threshold=1.0   no bounce below this approach speed, m/s
+///     linear_slop=0.002           overlap allowed before correction, m
+///     contact_margin=0.02         speculative contact distance, m
+///     warm_starting=True          start from the last step's impulses
+///     max_linear_speed=1000.0     speed limit of dynamic bodies, m/s
+///
+/// Example:
+///
+///     w = tether.World(gravity=(0.0, -9.81, 0.0), dt=1/120)
+///     ground = w.add_plane(normal=(0, 1, 0), offset=0.0)
+///     ball = w.add_sphere(radius=0.5, position=(0, 2, 0), mass=1.0)
+///     w.step(steps=240)
+///     print(ball.position)
+///
+/// Bad input raises ValueError (or TypeError for a wrong type) naming the
+/// argument, and leaves the World unchanged. A World pickles and deep-copies
+/// through `snapshot()`.
+#[pyclass(name = "World", module = "tether")]
+pub struct PyWorld {
+    pub(crate) core: tether::World,
+    pub(crate) dt: f32,
+    pub(crate) uid: u64,
+    pub(crate) body_ids: HashMap<BodyHandle, u64>,
+    pub(crate) next_body_id: u64,
+    /// Constraints in add order.
+    pub(crate) joints: Vec<(JointHandle, JointRecord)>,
+    pub(crate) next_joint_id: u64,
+}
+
+/// The body options every `add_*` takes, keyword-only.
+pub(crate) struct BodyOptions<'py> {
+    pub(crate) position: Option<Bound<'py, PyAny>>,
+    pub(crate) rotation: Option<Bound<'py, PyAny>>,
+    pub(crate) velocity: Option<Bound<'py, PyAny>>,
+    pub(crate) angular_velocity: Option<Bound<'py, PyAny>>,
+    pub(crate) mass: Option<Bound<'py, PyAny>>,
+    pub(crate) density: Option<Bound<'py, PyAny>>,
+    pub(crate) fixed: bool,
+    pub(crate) kinematic: bool,
+    pub(crate) friction: Option<Bound<'py, PyAny>>,
+    pub(crate) restitution: Option<Bound<'py, PyAny>>,
+    pub(crate) linear_damping: Option<Bound<'py, PyAny>>,
+    pub(crate) angular_damping: Option<Bound<'py, PyAny>>,
+    pub(crate) gravity_scale: Option<Bound<'py, PyAny>>,
+}
+
+impl BodyOptions<'_> {
+    /// The core description of a body with this shape and these options.
+    fn desc(self, shape: Shape) -> PyResult<BodyDesc> {
+        if self.fixed && self.kinematic {
+            return Err(value_error("kinematic", "a body cannot be both fixed and kinematic"));
+        }
+        let mut desc = if self.fixed {
+            BodyDesc::fixed(shape)
+        } else if self.kinematic {
+            BodyDesc::kinematic(shape)
+        } else {
+            BodyDesc::dynamic(shape)
+        };
+        if let Some(p) = opt_vec3(self.position.as_ref(), "position")? {
+            desc.position = p;
+        }
+        if let Some(q) = self.rotation.as_ref().filter(|q| !q.is_none()) {
+            desc.rotation = quat(q, "rotation")?;
+        }
+        if let Some(v) = opt_vec3(self.velocity.as_ref(), "velocity")? {
+            desc.linear_velocity = v;
+        }
+        if let Some(w) = opt_vec3(self.angular_velocity.as_ref(), "angular_velocity")? {
+            desc.angular_velocity = w;
+        }
+        let real = |v: &Option<Bound<'_, PyAny>>, name: &str| opt_real(v.as_ref(), name);
+        match (real(&self.mass, "mass")?, real(&self.density, "density")?) {
+            (Some(_), Some(_)) => return Err(value_error("density", "give mass or density, not both")),
+            (Some(m), None) => desc.mass = tether::MassSpec::Mass(m as f32),
+            (None, Some(d)) => desc.mass = tether::MassSpec::Density(d as f32),
+            (None, None) => {}
+        }
+        for (field, value, name) in [
+            (&mut desc.friction, &self.friction, "friction"),
+            (&mut desc.restitution, &self.restitution, "restitution"),
+            (&mut desc.linear_damping, &self.linear_damping, "linear_damping"),
+            (&mut desc.angular_damping, &self.angular_damping, "angular_damping"),
+            (&mut desc.gravity_scale, &self.gravity_scale, "gravity_scale"),
+        ] {
+            if let Some(v) = real(value, name)? {
+                *field = v as f32;
+            }
+        }
+        Ok(desc)
+    }
+}
+
+impl PyWorld {
+    fn from_core(core: tether::World, dt: f32) -> PyWorld {
+        PyWorld {
+            core,
+            dt,
+            uid: fresh_uid(),
+            body_ids: HashMap::new(),
+            next_body_id: 0,
+            joints: Vec::new(),
+            next_joint_id: 0,
+        }
+    }
+
+    /// Checks a Body belongs to this World and is still in it.
+    pub(crate) fn live_body(&self, body: &PyBody) -> PyResult<BodyHandle> {
+        if body.uid != self.uid {
+            return Err(PyValueError::new_err(format!(
+                "body: Body {} belongs to another World (or to this World before it was restored)",
+                body.id
+            )));
+        }
+        if !self.core.contains_body(body.handle) {
+            return Err(PyValueError::new_err(format!("body: Body {} was removed from this World", body.id)));
+        }
+        Ok(body.handle)
+    }
+
+    /// Checks a Constraint belongs to this World and is still in it.
+    pub(crate) fn live_joint(&self, c: &PyConstraint) -> PyResult<JointHandle> {
+        if c.uid != self.uid {
+            return Err(PyValueError::new_err(format!(
+                "constraint: Constraint {} belongs to another World (or to this World before it was restored)",
+                c.id
+            )));
+        }
+        if !self.core.contains_joint(c.handle) {
+            return Err(PyValueError::new_err(format!(
+                "constraint: Constraint {} was removed from this World (or one of its bodies was)",
+                c.id
+            )));
+        }
+        Ok(c.handle)
+    }
+
+    fn body_object(slf: &Bound<'_, Self>, w: &PyWorld, handle: BodyHandle) -> PyBody {
+        PyBody { world: slf.clone().unbind(), uid: w.uid, handle, id: w.body_ids[&handle] }
+    }
+
+    fn add_body(slf: &Bound<'_, Self>, desc: PyResult<BodyDesc>) -> PyResult<PyBody> {
+        let desc = desc?;
+        let mut w = slf.try_borrow_mut()?;
+        let handle = w.core.add_body(&desc).map_err(|e| core_err(e, BODY_RENAMES))?;
+        let id = w.next_body_id;
+        w.next_body_id += 1;
+        w.body_ids.insert(handle, id);
+        Ok(PyWorld::body_object(slf, &w, handle))
+    }
+
+    fn constraint_object(slf: &Bound<'_, Self>, w: &PyWorld, handle: JointHandle, record: JointRecord) -> PyConstraint {
+        PyConstraint { world: slf.clone().unbind(), uid: w.uid, handle, id: record.id }
+    }
+
+    fn add_joint(
+        slf: &Bound<'_, Self>,
+        a: Option<PyRef<'_, PyBody>>,
+        b: PyRef<'_, PyBody>,
+        make: impl FnOnce(Option<BodyHandle>, BodyHandle) -> PyResult<tether::JointDesc>,
+    ) -> PyResult<PyConstraint> {
+        let mut w = slf.try_borrow_mut()?;
+        let ha = a.map(|a| w.live_body(&a)).transpose()?;
+        let hb = w.live_body(&b)?;
+        let desc = make(ha, hb)?;
+        let handle = w.core.add_joint(desc).map_err(|e| core_err(e, JOINT_RENAMES))?;
+        let record = JointRecord { id: w.next_joint_id, body_a: ha, body_b: hb };
+        w.next_joint_id += 1;
+        w.joints.push((handle, record));
+        Ok(PyWorld::constraint_object(slf, &w, handle, record))
+    }
+
+    pub(crate) fn record(&self, handle: JointHandle) -> Option<&JointRecord> {
+        self.joints.iter().find(|(h, _)| *h == handle).map(|(_, r)| r)
+    }
+
+    /// Drops the records of constraints the core no longer has (removed with
+    /// a body).
+    fn prune_joints(&mut self) {
+        let core = &self.core;
+        self.joints.retain(|(h, _)| core.contains_joint(*h));
+    }
+
+    fn header(&self) -> Header {
+        let id = |h: BodyHandle| self.body_ids[&h];
+        Header {
+            dt: self.dt,
+            next_body_id: self.next_body_id,
+            next_constraint_id: self.next_joint_id,
+            bodies: self.core.body_handles().map(id).collect(),
+            constraints: self
+                .core
+                .joint_handles()
+                .map(|h| {
+                    let r = self.record(h).expect("every core joint has a record");
+                    ConstraintIds { id: r.id, body_a: r.body_a.map(id), body_b: id(r.body_b) }
+                })
+                .collect(),
+        }
+    }
+
+    fn to_blob(&self) -> Vec<u8> {
+        snapshot::encode(&self.header(), &self.core.snapshot())
+    }
+
+    fn from_blob(blob: &[u8]) -> PyResult<PyWorld> {
+        let bad = |why: String| value_error("blob", format!("not a tether snapshot: {why}"));
+        let (header, core_bytes) = snapshot::decode(blob).map_err(bad)?;
+        let core = tether::World::restore(core_bytes).map_err(|e| core_err(e, &[]))?;
+        let handles: Vec<BodyHandle> = core.body_handles().collect();
+        if handles.len() != header.bodies.len() || core.joint_count() != header.constraints.len() {
+            return Err(bad("its header does not match its bodies and constraints".into()));
+        }
+        let mut w = PyWorld::from_core(core, header.dt);
+        w.next_body_id = header.next_body_id;
+        w.next_joint_id = header.next_constraint_id;
+        let mut by_id = HashMap::new();
+        for (&h, &id) in handles.iter().zip(&header.bodies) {
+            w.body_ids.insert(h, id);
+            by_id.insert(id, h);
+        }
+        let joint_handles: Vec<JointHandle> = w.core.joint_handles().collect();
+        for (h, c) in joint_handles.into_iter().zip(&header.constraints) {
+            let body_a = c.body_a.map(|a| by_id[&a]);
+            let body_b = by_id[&c.body_b];
+            w.joints.push((h, JointRecord { id: c.id, body_a, body_b }));
+        }
+        Ok(w)
+    }
+
+    fn array<const N: usize>(&self, py: Python<'_>, f: impl Fn(&tether::BodyState) -> [f32; N]) -> Py<PyArray2<f64>> {
+        let n = self.core.body_count();
+        let mut data = Vec::with_capacity(n * N);
+        for h in self.core.body_handles() {
+            let state = self.core.body(h).expect("listed bodies exist");
+            data.extend(f(&state).iter().map(|&x| f64::from(x)));
+        }
+        let array = Array2::from_shape_vec((n, N), data).expect("n rows of N");
+        PyArray2::from_owned_array(py, array).unbind()
+    }
+}
+
+fn check_dt(dt: f64) -> PyResult<f32> {
+    let dt32 = dt as f32;
+    if dt.is_finite() && dt32.is_finite() && dt32 > 0.0 {
+        Ok(dt32)
+    } else {
+        Err(value_error("dt", format!("must be a finite number > 0, got {dt}")))
+    }
+}
+
+pub(crate) fn shape_kind(shape: &Shape) -> &'static str {
+    match shape {
+        Shape::Sphere { .. } => "sphere",
+        Shape::Cuboid { .. } => "box",
+        Shape::Plane { .. } => "plane",
+        Shape::Capsule { .. } => "capsule",
+        Shape::ConvexHull { .. } => "convex_hull",
+    }
+}
+
+pub(crate) fn describe_shape(shape: &Shape) -> String {
+    match shape {
+        Shape::Sphere { radius } => format!("sphere radius={radius}"),
+        Shape::Cuboid { half_extents: h } => format!("box half_extents=({}, {}, {})", h.x, h.y, h.z),
+        Shape::Plane { normal: n } => format!("plane normal=({}, {}, {})", n.x, n.y, n.z),
+        Shape::Capsule { radius, half_height } => format!("capsule radius={radius} half_height={half_height}"),
+        Shape::ConvexHull { points } => format!("convex_hull of {} points", points.len()),
+    }
+}
+
+pub(crate) fn kind_name(kind: BodyKind) -> &'static str {
+    match kind {
+        BodyKind::Dynamic => "dynamic",
+        BodyKind::Fixed => "fixed",
+        BodyKind::Kinematic => "kinematic",
+    }
+}
+
+#[pymethods]
+impl PyWorld {
+    #[new]
+    #[pyo3(signature = (
+        *,
+        gravity = None,
+        dt = None,
+        substeps = None,
+        iterations = None,
+        relax_iterations = None,
+        contact_hertz = None,
+        contact_damping_ratio = None,
+        joint_hertz = None,
+        joint_damping_ratio = None,
+        max_contact_push_speed = None,
+        restitution_threshold = None,
+        linear_slop = None,
+        contact_margin = None,
+        warm_starting = None,
+        max_linear_speed = None,
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        gravity: Option<Bound<'_, PyAny>>,
+        dt: Option<Bound<'_, PyAny>>,
+        substeps: Option<Bound<'_, PyAny>>,
+        iterations: Option<Bound<'_, PyAny>>,
+        relax_iterations: Option<Bound<'_, PyAny>>,
+        contact_hertz: Option<Bound<'_, PyAny>>,
+        contact_damping_ratio: Option<Bound<'_, PyAny>>,
+        joint_hertz: Option<Bound<'_, PyAny>>,
+        joint_damping_ratio: Option<Bound<'_, PyAny>>,
+        max_contact_push_speed: Option<Bound<'_, PyAny>>,
+        restitution_threshold: Option<Bound<'_, PyAny>>,
+        linear_slop: Option<Bound<'_, PyAny>>,
+        contact_margin: Option<Bound<'_, PyAny>>,
+        warm_starting: Option<bool>,
+        max_linear_speed: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let mut c = WorldConfig::default();
+        if let Some(g) = opt_vec3(gravity.as_ref(), "gravity")? {
+            c.gravity = g;
+        }
+        for (field, value, name) in [
+            (&mut c.substeps, substeps, "substeps"),
+            (&mut c.iterations, iterations, "iterations"),
+            (&mut c.relax_iterations, relax_iterations, "relax_iterations"),
+        ] {
+            if let Some(v) = value.filter(|v| !v.is_none()) {
+                *field = convert::count(integer(&v, name)?, name)?;
+            }
+        }
+        for (field, value, name) in [
+            (&mut c.contact_hertz, contact_hertz, "contact_hertz"),
+            (&mut c.contact_damping_ratio, contact_damping_ratio, "contact_damping_ratio"),
+            (&mut c.joint_hertz, joint_hertz, "joint_hertz"),
+            (&mut c.joint_damping_ratio, joint_damping_ratio, "joint_damping_ratio"),
+            (&mut c.max_contact_push_speed, max_contact_push_speed, "max_contact_push_speed"),
+            (&mut c.restitution_threshold, restitution_threshold, "restitution_threshold"),
+            (&mut c.linear_slop, linear_slop, "linear_slop"),
+            (&mut c.contact_margin, contact_margin, "contact_margin"),
+            (&mut c.max_linear_speed, max_linear_speed, "max_linear_speed"),
+        ] {
+            if let Some(v) = opt_real(value.as_ref(), name)? {
+                *field = v as f32;
+            }
+        }
+        if let Some(v) = warm_starting {
+            c.warm_starting = v;
+        }
+        let dt = check_dt(opt_real(dt.as_ref(), "dt")?.unwrap_or(1.0 / 60.0))?;
+        let core = tether::World::new(c).map_err(|e| core_err(e, &[]))?;
+        Ok(PyWorld::from_core(core, dt))
+    }
+
+    /// Simulated time so far, in seconds.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.core.time()
+    }
+
+    /// The default step length in seconds, used by `step()` when no dt is
+    /// given. Assignable; must be finite and > 0.
+    #[getter]
+    fn get_dt(&self) -> f64 {
+        f64::from(self.dt)
+    }
+
+    #[setter]
+    fn set_dt(&mut self, dt: Bound<'_, PyAny>) -> PyResult<()> {
+        self.dt = check_dt(real(&dt, "dt")?)?;
+        Ok(())
+    }
+
+    /// Gravitational acceleration (x, y, z) in m/s². Assignable.
+    #[getter]
+    fn get_gravity(&self) -> convert::Tuple3 {
+        tuple3(self.core.config().gravity)
+    }
+
+    #[setter]
+    fn set_gravity(&mut self, gravity: Bound<'_, PyAny>) -> PyResult<()> {
+        let mut config = *self.core.config();
+        config.gravity = vec3(&gravity, "gravity")?;
+        self.core.set_config(config).map_err(|e| core_err(e, &[]))
+    }
+
+    /// The solver settings in force, as a dict of the World keyword options
+    /// (except dt). `World(**w.config)` makes a World with the same settings.
+    #[getter]
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.core.config();
+        let d = PyDict::new(py);
+        d.set_item("gravity", tuple3(c.gravity))?;
+        d.set_item("substeps", c.substeps)?;
+        d.set_item("iterations", c.iterations)?;
+        d.set_item("relax_iterations", c.relax_iterations)?;
+        d.set_item("contact_hertz", f64::from(c.contact_hertz))?;
+        d.set_item("contact_damping_ratio", f64::from(c.contact_damping_ratio))?;
+        d.set_item("joint_hertz", f64::from(c.joint_hertz))?;
+        d.set_item("joint_damping_ratio", f64::from(c.joint_damping_ratio))?;
+        d.set_item("max_contact_push_speed", f64::from(c.max_contact_push_speed))?;
+        d.set_item("restitution_threshold", f64::from(c.restitution_threshold))?;
+        d.set_item("linear_slop", f64::from(c.linear_slop))?;
+        d.set_item("contact_margin", f64::from(c.contact_margin))?;
+        d.set_item("warm_starting", c.warm_starting)?;
+        d.set_item("max_linear_speed", f64::from(c.max_linear_speed))?;
+        Ok(d)
+    }
+
+    /// Adds a fixed half-space: everything on the -normal side of the plane
+    /// through normal*offset (normal is normalised first, so the plane is
+    /// {x : n·x = offset} for the unit n). Returns its Body.
+    ///
+    /// Raises ValueError naming `normal` for a zero or non-finite normal and
+    /// `offset` for a non-finite offset.
+    #[pyo3(
+        signature = (normal, offset = None, *, friction = None, restitution = None),
+        text_signature = "($self, normal, offset=0.0, *, friction=None, restitution=None)"
+    )]
+    fn add_plane(
+        slf: &Bound<'_, Self>,
+        normal: Bound<'_, PyAny>,
+        offset: Option<Bound<'_, PyAny>>,
+        friction: Option<Bound<'_, PyAny>>,
+        restitution: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<PyBody> {
+        let raw = floats::<3>(&normal, "normal")?;
+        let [x, y, z] = convert::normalised(raw).ok_or_else(|| {
+            value_error("normal", format!("must be a finite non-zero direction, got ({}, {}, {})", raw[0], raw[1], raw[2]))
+        })?;
+        let offset = opt_real(offset.as_ref(), "offset")?.unwrap_or(0.0);
+        if !(offset.is_finite() && (offset as f32).is_finite()) {
+            return Err(value_error("offset", format!("must be finite, got {offset}")));
+        }
+        // The unit normal and the point on the plane, computed in f64.
+        let n = Vec3::new(x as f32, y as f32, z as f32);
+        let origin = Vec3::new((x * offset) as f32, (y * offset) as f32, (z * offset) as f32);
+        let mut desc = BodyDesc::fixed(Shape::Plane { normal: n }).position(origin);
+        if let Some(f) = opt_real(friction.as_ref(), "friction")? {
+            desc.friction = f as f32;
+        }
+        if let Some(e) = opt_real(restitution.as_ref(), "restitution")? {
+            desc.restitution = e as f32;
+        }
+        PyWorld::add_body(slf, Ok(desc))
+    }
+
+    /// Adds a sphere of the given radius (m). Returns its Body.
+    ///
+    /// Keyword-only options, shared by every add_*: position (x, y, z) and
+    /// rotation (x, y, z, w) of the body, velocity and angular_velocity
+    /// (rad/s, world frame), mass (kg) or density (kg/m³, default 1000) but
+    /// not both, fixed=False (never moves), kinematic=False (moves only at
+    /// its set velocity), friction (default 0.6), restitution (0 to 1,
+    /// default 0), linear_damping and angular_damping (1/s, default 0),
+    /// gravity_scale (default 1). The rotation is normalised.
+    #[pyo3(signature = (
+        radius, *, position = None, rotation = None, velocity = None, angular_velocity = None,
+        mass = None, density = None, fixed = false, kinematic = false, friction = None,
+        restitution = None, linear_damping = None, angular_damping = None, gravity_scale = None,
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_sphere<'py>(
+        slf: &Bound<'py, Self>,
+        radius: Bound<'_, PyAny>,
+        position: Option<Bound<'py, PyAny>>,
+        rotation: Option<Bound<'py, PyAny>>,
+        velocity: Option<Bound<'py, PyAny>>,
+        angular_velocity: Option<Bound<'py, PyAny>>,
+        mass: Option<Bound<'_, PyAny>>,
+        density: Option<Bound<'_, PyAny>>,
+        fixed: bool,
+        kinematic: bool,
+        friction: Option<Bound<'_, PyAny>>,
+        restitution: Option<Bound<'_, PyAny>>,
+        linear_damping: Option<Bound<'_, PyAny>>,
+        angular_damping: Option<Bound<'_, PyAny>>,
+        gravity_scale: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<PyBody> {
+        let options = BodyOptions {
+            position,
+            rotation,
+            velocity,
+            angular_velocity,
+            mass,
+            density,
+            fixed,
+            kinematic,
+            friction,
+            restitution,
+            linear_damping,
+            angular_damping,
+            gravity_scale,
+        };
+        let radius = real(&radius, "radius")? as f32;
+        PyWorld::add_body(slf, options.desc(Shape::Sphere { radius }))
+    }
+
+    /// Adds a box with the given half side lengths (x, y, z) in m. Returns its
+    /// Body. Takes the keyword-only options of add_sphere.
+    #[pyo3(signature = (
+        half_extents, *, position = None, rotation = None, velocity = None, angular_velocity = None,
+        mass = None, density = None, fixed = false, kinematic = false, friction = None,
+        restitution = None, linear_damping = None, angular_damping = None, gravity_scale = None,
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_box<'py>(
+        slf: &Bound<'py, Self>,
+        half_extents: Bound<'py, PyAny>,
+        position: Option<Bound<'py, PyAny>>,
+        rotation: Option<Bound<'py, PyAny>>,
+        velocity: Option<Bound<'py, PyAny>>,
+        angular_velocity: Option<Bound<'py, PyAny>>,
+        mass: Option<Bound<'_, PyAny>>,
+        density: Option<Bound<'_, PyAny>>,
+        fixed: bool,
+        kinematic: bool,
+        friction: Option<Bound<'_, PyAny>>,
+        restitution: Option<Bound<'_, PyAny>>,
+        linear_damping: Option<Bound<'_, PyAny>>,
+        angular_damping: Option<Bound<'_, PyAny>>,
+        gravity_scale: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<PyBody> {
+        let half_extents = vec3(&half_extents, "half_extents")?;
+        let options = BodyOptions {
+            position,
+            rotation,
+            velocity,
+            angular_velocity,
+            mass,
+            density,
+            fixed,
+            kinematic,
+            friction,
+            restitution,
+            linear_damping,
+            angular_damping,
+            gravity_scale,
+        };
+        PyWorld::add_body(slf, options.desc(Shape::Cuboid { half_extents }))
+    }
+
+    /// Adds a capsule: a cylinder of half length half_height along the body's
+    /// local y axis, capped by hemispheres of the given radius (m). Returns
+    /// its Body. Takes the keyword-only options of add_sphere.
+    #[pyo3(signature = (
+        radius, half_height, *, position = None, rotation = None, velocity = None, angular_velocity = None,
+        mass = None, density = None, fixed = false, kinematic = false, friction = None,
+        restitution = None, linear_damping = None, angular_damping = None, gravity_scale = None,
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_capsule<'py>(
+        slf: &Bound<'py, Self>,
+        radius: Bound<'_, PyAny>,
+        half_height: Bound<'_, PyAny>,
+        position: Option<Bound<'py, PyAny>>,
+        rotation: Option<Bound<'py, PyAny>>,
+        velocity: Option<Bound<'py, PyAny>>,
+        angular_velocity: Option<Bound<'py, PyAny>>,
+        mass: Option<Bound<'_, PyAny>>,
+        density: Option<Bound<'_, PyAny>>,
+        fixed: bool,
+        kinematic: bool,
+        friction: Option<Bound<'_, PyAny>>,
+        restitution: Option<Bound<'_, PyAny>>,
+        linear_damping: Option<Bound<'_, PyAny>>,
+        angular_damping: Option<Bound<'_, PyAny>>,
+        gravity_scale: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<PyBody> {
+        let options = BodyOptions {
+            position,
+            rotation,
+            velocity,
+            angular_velocity,
+            mass,
+            density,
+            fixed,
+            kinematic,
+            friction,
+            restitution,
+            linear_damping,
+            angular_damping,
+            gravity_scale,
+        };
+        let radius = real(&radius, "radius")? as f32;
+        let half_height = real(&half_height, "half_height")? as f32;
+        PyWorld::add_body(slf, options.desc(Shape::Capsule { radius, half_height }))
+    }
+
+    /// Adds the convex hull of points ((N, 3) sequence or array, body frame,
+    /// at least four not in one plane). Returns its Body. Takes the
+    /// keyword-only options of add_sphere.
+    #[pyo3(signature = (
+        points, *, position = None, rotation = None, velocity = None, angular_velocity = None,
+        mass = None, density = None, fixed = false, kinematic = false, friction = None,
+        restitution = None, linear_damping = None, angular_damping = None, gravity_scale = None,
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_convex_hull<'py>(
+        slf: &Bound<'py, Self>,
+        points: Bound<'py, PyAny>,
+        position: Option<Bound<'py, PyAny>>,
+        rotation: Option<Bound<'py, PyAny>>,
+        velocity: Option<Bound<'py, PyAny>>,
+        angular_velocity: Option<Bound<'py, PyAny>>,
+        mass: Option<Bound<'_, PyAny>>,
+        density: Option<Bound<'_, PyAny>>,
+        fixed: bool,
+        kinematic: bool,
+        friction: Option<Bound<'_, PyAny>>,
+        restitution: Option<Bound<'_, PyAny>>,
+        linear_damping: Option<Bound<'_, PyAny>>,
+        angular_damping: Option<Bound<'_, PyAny>>,
+        gravity_scale: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<PyBody> {
+        let n = points
+            .len()
+            .map_err(|_| pyo3::exceptions::PyTypeError::new_err("points: expected a sequence of (x, y, z) points"))?;
+        let mut pts = Vec::with_capacity(n);
+        for i in 0..n {
+            let [x, y, z] = floats::<3>(&points.get_item(i)?, &format!("points[{i}]"))?;
+            pts.push(Vec3::new(x as f32, y as f32, z as f32));
+        }
+        let options = BodyOptions {
+            position,
+            rotation,
+            velocity,
+            angular_velocity,
+            mass,
+            density,
+            fixed,
+            kinematic,
+            friction,
+            restitution,
+            linear_damping,
+            angular_damping,
+            gravity_scale,
+        };
+        PyWorld::add_body(slf, options.desc(Shape::ConvexHull { points: pts }))
+    }
+
+    /// Keeps the distance between anchor_a on body a and anchor_b on body b
+    /// (each in its body's local frame) at length; length=None keeps the
+    /// current distance. a=None anchors to the world: anchor_a is then a world
+    /// point. a may be a fixed body. Returns a Constraint.
+    ///
+    /// Keyword-only: hertz makes it a spring of that natural frequency (with
+    /// damping_ratio, default 0); collide_connected=False stops a and b from
+    /// colliding with each other.
+    ///
+    /// Raises ValueError naming `length` when length=None and the anchors
+    /// coincide (the current distance is 0), or a non-positive length.
+    #[pyo3(signature = (
+        a, b, anchor_a = None, anchor_b = None, length = None, *,
+        hertz = None, damping_ratio = None, collide_connected = false,
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_distance_constraint(
+        slf: &Bound<'_, Self>,
+        a: Option<PyRef<'_, PyBody>>,
+        b: PyRef<'_, PyBody>,
+        anchor_a: Option<Bound<'_, PyAny>>,
+        anchor_b: Option<Bound<'_, PyAny>>,
+        length: Option<Bound<'_, PyAny>>,
+        hertz: Option<Bound<'_, PyAny>>,
+        damping_ratio: Option<Bound<'_, PyAny>>,
+        collide_connected: bool,
+    ) -> PyResult<PyConstraint> {
+        let la = opt_vec3(anchor_a.as_ref(), "anchor_a")?.unwrap_or(Vec3::ZERO);
+        let lb = opt_vec3(anchor_b.as_ref(), "anchor_b")?.unwrap_or(Vec3::ZERO);
+        let length = opt_real(length.as_ref(), "length")?;
+        let hertz = opt_real(hertz.as_ref(), "hertz")?;
+        let damping_ratio = opt_real(damping_ratio.as_ref(), "damping_ratio")?;
+        let softness = match (hertz, damping_ratio) {
+            (Some(hz), zeta) => Softness::Spring { hertz: hz as f32, damping_ratio: zeta.unwrap_or(0.0) as f32 },
+            (None, Some(_)) => {
+                return Err(value_error("damping_ratio", "needs hertz: only a spring has a damping ratio"))
+            }
+            (None, None) => Softness::Rigid,
+        };
+        PyWorld::add_joint(slf, a, b, |ha, hb| {
+            let mut d = DistanceJointDesc::new(ha, hb, la, lb);
+            d.length = length.map(|l| l as f32);
+            d.softness = softness;
+            d.collide_connected = collide_connected;
+            Ok(d.into())
+        })
+    }
+
+    /// Makes anchor_a on body a and anchor_b on body b (local frames) coincide,
+    /// leaving rotation free: a ball-and-socket joint. a=None pins to the world
+    /// point anchor_a. Returns a Constraint.
+    #[pyo3(signature = (a, b, anchor_a = None, anchor_b = None, *, collide_connected = false))]
+    fn add_ball_constraint(
+        slf: &Bound<'_, Self>,
+        a: Option<PyRef<'_, PyBody>>,
+        b: PyRef<'_, PyBody>,
+        anchor_a: Option<Bound<'_, PyAny>>,
+        anchor_b: Option<Bound<'_, PyAny>>,
+        collide_connected: bool,
+    ) -> PyResult<PyConstraint> {
+        let la = opt_vec3(anchor_a.as_ref(), "anchor_a")?.unwrap_or(Vec3::ZERO);
+        let lb = opt_vec3(anchor_b.as_ref(), "anchor_b")?.unwrap_or(Vec3::ZERO);
+        PyWorld::add_joint(slf, a, b, |ha, hb| {
+            let mut d = BallJointDesc::new(ha, hb, la, lb);
+            d.collide_connected = collide_connected;
+            Ok(d.into())
+        })
+    }
+
+    /// Removes a body and every constraint attached to it. Raises ValueError
+    /// for a Body of another World or one already removed.
+    fn remove_body(&mut self, body: PyRef<'_, PyBody>) -> PyResult<()> {
+        let h = self.live_body(&body)?;
+        self.core.remove_body(h).map_err(|e| core_err(e, &[]))?;
+        self.body_ids.remove(&h);
+        self.prune_joints();
+        Ok(())
+    }
+
+    /// Removes a constraint. Raises ValueError for a Constraint of another
+    /// World or one already removed.
+    fn remove_constraint(&mut self, constraint: PyRef<'_, PyConstraint>) -> PyResult<()> {
+        let h = self.live_joint(&constraint)?;
+        self.core.remove_joint(h).map_err(|e| core_err(e, &[]))?;
+        self.prune_joints();
+        Ok(())
+    }
+
+    /// Advances the world by `steps` steps of `dt` seconds (default: the
+    /// World's dt). All steps run in Rust with the GIL released; other Python
+    /// threads run meanwhile, but one touching this World gets RuntimeError
+    /// until step returns. steps=0 does nothing.
+    #[pyo3(signature = (*, dt = None, steps = None), text_signature = "($self, *, dt=None, steps=1)")]
+    fn step(&mut self, py: Python<'_>, dt: Option<Bound<'_, PyAny>>, steps: Option<Bound<'_, PyAny>>) -> PyResult<()> {
+        let dt = match opt_real(dt.as_ref(), "dt")? {
+            Some(dt) => check_dt(dt)?,
+            None => self.dt,
+        };
+        let steps = match steps.filter(|s| !s.is_none()) {
+            Some(s) => convert::count(integer(&s, "steps")?, "steps")?,
+            None => 1,
+        };
+        let core = &mut self.core;
+        let result = py.detach(move || {
+            for done in 0..steps {
+                core.step(dt).map_err(|e| (done, e))?;
+            }
+            Ok(())
+        });
+        result.map_err(|(done, e)| PyValueError::new_err(format!("step {done} of {steps} refused: {e}")))
+    }
+
+    /// The bodies, in the order they were added (the rows of positions()).
+    fn bodies(slf: &Bound<'_, Self>) -> PyResult<Vec<PyBody>> {
+        let w = slf.try_borrow()?;
+        Ok(w.core.body_handles().map(|h| PyWorld::body_object(slf, &w, h)).collect())
+    }
+
+    /// The constraints, in the order they were added.
+    fn constraints(slf: &Bound<'_, Self>) -> PyResult<Vec<PyConstraint>> {
+        let w = slf.try_borrow()?;
+        Ok(w.joints.iter().map(|&(h, r)| PyWorld::constraint_object(slf, &w, h, r)).collect())
+    }
+
+    /// Positions of all bodies as a float64 numpy array of shape (N, 3), in
+    /// the order they were added.
+    fn positions(&self, py: Python<'_>) -> Py<PyArray2<f64>> {
+        self.array(py, |s| s.position.to_array())
+    }
+
+    /// Rotations of all bodies as quaternions (x, y, z, w): a float64 numpy
+    /// array of shape (N, 4), in the order they were added.
+    fn rotations(&self, py: Python<'_>) -> Py<PyArray2<f64>> {
+        self.array(py, |s| s.rotation.to_array())
+    }
+
+    /// Linear velocities of all bodies, float64 numpy array (N, 3), in the
+    /// order they were added.
+    fn velocities(&self, py: Python<'_>) -> Py<PyArray2<f64>> {
+        self.array(py, |s| s.linear_velocity.to_array())
+    }
+
+    /// Angular velocities (rad/s, world frame) of all bodies, float64 numpy
+    /// array (N, 3), in the order they were added.
+    fn angular_velocities(&self, py: Python<'_>) -> Py<PyArray2<f64>> {
+        self.array(py, |s| s.angular_velocity.to_array())
+    }
+
+    /// The contact points found by the last step (before it moved the bodies),
+    /// as a list of Contact. Empty before the first step.
+    fn contacts(slf: &Bound<'_, Self>) -> PyResult<Vec<PyContact>> {
+        let py = slf.py();
+        let w = slf.try_borrow()?;
+        let mut cache: HashMap<BodyHandle, Py<PyBody>> = HashMap::new();
+        let mut body = |h: BodyHandle| -> PyResult<Py<PyBody>> {
+            if let Some(b) = cache.get(&h) {
+                return Ok(b.clone_ref(py));
+            }
+            let b = Py::new(py, PyWorld::body_object(slf, &w, h))?;
+            cache.insert(h, b.clone_ref(py));
+            Ok(b)
+        };
+        let mut out = Vec::new();
+        for c in w.core.contacts() {
+            out.push(PyContact {
+                body_a: body(c.body_a)?,
+                body_b: body(c.body_b)?,
+                point: tuple3(c.point),
+                normal: tuple3(c.normal),
+                depth: f64::from(c.depth),
+                impulse: f64::from(c.normal_impulse),
+            });
+        }
+        Ok(out)
+    }
+
+    /// Counts and timings of the last step, as a dict: bodies,
+    /// dynamic_bodies, pairs_tested, pairs, manifolds, contacts, constraints,
+    /// and times (seconds per stage, and total).
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.core.stats();
+        let d = PyDict::new(py);
+        d.set_item("bodies", s.bodies)?;
+        d.set_item("dynamic_bodies", s.dynamic_bodies)?;
+        d.set_item("pairs_tested", s.pairs_tested)?;
+        d.set_item("pairs", s.pairs)?;
+        d.set_item("manifolds", s.manifolds)?;
+        d.set_item("contacts", s.contacts)?;
+        d.set_item("constraints", s.joints)?;
+        let t = &s.times;
+        let times = PyDict::new(py);
+        for (name, value) in [
+            ("broad_phase", t.broad_phase),
+            ("narrow_phase", t.narrow_phase),
+            ("prepare", t.prepare),
+            ("integrate", t.integrate),
+            ("warm_start", t.warm_start),
+            ("solve", t.solve),
+            ("relax", t.relax),
+            ("restitution", t.restitution),
+            ("store", t.store),
+            ("total", t.total),
+        ] {
+            times.set_item(name, value.as_secs_f64())?;
+        }
+        d.set_item("times", times)?;
+        Ok(d)
+    }
+
+    /// The whole state as bytes: bodies, constraints, settings, dt, time,
+    /// ids, and the contact cache used for warm starting. World.restore(blob)
+    /// gives a World that steps on bit for bit like this one.
+    fn snapshot<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        PyBytes::new(py, &self.to_blob())
+    }
+
+    /// A new World from snapshot() bytes; its bodies() and constraints() have
+    /// the ids they had. Raises ValueError naming `blob` for bytes that are
+    /// not a snapshot.
+    #[staticmethod]
+    fn restore(blob: &[u8]) -> PyResult<Self> {
+        PyWorld::from_blob(blob)
+    }
+
+    /// Pickle support: the snapshot bytes.
+    fn __getstate__<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        self.snapshot(py)
+    }
+
+    /// Pickle support: replaces this World's state by a snapshot's. Bodies
+    /// and constraints obtained before no longer belong to it.
+    fn __setstate__(&mut self, state: &[u8]) -> PyResult<()> {
+        *self = PyWorld::from_blob(state)?;
+        Ok(())
+    }
+
+    /// Pickle and copy.deepcopy support: World() then __setstate__(snapshot).
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let state = slf.try_borrow()?.snapshot(py);
+        PyTuple::new(py, [slf.get_type().into_any(), PyTuple::empty(py).into_any(), state.into_any()])
+    }
+
+    fn __repr__(&self) -> String {
+        let g = self.core.config().gravity;
+        format!(
+            "World(bodies={}, constraints={}, time={}, dt={}, gravity=({}, {}, {}))",
+            self.core.body_count(),
+            self.core.joint_count(),
+            self.core.time(),
+            self.dt,
+            g.x,
+            g.y,
+            g.z
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_match_the_documented_ones() {
+        // The class docstring lists the defaults; keep them honest.
+        let c = WorldConfig::default();
+        assert_eq!(c.gravity, Vec3::new(0.0, -9.81, 0.0));
+        assert_eq!((c.substeps, c.iterations, c.relax_iterations), (4, 1, 1));
+        assert_eq!((c.contact_hertz, c.contact_damping_ratio), (30.0, 10.0));
+        assert_eq!((c.joint_hertz, c.joint_damping_ratio), (60.0, 5.0));
+        assert_eq!((c.max_contact_push_speed, c.restitution_threshold), (3.0, 1.0));
+        assert_eq!((c.linear_slop, c.contact_margin, c.max_linear_speed), (0.002, 0.02, 1000.0));
+        assert!(c.warm_starting);
+    }
+
+    #[test]
+    fn a_world_survives_its_own_snapshot_format() {
+        Python::attach(|_py| {
+            let mut w = PyWorld::from_core(tether::World::new(WorldConfig::default()).unwrap(), 0.01);
+            let ball = w.core.add_body(&BodyDesc::dynamic(Shape::Sphere { radius: 0.5 })).unwrap();
+            w.body_ids.insert(ball, 0);
+            w.next_body_id = 1;
+            let j = w.core.add_joint(DistanceJointDesc::new(None, ball, Vec3::new(0.0, 3.0, 0.0), Vec3::ZERO)).unwrap();
+            w.joints.push((j, JointRecord { id: 0, body_a: None, body_b: ball }));
+            w.next_joint_id = 1;
+            w.core.step(0.01).unwrap();
+            let blob = w.to_blob();
+            let r = PyWorld::from_blob(&blob).unwrap();
+            assert_eq!(r.dt, 0.01);
+            assert_eq!(r.to_blob(), blob);
+            assert_ne!(r.uid, w.uid);
+            assert!(PyWorld::from_blob(&blob[..blob.len() - 3]).is_err());
+        });
+    }
+}

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# The project's one test command, for a machine with Rust, Python >= 3.9 and
+# pip and nothing else of ours:
+#
+#   bash python/test.sh
+#
+# 1. cargo test --workspace (the core, the cross-crate tests, the binding's
+#    Rust tests: those link libpython, as the interpreter they embed needs);
+# 2. a fresh virtual environment in python/.venv with maturin, pytest, numpy
+#    and mypy from PyPI;
+# 3. the abi3 wheel built by maturin (release) and pip-installed into it;
+# 4. pytest on python/tests, which also runs the README example
+#    (python/examples/readme_example.py) and type-checks it with mypy --strict.
+#
+# PYTHON=python3.9 bash python/test.sh picks another interpreter (it is then
+# also the one pyo3 links the Rust tests against).
+set -euo pipefail
+
+cd "$(dirname "$0")/.."
+start=$SECONDS
+step() { printf '\n=== %s  [%ds]\n' "$1" $((SECONDS - start)); }
+
+PYTHON_GIVEN=${PYTHON:-}
+PYTHON=${PYTHON:-python3}
+VENV=python/.venv
+
+# maturin sets this while it builds the extension; left set, it would stop
+# the Rust test binaries from linking libpython.
+unset PYO3_BUILD_EXTENSION_MODULE
+if [[ -n $PYTHON_GIVEN ]]; then
+    PYO3_PYTHON=$(command -v "$PYTHON")
+    export PYO3_PYTHON
+fi
+
+step "cargo test --workspace"
+cargo test --workspace
+
+step "fresh virtual environment: $VENV ($("$PYTHON" --version))"
+rm -rf "$VENV"
+"$PYTHON" -m venv "$VENV"
+PY="$PWD/$VENV/bin/python"
+"$PY" -m pip install --quiet --disable-pip-version-check \
+    "maturin>=1.9.4,<2" "pytest>=7" "numpy>=1.21" "mypy>=1.16"
+
+step "maturin build --release, pip install the wheel"
+wheels=$(mktemp -d)
+trap 'rm -rf "$wheels"' EXIT
+(cd python && "$PY" -m maturin build --release --interpreter "$PY" --out "$wheels")
+"$PY" -m pip install --quiet --disable-pip-version-check "$wheels"/tether_physics-*.whl
+
+step "pytest python/tests"
+"$PY" -m pytest python/tests -q
+
+step "all tests passed in $((SECONDS - start)) s"

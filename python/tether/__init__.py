@@ -1,0 +1,15 @@
+"""tether: a 3D rigid-body physics engine written in Rust.
+
+    import tether
+    w = tether.World(gravity=(0.0, -9.81, 0.0))
+    w.add_plane(normal=(0, 1, 0), offset=0.0)
+    ball = w.add_sphere(radius=0.5, position=(0, 2, 0), mass=1.0)
+    w.step(steps=120)
+    print(ball.position, w.positions())
+
+See help(tether.World) for the whole API.
+"""
+
+from ._tether import Body, Constraint, Contact, World, __version__
+
+__all__ = ["Body", "Constraint", "Contact", "World", "__version__"]

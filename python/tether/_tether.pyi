@@ -1,0 +1,299 @@
+# Type stubs for the extension module tether._tether (crates/tether-py).
+# python/tests/test_api.py checks that each class here lists exactly the
+# public members the module has.
+
+from typing import Any, Optional, Sequence, Union, final
+
+import numpy as np
+import numpy.typing as npt
+
+# A vector argument: any sequence of numbers, or a numpy array.
+_Vec3 = Union[Sequence[float], npt.NDArray[Any]]
+_Quat = Union[Sequence[float], npt.NDArray[Any]]
+_Tuple3 = tuple[float, float, float]
+_Tuple4 = tuple[float, float, float, float]
+_Array = npt.NDArray[np.float64]
+
+__version__: str
+
+@final
+class World:
+    """A physics world: bodies, constraints and the step that moves them."""
+
+    def __init__(
+        self,
+        *,
+        gravity: Optional[_Vec3] = None,
+        dt: Optional[float] = None,
+        substeps: Optional[int] = None,
+        iterations: Optional[int] = None,
+        relax_iterations: Optional[int] = None,
+        contact_hertz: Optional[float] = None,
+        contact_damping_ratio: Optional[float] = None,
+        joint_hertz: Optional[float] = None,
+        joint_damping_ratio: Optional[float] = None,
+        max_contact_push_speed: Optional[float] = None,
+        restitution_threshold: Optional[float] = None,
+        linear_slop: Optional[float] = None,
+        contact_margin: Optional[float] = None,
+        warm_starting: Optional[bool] = None,
+        max_linear_speed: Optional[float] = None,
+    ) -> None: ...
+    @property
+    def time(self) -> float:
+        """Simulated time so far, in seconds."""
+    @property
+    def dt(self) -> float:
+        """The default step length in seconds."""
+    @dt.setter
+    def dt(self, value: float) -> None: ...
+    @property
+    def gravity(self) -> _Tuple3:
+        """Gravitational acceleration in m/s²."""
+    @gravity.setter
+    def gravity(self, value: _Vec3) -> None: ...
+    @property
+    def config(self) -> dict[str, Any]:
+        """The solver settings in force, as World keyword options."""
+    def add_plane(
+        self, normal: _Vec3, offset: float = 0.0, *, friction: Optional[float] = None, restitution: Optional[float] = None
+    ) -> Body:
+        """Adds a fixed half-space bounded by the plane n·x = offset."""
+    def add_sphere(
+        self,
+        radius: float,
+        *,
+        position: Optional[_Vec3] = None,
+        rotation: Optional[_Quat] = None,
+        velocity: Optional[_Vec3] = None,
+        angular_velocity: Optional[_Vec3] = None,
+        mass: Optional[float] = None,
+        density: Optional[float] = None,
+        fixed: bool = False,
+        kinematic: bool = False,
+        friction: Optional[float] = None,
+        restitution: Optional[float] = None,
+        linear_damping: Optional[float] = None,
+        angular_damping: Optional[float] = None,
+        gravity_scale: Optional[float] = None,
+    ) -> Body:
+        """Adds a sphere."""
+    def add_box(
+        self,
+        half_extents: _Vec3,
+        *,
+        position: Optional[_Vec3] = None,
+        rotation: Optional[_Quat] = None,
+        velocity: Optional[_Vec3] = None,
+        angular_velocity: Optional[_Vec3] = None,
+        mass: Optional[float] = None,
+        density: Optional[float] = None,
+        fixed: bool = False,
+        kinematic: bool = False,
+        friction: Optional[float] = None,
+        restitution: Optional[float] = None,
+        linear_damping: Optional[float] = None,
+        angular_damping: Optional[float] = None,
+        gravity_scale: Optional[float] = None,
+    ) -> Body:
+        """Adds a box with the given half side lengths."""
+    def add_capsule(
+        self,
+        radius: float,
+        half_height: float,
+        *,
+        position: Optional[_Vec3] = None,
+        rotation: Optional[_Quat] = None,
+        velocity: Optional[_Vec3] = None,
+        angular_velocity: Optional[_Vec3] = None,
+        mass: Optional[float] = None,
+        density: Optional[float] = None,
+        fixed: bool = False,
+        kinematic: bool = False,
+        friction: Optional[float] = None,
+        restitution: Optional[float] = None,
+        linear_damping: Optional[float] = None,
+        angular_damping: Optional[float] = None,
+        gravity_scale: Optional[float] = None,
+    ) -> Body:
+        """Adds a capsule along the body's local y axis."""
+    def add_convex_hull(
+        self,
+        points: Union[Sequence[_Vec3], npt.NDArray[Any]],
+        *,
+        position: Optional[_Vec3] = None,
+        rotation: Optional[_Quat] = None,
+        velocity: Optional[_Vec3] = None,
+        angular_velocity: Optional[_Vec3] = None,
+        mass: Optional[float] = None,
+        density: Optional[float] = None,
+        fixed: bool = False,
+        kinematic: bool = False,
+        friction: Optional[float] = None,
+        restitution: Optional[float] = None,
+        linear_damping: Optional[float] = None,
+        angular_damping: Optional[float] = None,
+        gravity_scale: Optional[float] = None,
+    ) -> Body:
+        """Adds the convex hull of points."""
+    def add_distance_constraint(
+        self,
+        a: Optional[Body],
+        b: Body,
+        anchor_a: Optional[_Vec3] = None,
+        anchor_b: Optional[_Vec3] = None,
+        length: Optional[float] = None,
+        *,
+        hertz: Optional[float] = None,
+        damping_ratio: Optional[float] = None,
+        collide_connected: bool = False,
+    ) -> Constraint:
+        """Keeps two anchors (body-local) at a distance."""
+    def add_ball_constraint(
+        self,
+        a: Optional[Body],
+        b: Body,
+        anchor_a: Optional[_Vec3] = None,
+        anchor_b: Optional[_Vec3] = None,
+        *,
+        collide_connected: bool = False,
+    ) -> Constraint:
+        """Makes two anchors (body-local) coincide."""
+    def remove_body(self, body: Body) -> None:
+        """Removes a body and the constraints attached to it."""
+    def remove_constraint(self, constraint: Constraint) -> None:
+        """Removes a constraint."""
+    def step(self, *, dt: Optional[float] = None, steps: int = 1) -> None:
+        """Advances the world by steps steps of dt, with the GIL released."""
+    def bodies(self) -> list[Body]:
+        """The bodies, in add order."""
+    def constraints(self) -> list[Constraint]:
+        """The constraints, in add order."""
+    def positions(self) -> _Array:
+        """Positions, float64 array (N, 3), in add order."""
+    def rotations(self) -> _Array:
+        """Rotations (x, y, z, w), float64 array (N, 4), in add order."""
+    def velocities(self) -> _Array:
+        """Linear velocities, float64 array (N, 3), in add order."""
+    def angular_velocities(self) -> _Array:
+        """Angular velocities, float64 array (N, 3), in add order."""
+    def contacts(self) -> list[Contact]:
+        """Contact points of the last step."""
+    def stats(self) -> dict[str, Any]:
+        """Counts and timings of the last step."""
+    def snapshot(self) -> bytes:
+        """The whole state as bytes."""
+    @staticmethod
+    def restore(blob: bytes) -> World:
+        """A new World from snapshot() bytes."""
+    def __getstate__(self) -> bytes: ...
+    def __setstate__(self, state: bytes) -> None: ...
+    def __reduce__(self) -> tuple[type[World], tuple[()], bytes]: ...
+
+@final
+class Body:
+    """A body of a World."""
+
+    @property
+    def position(self) -> _Tuple3:
+        """Position of the body origin, m."""
+    @position.setter
+    def position(self, value: _Vec3) -> None: ...
+    @property
+    def rotation(self) -> _Tuple4:
+        """Orientation quaternion (x, y, z, w)."""
+    @rotation.setter
+    def rotation(self, value: _Quat) -> None: ...
+    @property
+    def velocity(self) -> _Tuple3:
+        """Linear velocity, m/s."""
+    @velocity.setter
+    def velocity(self, value: _Vec3) -> None: ...
+    @property
+    def angular_velocity(self) -> _Tuple3:
+        """Angular velocity, rad/s, world frame."""
+    @angular_velocity.setter
+    def angular_velocity(self, value: _Vec3) -> None: ...
+    @property
+    def mass(self) -> float:
+        """Mass in kg (inf if fixed or kinematic)."""
+    @property
+    def id(self) -> int:
+        """Unique in its World, in add order."""
+    @property
+    def fixed(self) -> bool:
+        """True for a body that never moves."""
+    @property
+    def kind(self) -> str:
+        """"dynamic", "fixed" or "kinematic"."""
+    @property
+    def shape(self) -> str:
+        """"sphere", "box", "capsule", "plane" or "convex_hull"."""
+    @property
+    def geometry(self) -> dict[str, Any]:
+        """The shape's dimensions."""
+    @property
+    def friction(self) -> float:
+        """Friction coefficient."""
+    @property
+    def restitution(self) -> float:
+        """Coefficient of restitution."""
+    @property
+    def world(self) -> World:
+        """The World this body was created in."""
+    def __eq__(self, other: object) -> bool: ...
+    def __hash__(self) -> int: ...
+
+@final
+class Constraint:
+    """A constraint between two bodies, or a body and the world."""
+
+    @property
+    def id(self) -> int:
+        """Unique in its World, in add order."""
+    @property
+    def kind(self) -> str:
+        """"distance" or "ball"."""
+    @property
+    def body_a(self) -> Optional[Body]:
+        """The first Body, or None for the world."""
+    @property
+    def body_b(self) -> Body:
+        """The second Body."""
+    @property
+    def length(self) -> Optional[float]:
+        """Rest length of a distance constraint, m."""
+    @property
+    def anchors(self) -> tuple[_Tuple3, _Tuple3]:
+        """The anchors in world coordinates."""
+    @property
+    def violation(self) -> float:
+        """How far from satisfied, m."""
+    @property
+    def world(self) -> World:
+        """The World this constraint was created in."""
+    def __eq__(self, other: object) -> bool: ...
+    def __hash__(self) -> int: ...
+
+@final
+class Contact:
+    """A contact point found by the last step."""
+
+    @property
+    def body_a(self) -> Body:
+        """The first Body; the normal points away from it."""
+    @property
+    def body_b(self) -> Body:
+        """The second Body."""
+    @property
+    def point(self) -> _Tuple3:
+        """Contact point on body_a's surface."""
+    @property
+    def normal(self) -> _Tuple3:
+        """Unit normal from body_a to body_b."""
+    @property
+    def depth(self) -> float:
+        """Penetration depth, m (> 0 overlapping)."""
+    @property
+    def impulse(self) -> float:
+        """Normal impulse applied, N·s."""
