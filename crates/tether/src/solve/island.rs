@@ -25,8 +25,8 @@
 //! one pivot block and the solve loses all accuracy.) The world and all fixed
 //! bodies count as one ground, so a second path to it closes a loop.
 //!
-//! Joints that would close a loop stay with the iterative solver, as do
-//! springs (a soft joint has nothing to solve exactly). Position drift is
+//! Islands whose joints close a loop stay with the iterative solver, as do
+//! islands with springs (a soft joint has nothing to solve exactly). Position drift is
 //! corrected with the same bias as the iterative joints; the relax pass
 //! projects the velocities onto `J v = 0` with the same factorisation.
 
@@ -95,19 +95,46 @@ impl JointForest {
         let ground = dynamic.len() as u32;
         let mut sets: Vec<u32> = (0..=ground).collect();
         let node = |i: u32| if dynamic[i as usize] { i } else { ground };
-        let mut any = false;
+        // Islands: dynamic bodies linked by joints (the ground links none).
+        let mut islands: Vec<u32> = (0..=ground).collect();
+        let mut looped = Vec::new();
         for (k, j) in joints.iter().enumerate() {
+            if dynamic[j.a as usize] && dynamic[j.b as usize] {
+                let (ra, rb) = (find(&mut islands, j.a), find(&mut islands, j.b));
+                if ra != rb {
+                    islands[ra as usize] = rb;
+                }
+            }
             if matches!(j.row, Row::Distance { spring: Some(_), .. }) {
+                looped.push(k);
                 continue;
             }
             let (ra, rb) = (find(&mut sets, node(j.a)), find(&mut sets, node(j.b)));
             if ra != rb {
                 sets[ra as usize] = rb;
                 self.in_forest[k] = true;
-                any = true;
+            } else {
+                looped.push(k);
             }
         }
-        if !any {
+        // An island with a loop (or a spring) is left to the iterative
+        // solver whole: solving its tree exactly and projecting positions
+        // onto it while the loop joints lag behind was measured worse (a
+        // 30×30 net stretched 34% of a link) than iterating everything.
+        if !looped.is_empty() {
+            let island_of = |islands: &mut Vec<u32>, j: &JointConstraint| {
+                let body = if dynamic[j.a as usize] { j.a } else { j.b };
+                find(islands, body)
+            };
+            let mut bad: Vec<u32> = looped.iter().map(|&k| island_of(&mut islands, &joints[k])).collect();
+            bad.sort_unstable();
+            for (k, j) in joints.iter().enumerate() {
+                if self.in_forest[k] && bad.binary_search(&island_of(&mut islands, j)).is_ok() {
+                    self.in_forest[k] = false;
+                }
+            }
+        }
+        if !self.in_forest.iter().any(|&f| f) {
             return;
         }
         // Graph nodes: bodies 0..nb, then one per forest joint. Edges join a

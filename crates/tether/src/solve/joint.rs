@@ -191,8 +191,15 @@ pub(crate) fn prepare(
     }
 }
 
-pub(crate) fn warm_start(joints: &[JointConstraint], bodies: &mut [SolverBody]) {
-    for j in joints {
+/// Re-applies the accumulated impulses of the iterative joints. Joints the
+/// direct solver takes are not warm started: its solve is exact from any
+/// starting velocity, and an impulse applied along last substep's Jacobian
+/// would leave a part the projection cannot remove.
+pub(crate) fn warm_start(joints: &[JointConstraint], in_forest: &[bool], bodies: &mut [SolverBody]) {
+    for (k, j) in joints.iter().enumerate() {
+        if in_forest.get(k).copied().unwrap_or(false) {
+            continue;
+        }
         let (mut a, mut b) = (bodies[j.a as usize], bodies[j.b as usize]);
         let (r_a, r_b, d) = j.geometry(&a, &b);
         let impulse = match j.row {

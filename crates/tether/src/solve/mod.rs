@@ -194,7 +194,7 @@ impl Solver {
             self.integrate_velocities(ctx, bodies);
             lap(&mut t, &mut times.integrate);
             if ctx.warm_starting {
-                joint::warm_start(&self.joints, &mut self.bodies);
+                joint::warm_start(&self.joints, &self.forest.in_forest, &mut self.bodies);
                 self.contacts.warm_start(&mut self.bodies);
                 lap(&mut t, &mut times.warm_start);
             }
@@ -205,8 +205,14 @@ impl Solver {
             lap(&mut t, &mut times.solve);
             self.integrate_positions(ctx);
             if direct {
+                // Project onto the joint manifold with the Jacobian of the
+                // new poses, then refactor: the projection can move bodies
+                // enough that the old factorisation no longer solves the
+                // velocity rows exactly (measured: residuals of 10 m/s and a
+                // blow-up in a 1:1000 mass-ratio chain without it).
                 self.forest.factor(&self.joints, &self.bodies);
                 self.forest.project_positions(&self.joints, &mut self.bodies, elapsed);
+                self.forest.factor(&self.joints, &self.bodies);
             }
             lap(&mut t, &mut times.integrate);
             for _ in 0..ctx.relax_iterations {
@@ -228,18 +234,18 @@ impl Solver {
         times
     }
 
-    /// One pass over every constraint: iterative joints, contacts, then the
-    /// direct joint solve, so the tree joints hold exactly after each pass.
+    /// One pass over every constraint: iterative joints, the direct joint
+    /// solve, then contacts, so contacts have the last word within a pass
+    /// (the other order let a ragdoll pile overlap 1.7 cm instead of < 1 cm).
     fn solve_pass(&mut self, ctx: &StepContext, elapsed: f32, use_bias: bool, direct: bool) {
         if !self.joints.is_empty() {
             joint::solve(&mut self.joints, &self.forest.in_forest, &mut self.bodies, ctx, elapsed, use_bias);
         }
-        self.contacts.solve(&mut self.bodies, ctx, use_bias);
         if direct {
             self.forest.solve(&mut self.joints, &mut self.bodies, ctx, elapsed, use_bias);
         }
+        self.contacts.solve(&mut self.bodies, ctx, use_bias);
     }
-
     /// Copies bodies into the solver's hot arrays, plus one static body for
     /// world anchors.
     fn load(&mut self, _ctx: &StepContext, bodies: &[Body]) {
