@@ -239,16 +239,9 @@ fn ragdoll_pile() {
     );
 }
 
-/// The 1:1000 chain at least stays finite.
-#[test]
-fn mass_ratio_stays_finite() {
-    tether_small("mass_ratio");
-}
-
 /// A 1000 kg ball on ten 1 kg links swinging from 30°: the pendulum must neither come apart
 /// (stretch at most 10 % of a link) nor speed up beyond 20 m/s (it can reach about 4 m/s).
 #[test]
-#[ignore = "fails in tether (stretch 3.9 links, 69 m/s at defaults) and in rapier (6.4 links, 322 m/s): iterative solvers at 1:1000"]
 fn mass_ratio() {
     joints_hold("mass_ratio", 0.10);
 }
@@ -262,7 +255,7 @@ fn heavy_on_light_holds() {
 
 /// Resting contacts under a 1000:1 load: overlap and sinking at most 2.5 cm (5 % of a cube).
 #[test]
-#[ignore = "fails in tether (9.2 cm overlap) and in rapier (7.1 cm): soft contacts sized by the light body's mass"]
+#[ignore = "fails in tether (8.9 cm overlap) and in rapier (7.1 cm): soft contacts sized by the light body's mass"]
 fn heavy_on_light() {
     let (_, m) = tether_small("heavy_on_light");
     assert_below(
@@ -299,16 +292,8 @@ fn deep_overlap() {
     assert_below("deep_overlap", "max speed (m/s)", m.max_speed, 10.0);
 }
 
-/// The chain at dt = 0.1 s stays finite and does not explode.
-#[test]
-fn big_dt_stays_bounded() {
-    let (_, m) = tether_small("big_dt");
-    assert!(!m.exploded, "{m:?}");
-}
-
 /// The chain at dt = 0.1 s holds together: links stretch by less than half a link.
 #[test]
-#[ignore = "fails in tether (0.51 link lengths); rapier meets it (0.41)"]
 fn big_dt() {
     joints_hold("big_dt", 0.5);
 }
@@ -322,7 +307,7 @@ fn tiny_and_huge_stays_on_top() {
 
 /// 0.01 m bodies on a 100 m slab overlap it by at most 1 mm (10 % of their size).
 #[test]
-#[ignore = "fails in tether (2.1 mm overlap, the 2 mm slop is not scaled down enough); rapier meets it (0.28 mm)"]
+#[ignore = "fails in tether (1.15 mm overlap on 0.01 m bodies); rapier meets it (0.28 mm)"]
 fn tiny_and_huge() {
     let (_, m) = tether_small("tiny_and_huge");
     assert_below(

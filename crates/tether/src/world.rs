@@ -45,7 +45,7 @@ pub struct WorldConfig {
     /// Approach speed below which contacts do not bounce, m/s. Default 1.
     pub restitution_threshold: f32,
     /// Overlap allowed before it is corrected, m (scaled down for tiny
-    /// bodies). Default 0.002.
+    /// bodies). Default 0.001.
     pub linear_slop: f32,
     /// Distance at which contact points are created before shapes touch
     /// (speculative contacts), added to how far bodies move in a step, m.
@@ -76,7 +76,7 @@ impl Default for WorldConfig {
             joint_damping_ratio: 5.0,
             max_contact_push_speed: 3.0,
             restitution_threshold: 1.0,
-            linear_slop: 0.002,
+            linear_slop: 0.001,
             contact_margin: 0.02,
             warm_starting: true,
             max_linear_speed: 1000.0,
