@@ -286,3 +286,47 @@ fn free_fall_follows_the_integrator_in_closed_form() {
     let t = steps as f32 * DT;
     assert!((s.position.y - (100.0 + 0.5 * g * t * t)).abs() <= 0.5 * 9.81 * h * t + 1e-3);
 }
+
+/// A free box spinning near its intermediate axis tumbles (the Dzhanibekov
+/// effect) while its angular momentum `L = R I Rᵀ ω` and kinetic energy stay
+/// fixed. The midpoint gyroscopic step conserves both exactly for a frozen
+/// orientation; what remains comes from updating the orientation to first
+/// order in `hω` between velocity updates (measured over 6 s: 0.9% for L,
+/// 3e-6 for E). Bounds: L within 2%, E within 1e-4.
+#[test]
+fn free_spin_conserves_angular_momentum() {
+    let mut w = zero_g();
+    let (a, b, c) = (0.6f32, 0.3, 0.1);
+    let m = 2.0f32;
+    let inertia = Vec3::new(m / 3.0 * (b * b + c * c), m / 3.0 * (a * a + c * c), m / 3.0 * (a * a + b * b));
+    let w0 = Vec3::new(0.05, 6.0, 0.02); // about y, the intermediate axis
+    let body = w
+        .add_body(
+            &BodyDesc::dynamic(Shape::Cuboid { half_extents: Vec3::new(a, b, c) })
+                .mass(m)
+                .angular_velocity(w0),
+        )
+        .unwrap();
+    let state = |w: &World| {
+        let s = w.body(body).unwrap();
+        let r = tether::Mat3::from_quat(s.rotation);
+        let i_world = r * tether::Mat3::from_diagonal(inertia) * r.transpose();
+        let l = i_world * s.angular_velocity;
+        (l, 0.5 * s.angular_velocity.dot(l), s)
+    };
+    let (l0, e0, _) = state(&w);
+    let mut flipped = false;
+    let (mut worst_l, mut worst_e) = (0.0f32, 0.0f32);
+    for _ in 0..360 {
+        w.step(DT).unwrap();
+        let (l, e, s) = state(&w);
+        worst_l = worst_l.max((l - l0).length() / l0.length());
+        worst_e = worst_e.max((e - e0).abs() / e0);
+        assert!(e <= e0 * 1.0001, "energy grew: {e0} -> {e}");
+        // The body's y axis turns over: it points against its start.
+        flipped |= (s.rotation * Vec3::Y).y < -0.9;
+    }
+    assert!(worst_l < 0.02, "angular momentum drifted by {worst_l}");
+    assert!(worst_e < 1e-4, "energy drifted by {worst_e}");
+    assert!(flipped, "spin about the intermediate axis is unstable and must tumble");
+}

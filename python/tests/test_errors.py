@@ -225,7 +225,7 @@ def test_bodies_of_another_world_are_refused() -> None:
     w, g, s = scene()
     other = tether.World()
     foreign = other.add_sphere(radius=0.5, position=(0, 3, 0))
-    foreign_j = other.add_distance_constraint(None, foreign, anchor_a=(0, 5, 0))
+    foreign_j = other.add_distance_constraint(None, foreign, anchor_a=(1, 5, 0))
     for call in (
         lambda: w.remove_body(foreign),
         lambda: w.remove_constraint(foreign_j),
@@ -234,9 +234,9 @@ def test_bodies_of_another_world_are_refused() -> None:
         lambda: w.add_ball_constraint(g, foreign),
     ):
         refused(w, call, ValueError, "another World")
-    # The foreign body still works in its own world.
+    # The foreign body still works in its own world: it starts to swing.
     other.step()
-    assert foreign.position[1] < 3.0
+    assert foreign.position[0] > 0.0
 
 
 def test_a_restored_world_does_not_accept_the_old_bodies() -> None:

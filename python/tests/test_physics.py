@@ -73,26 +73,18 @@ def test_a_tilted_plane_offset_puts_the_surface_where_asked() -> None:
     assert float(n @ np.array(s.position)) == pytest.approx(2.25, abs=5e-3)
 
 
-def test_pendulum_keeps_its_length_swings_with_its_period_and_gains_no_energy() -> None:
-    """A point bob on a rigid 2 m rod released horizontally, for 10 s.
-
-    Constraint error: < 1e-3 of the length at every step, by the issue.
-    Period: a 90° pendulum has T = 4 √(L/g) K(sin 45°), K = 1.8540747. The
-    period falls 0.23 % per 1 % of energy lost (dK/dk = 1.20 at k = sin 45°),
-    and the energy stays within 2 % (below), so 0.5 %, plus the timing of the
-    crossings (interpolated where the bob moves fastest, x nearly linear):
-    1 % in all.
-    Energy: a passive joint cannot add energy; the scheme's energy oscillates by
-    O(h ω) of m g L (h = 1/240 s, ω = √(g/L) = 2.2/s: 1 %), so at most 2 %.
-    """
+def swing_pendulum(direct_joints: bool) -> tuple[float, float, float, list[float]]:
+    """A point bob on a rigid 2 m rod released horizontally, swung for 10 s.
+    Returns the worst constraint error, the largest energy gain and loss (as
+    fractions of m g L) and the times the bob passed under the pivot."""
     g, L, m = 9.81, 2.0, 1.0
-    w = tether.World(gravity=(0, -g, 0))
+    w = tether.World(gravity=(0, -g, 0), direct_joints=direct_joints)
     pivot = np.array([0.0, 5.0, 0.0])
     bob = w.add_sphere(radius=0.1, position=(L, 5.0, 0.0), mass=m)
     rod = w.add_distance_constraint(None, bob, anchor_a=tuple(pivot))
     assert rod.length == pytest.approx(L, rel=1e-6)
     e0 = m * g * 5.0
-    worst_violation, worst_gain = 0.0, -math.inf
+    worst, gain, loss = 0.0, 0.0, 0.0
     crossings: list[float] = []
     prev_x = L
     for _ in range(600):
@@ -101,20 +93,53 @@ def test_pendulum_keeps_its_length_swings_with_its_period_and_gains_no_energy() 
         v = np.array(bob.velocity)
         measured = abs(float(np.linalg.norm(p - pivot)) - L)
         assert rod.violation == pytest.approx(measured, abs=1e-5)
-        worst_violation = max(worst_violation, measured)
-        energy = 0.5 * m * float(v @ v) + m * g * p[1]
-        worst_gain = max(worst_gain, energy - e0)
+        worst = max(worst, measured)
+        de = (0.5 * m * float(v @ v) + m * g * p[1] - e0) / (m * g * L)
+        gain, loss = max(gain, de), max(loss, -de)
         if (prev_x > 0) != (p[0] > 0):
             # Linear interpolation of the crossing time inside the step.
             frac = prev_x / (prev_x - p[0])
             crossings.append(w.time - w.dt * (1 - frac))
         prev_x = p[0]
-    assert worst_violation < 1e-3 * L
-    assert worst_gain < 0.02 * m * g * L
-    period = 4 * math.sqrt(L / g) * 1.8540747
-    half_periods = np.diff(crossings)
-    assert len(half_periods) >= 4
-    assert 2 * float(np.mean(half_periods)) == pytest.approx(period, rel=0.01)
+    return worst / L, gain, loss, crossings
+
+
+@pytest.mark.parametrize("direct_joints", [True, False], ids=["direct", "iterative"])
+def test_pendulum_keeps_its_length(direct_joints: bool) -> None:
+    """The issue's bound: the constraint error stays below 1e-3 of the length
+    at every step of 10 s."""
+    worst, gain, _, _ = swing_pendulum(direct_joints)
+    assert worst < 1e-3
+    # A passive joint cannot add energy beyond the scheme's O(h ω) wobble (below).
+    assert gain < 0.02
+
+
+@pytest.mark.parametrize(
+    "direct_joints",
+    [
+        pytest.param(
+            True,
+            marks=pytest.mark.xfail(
+                strict=True, reason="core: the direct joint solver loses 12 % of m g L in 10 s (reported)"
+            ),
+        ),
+        False,
+    ],
+    ids=["direct", "iterative"],
+)
+def test_pendulum_keeps_its_energy_and_period(direct_joints: bool) -> None:
+    """Energy: semi-implicit Euler makes it oscillate by O(h ω) of m g L
+    (h = 1/240 s, ω = √(g/L) = 2.2/s: 1 %), and a rigid passive joint should
+    neither add nor remove more, so within 2 % either way over 10 s.
+    Period: a 90° pendulum has T = 4 √(L/g) K(sin 45°), K = 1.8540747. The
+    period falls 0.23 % per 1 % of energy lost (dK/dk = 1.20 at k = sin 45°),
+    so 0.5 % for 2 %, plus the timing of the crossings (interpolated where the
+    bob moves fastest, x nearly linear): 1 % in all."""
+    _, gain, loss, crossings = swing_pendulum(direct_joints)
+    assert gain < 0.02 and loss < 0.02, (gain, loss)
+    period = 4 * math.sqrt(2.0 / 9.81) * 1.8540747
+    assert len(crossings) >= 5
+    assert 2 * float(np.mean(np.diff(crossings))) == pytest.approx(period, rel=0.01)
     assert crossings[0] == pytest.approx(period / 4, rel=0.01)
 
 

@@ -38,6 +38,7 @@ class World:
         contact_margin: Optional[float] = None,
         warm_starting: Optional[bool] = None,
         max_linear_speed: Optional[float] = None,
+        direct_joints: Optional[bool] = None,
     ) -> None: ...
     @property
     def time(self) -> float:

@@ -54,10 +54,11 @@ pub(crate) struct JointRecord {
 ///     joint_damping_ratio=5.0     rigid-constraint damping ratio
 ///     max_contact_push_speed=3.0  fastest overlap push-out, m/s
 ///     restitution_threshold=1.0   no bounce below this approach speed, m/s
-///     linear_slop=0.002           overlap allowed before correction, m
+///     linear_slop=0.001           overlap allowed before correction, m
 ///     contact_margin=0.02         speculative contact distance, m
 ///     warm_starting=True          start from the last step's impulses
 ///     max_linear_speed=1000.0     speed limit of dynamic bodies, m/s
+///     direct_joints=True          solve tree-shaped joint islands exactly
 ///
 /// Example:
 ///
@@ -352,6 +353,7 @@ impl PyWorld {
         contact_margin = None,
         warm_starting = None,
         max_linear_speed = None,
+        direct_joints = None,
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -370,6 +372,7 @@ impl PyWorld {
         contact_margin: Option<Bound<'_, PyAny>>,
         warm_starting: Option<bool>,
         max_linear_speed: Option<Bound<'_, PyAny>>,
+        direct_joints: Option<bool>,
     ) -> PyResult<Self> {
         let mut c = WorldConfig::default();
         if let Some(g) = opt_vec3(gravity.as_ref(), "gravity")? {
@@ -399,8 +402,10 @@ impl PyWorld {
                 *field = v as f32;
             }
         }
-        if let Some(v) = warm_starting {
-            c.warm_starting = v;
+        for (field, value) in [(&mut c.warm_starting, warm_starting), (&mut c.direct_joints, direct_joints)] {
+            if let Some(v) = value {
+                *field = v;
+            }
         }
         let dt = check_dt(opt_real(dt.as_ref(), "dt")?.unwrap_or(1.0 / 60.0))?;
         let core = tether::World::new(c).map_err(|e| core_err(e, &[]))?;
@@ -459,6 +464,7 @@ impl PyWorld {
         d.set_item("contact_margin", f64::from(c.contact_margin))?;
         d.set_item("warm_starting", c.warm_starting)?;
         d.set_item("max_linear_speed", f64::from(c.max_linear_speed))?;
+        d.set_item("direct_joints", c.direct_joints)?;
         Ok(d)
     }
 
@@ -965,8 +971,8 @@ mod tests {
         assert_eq!((c.contact_hertz, c.contact_damping_ratio), (30.0, 10.0));
         assert_eq!((c.joint_hertz, c.joint_damping_ratio), (60.0, 5.0));
         assert_eq!((c.max_contact_push_speed, c.restitution_threshold), (3.0, 1.0));
-        assert_eq!((c.linear_slop, c.contact_margin, c.max_linear_speed), (0.002, 0.02, 1000.0));
-        assert!(c.warm_starting);
+        assert_eq!((c.linear_slop, c.contact_margin, c.max_linear_speed), (0.001, 0.02, 1000.0));
+        assert!(c.warm_starting && c.direct_joints);
     }
 
     #[test]

@@ -214,6 +214,8 @@ pub(crate) struct Body {
     pub(crate) inv_mass: f32,
     /// Inverse inertia tensor about the centre of mass, body frame.
     pub(crate) inv_inertia_local: Mat3,
+    /// Inertia tensor about the centre of mass, body frame.
+    pub(crate) inertia_local: Mat3,
     pub(crate) friction: f32,
     pub(crate) restitution: f32,
     pub(crate) linear_damping: f32,
@@ -247,14 +249,14 @@ impl Body {
         if desc.kind == BodyKind::Fixed && (linear_velocity != Vec3::ZERO || angular_velocity != Vec3::ZERO) {
             return Err(Error::invalid("linear_velocity", "a fixed body cannot move; use a kinematic body"));
         }
-        let (local_com, inv_mass, inv_inertia_local) = match desc.kind {
+        let (local_com, inv_mass, inv_inertia_local, inertia_local) = match desc.kind {
             BodyKind::Dynamic => mass_properties(&collider, desc.mass)?,
             BodyKind::Fixed | BodyKind::Kinematic => {
                 match desc.mass {
                     MassSpec::Density(d) => positive("density", d)?,
                     MassSpec::Mass(m) => positive("mass", m)?,
                 };
-                (Vec3::ZERO, 0.0, Mat3::ZERO)
+                (Vec3::ZERO, 0.0, Mat3::ZERO, Mat3::ZERO)
             }
         };
         Ok(Body {
@@ -269,6 +271,7 @@ impl Body {
             local_com,
             inv_mass,
             inv_inertia_local,
+            inertia_local,
             friction,
             restitution,
             linear_damping,
@@ -310,9 +313,10 @@ pub(crate) fn world_inv_inertia(inv_local: Mat3, rotation: Quat) -> Mat3 {
     r * inv_local * r.transpose()
 }
 
-/// Centre of mass, inverse mass and body-frame inverse inertia of a shape
-/// (parry integrates them), scaled to the requested mass or density.
-fn mass_properties(collider: &Collider, spec: MassSpec) -> Result<(Vec3, f32, Mat3), Error> {
+/// Centre of mass, inverse mass and body-frame inverse inertia and inertia
+/// of a shape (parry integrates them), scaled to the requested mass or
+/// density.
+fn mass_properties(collider: &Collider, spec: MassSpec) -> Result<(Vec3, f32, Mat3, Mat3), Error> {
     let unit = collider.shape.mass_properties(1.0);
     let unit_mass = unit.mass();
     let density = match spec {
@@ -325,5 +329,6 @@ fn mass_properties(collider: &Collider, spec: MassSpec) -> Result<(Vec3, f32, Ma
     }
     let frame = Mat3::from_quat(props.principal_inertia_local_frame);
     let inv_inertia_local = frame * Mat3::from_diagonal(props.inv_principal_inertia) * frame.transpose();
-    Ok((props.local_com, props.inv_mass, inv_inertia_local))
+    let inertia_local = frame * Mat3::from_diagonal(props.principal_inertia()) * frame.transpose();
+    Ok((props.local_com, props.inv_mass, inv_inertia_local, inertia_local))
 }

@@ -77,3 +77,8 @@ pub(crate) fn tangent_basis(n: Vec3) -> (Vec3, Vec3) {
     let t1 = n.any_orthonormal_vector();
     (t1, n.cross(t1))
 }
+
+/// The cross-product matrix `[r]`, with `[r] v = r × v`.
+pub(crate) fn skew(r: Vec3) -> Mat3 {
+    Mat3::from_cols(Vec3::new(0.0, r.z, -r.y), Vec3::new(-r.z, 0.0, r.x), Vec3::new(r.y, -r.x, 0.0))
+}

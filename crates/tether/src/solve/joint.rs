@@ -31,7 +31,7 @@
 use super::{Soft, SolverBody, StepContext};
 use crate::body::Body;
 use crate::joint::{Joint, JointKind, Softness};
-use crate::math::recip_or_zero;
+use crate::math::{recip_or_zero, skew};
 use crate::{BodyHandle, Mat3, Vec3};
 
 #[derive(Copy, Clone, Debug)]
@@ -280,10 +280,6 @@ fn point_mass_matrix(a: &SolverBody, b: &SolverBody, r_a: Vec3, r_b: Vec3) -> Ma
     let ca = skew(r_a);
     let cb = skew(r_b);
     Mat3::from_diagonal(Vec3::splat(a.inv_mass + b.inv_mass)) - ca * a.inv_i * ca - cb * b.inv_i * cb
-}
-
-fn skew(r: Vec3) -> Mat3 {
-    Mat3::from_cols(Vec3::new(0.0, r.z, -r.y), Vec3::new(-r.z, 0.0, r.x), Vec3::new(r.y, -r.x, 0.0))
 }
 
 /// Saves impulses and advances driven rest lengths.
