@@ -1,0 +1,42 @@
+//! A step runs only the stages a scene needs, and says so in its stats.
+
+use tether::{BallJointDesc, BodyDesc, Shape, Vec3, World, WorldConfig};
+use std::time::Duration;
+
+#[test]
+fn static_world_runs_nothing() {
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    w.add_body(&BodyDesc::fixed(Shape::Plane { normal: Vec3::Y })).unwrap();
+    w.add_body(&BodyDesc::fixed(Shape::Sphere { radius: 1.0 })).unwrap();
+    w.step(1.0 / 60.0).unwrap();
+    let s = w.stats();
+    assert_eq!((s.bodies, s.dynamic_bodies, s.pairs_tested, s.pairs, s.contacts), (2, 0, 0, 0, 0));
+    assert_eq!(s.times.broad_phase + s.times.narrow_phase + s.times.solve, Duration::ZERO);
+}
+
+#[test]
+fn far_apart_bodies_get_no_narrow_phase_and_no_contact_solver() {
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    for i in 0..10 {
+        w.add_body(&BodyDesc::dynamic(Shape::Sphere { radius: 0.5 }).position(Vec3::new(3.0 * i as f32, 0.0, 0.0)))
+            .unwrap();
+    }
+    w.step(1.0 / 60.0).unwrap();
+    let s = w.stats();
+    assert_eq!(s.pairs, 0, "no boxes overlap");
+    assert_eq!((s.manifolds, s.contacts, s.joints), (0, 0, 0));
+    assert_eq!(s.times.narrow_phase, Duration::ZERO);
+    assert_eq!(s.times.restitution, Duration::ZERO);
+}
+
+#[test]
+fn jointed_bodies_are_not_collision_pairs() {
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    let a = w.add_body(&BodyDesc::dynamic(Shape::Sphere { radius: 0.5 })).unwrap();
+    let b = w.add_body(&BodyDesc::dynamic(Shape::Sphere { radius: 0.5 }).position(Vec3::new(0.8, 0.0, 0.0))).unwrap();
+    w.add_joint(BallJointDesc::new(Some(a), b, Vec3::new(0.4, 0.0, 0.0), Vec3::new(-0.4, 0.0, 0.0))).unwrap();
+    w.step(1.0 / 60.0).unwrap();
+    let s = w.stats();
+    assert!(s.pairs_tested >= 1, "the boxes overlap and are tested");
+    assert_eq!((s.pairs, s.contacts, s.joints), (0, 0, 1), "but joined bodies do not collide");
+}
