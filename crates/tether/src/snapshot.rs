@@ -341,6 +341,7 @@ impl World {
             w.vec3(p.point_b);
             w.f32(p.separation);
             w.u64(p.key);
+            w.vec3(p.local_a);
             w.f32(p.normal_impulse);
             w.vec3(p.tangent_impulse);
         }
@@ -374,19 +375,20 @@ impl World {
                 count: r.u32()?,
             });
         }
-        let n = r.len(52)?;
+        let n = r.len(64)?;
         for _ in 0..n {
             world.contacts.points.push(ManifoldPoint {
                 point_a: r.vec3()?,
                 point_b: r.vec3()?,
                 separation: r.f32()?,
                 key: r.u64()?,
+                local_a: r.vec3()?,
                 normal_impulse: r.f32()?,
                 tangent_impulse: r.vec3()?,
             });
         }
         let finite = world.contacts.points.iter().all(|p| {
-            p.point_a.is_finite() && p.point_b.is_finite() && p.separation.is_finite()
+            p.point_a.is_finite() && p.point_b.is_finite() && p.separation.is_finite() && p.local_a.is_finite()
                 && p.normal_impulse.is_finite() && p.tangent_impulse.is_finite()
         }) && world.contacts.manifolds.iter().all(|m| m.normal.is_normalized())
             && world.joints.iter().all(|j| match j.kind {

@@ -30,7 +30,10 @@ pub struct WorldConfig {
     /// Passes without bias per substep, after positions move. Default 1.
     pub relax_iterations: u32,
     /// Stiffness of contact position correction, Hz (capped at a quarter of
-    /// the substep rate). Default 30.
+    /// the substep rate). Default 60, the cap at 4 substeps of 1/60 s: a soft
+    /// contact is a spring whose overlap grows with the load it carries, and
+    /// at 30 Hz a tower of 20 one-metre boxes sank 13 cm (11 mm at its
+    /// bottom contact) and toppled within 10 s; at 60 Hz it sinks 4.6 cm.
     pub contact_hertz: f32,
     /// Damping ratio of contact correction. Default 10 (overdamped: no
     /// bounce from correcting overlap).
@@ -70,7 +73,7 @@ impl Default for WorldConfig {
             substeps: 4,
             iterations: 1,
             relax_iterations: 1,
-            contact_hertz: 30.0,
+            contact_hertz: 60.0,
             contact_damping_ratio: 10.0,
             joint_hertz: 60.0,
             joint_damping_ratio: 5.0,

@@ -19,6 +19,9 @@ pub(crate) struct ManifoldPoint {
     pub(crate) separation: f32,
     /// Identifies the touching features, for warm starting.
     pub(crate) key: u64,
+    /// The point on A in A's frame, relative to its centre of mass: where a
+    /// point whose features changed is matched by position instead.
+    pub(crate) local_a: Vec3,
     /// Accumulated normal impulse, N·s (the solver's λ), from the last step.
     pub(crate) normal_impulse: f32,
     /// Accumulated friction impulse, world frame.
@@ -65,6 +68,50 @@ impl ContactSet {
             let first = self.points.len() as u32;
             self.points.extend_from_slice(old.points_of(m));
             self.manifolds.push(Manifold { a: shift(m.a), b: shift(m.b), first, ..*m });
+        }
+    }
+}
+
+/// How far (relative to the smaller body's size) a point may have moved on
+/// body A and still inherit an old point's impulse when its feature ids
+/// changed.
+const MATCH_TOLERANCE: f32 = 0.05;
+
+/// Gives each new point the impulses of the old point it continues: the one
+/// with the same feature ids, else the nearest one (in A's frame) within
+/// `tolerance`. Feature ids alone are not enough: two stacked boxes that yaw
+/// by a hair swap the edges their contact polygon is clipped from, and a
+/// 20-box tower then lost its warm start every few steps and sank 13 cm.
+fn warm_start(old: &[ManifoldPoint], new: &mut [ManifoldPoint], tolerance: f32) {
+    let mut taken = [false; 16];
+    let mut found = [false; 16];
+    for (k, p) in new.iter_mut().enumerate().take(16) {
+        if let Some(i) = old.iter().take(16).position(|q| q.key == p.key) {
+            if !taken[i] {
+                taken[i] = true;
+                found[k] = true;
+                p.normal_impulse = old[i].normal_impulse;
+                p.tangent_impulse = old[i].tangent_impulse;
+            }
+        }
+    }
+    for (k, p) in new.iter_mut().enumerate().take(16) {
+        if found[k] {
+            continue;
+        }
+        let mut best = None;
+        let mut best_d2 = tolerance * tolerance;
+        for (i, q) in old.iter().enumerate().take(16) {
+            let d2 = q.local_a.distance_squared(p.local_a);
+            if !taken[i] && d2 <= best_d2 {
+                best = Some(i);
+                best_d2 = d2;
+            }
+        }
+        if let Some(i) = best {
+            taken[i] = true;
+            p.normal_impulse = old[i].normal_impulse;
+            p.tangent_impulse = old[i].tangent_impulse;
         }
     }
 }
@@ -125,13 +172,8 @@ impl NarrowPhase {
             }
             if let Some(old) = previous.manifolds.get(cursor) {
                 if old.a == a && old.b == b {
-                    let old_points = previous.points_of(old);
-                    for p in &mut out.points[first as usize..] {
-                        if let Some(q) = old_points.iter().find(|q| q.key == p.key) {
-                            p.normal_impulse = q.normal_impulse;
-                            p.tangent_impulse = q.tangent_impulse;
-                        }
-                    }
+                    let tolerance = MATCH_TOLERANCE * ba.collider.bounding_radius.min(bb.collider.bounding_radius);
+                    warm_start(previous.points_of(old), &mut out.points[first as usize..], tolerance);
                 }
             }
             out.manifolds.push(Manifold { a, b, normal, first, count });
@@ -140,6 +182,7 @@ impl NarrowPhase {
 
     /// Appends the contact points of one pair; returns the normal.
     fn collide_pair(&mut self, a: &Body, b: &Body, reach: f32, points: &mut Vec<ManifoldPoint>) -> Option<Vec3> {
+        let inv_rot_a = a.rotation.inverse();
         let push = |points: &mut Vec<ManifoldPoint>, c: ContactData| {
             // The seed's P lies on A's surface; B's deepest point is `p`
             // back along N from it.
@@ -148,6 +191,7 @@ impl NarrowPhase {
                 point_b: c.point - c.normal * c.depth,
                 separation: -c.depth,
                 key: 0,
+                local_a: inv_rot_a * (c.point - a.center),
                 normal_impulse: 0.0,
                 tangent_impulse: Vec3::ZERO,
             });
@@ -192,6 +236,7 @@ impl NarrowPhase {
                 }
                 for p in &m.points {
                     points.push(ManifoldPoint {
+                        local_a: p.local_p1 - a.local_com,
                         point_a: pose_a.transform_point(p.local_p1),
                         point_b: pose_b.transform_point(p.local_p2),
                         separation: p.dist,
