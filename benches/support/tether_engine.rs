@@ -41,6 +41,11 @@ fn shape_of(shape: &ShapeDesc) -> Shape {
 }
 
 impl TetherEngine {
+    /// The tether world (for its per-stage statistics).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
     /// Builds `scene` with the given tether settings (panics on rapier settings).
     pub fn new(scene: &Scene, settings: &Settings) -> Result<Self, String> {
         let Settings::Tether {

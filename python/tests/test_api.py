@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import ast
-import inspect
 import math
 import pathlib
+import pydoc
 
 import numpy as np
 import pytest
@@ -40,12 +40,15 @@ def test_world_defaults() -> None:
     assert w.contacts() == []
 
 
-def test_every_config_key_is_a_world_keyword() -> None:
-    params = inspect.signature(tether.World).parameters
-    for key in tether.World().config:
-        assert key in params, key
-        assert params[key].kind is inspect.Parameter.KEYWORD_ONLY
-    assert "dt" in params
+def test_every_config_key_is_a_keyword_only_world_option() -> None:
+    defaults = tether.World().config
+    for key, value in defaults.items():
+        assert tether.World(**{key: value}).config == defaults, key
+    with pytest.raises(TypeError):
+        tether.World(None)  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        tether.World(gravityy=(0, 0, 0))  # type: ignore[call-arg]
+    assert tether.World(dt=0.25).config == defaults
 
 
 def test_config_round_trips_through_the_constructor() -> None:
@@ -120,9 +123,8 @@ def test_every_add_takes_the_common_keywords() -> None:
         assert body.angular_velocity == (0.0, 0.0, 1.0)
         assert body.friction == pytest.approx(0.3, rel=F32)
         assert body.restitution == pytest.approx(0.2, rel=F32)
-    for positional in ((0.5, (0, 1, 0)),):
-        with pytest.raises(TypeError):
-            w.add_sphere(*positional)  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        w.add_sphere(0.5, (0, 1, 0))  # type: ignore[misc]
     fixed = w.add_box(half_extents=(1, 1, 1), fixed=True)
     assert fixed.fixed and math.isinf(fixed.mass)
 
@@ -327,10 +329,13 @@ def test_every_public_method_and_property_is_documented(cls: type) -> None:
 
 
 def test_help_shows_documented_methods() -> None:
-    text = __import__("pydoc").render_doc(tether.World, renderer=__import__("pydoc").plaintext)
-    for name in ("add_sphere", "add_plane", "step", "positions", "snapshot", "restore", "remove_body"):
-        assert name in text
-    assert "keyword-only" in text.lower() or "keyword" in text.lower()
+    text = pydoc.render_doc(tether.World, renderer=pydoc.plaintext)
+    for name in ("add_sphere", "add_plane", "add_distance_constraint", "step", "positions", "snapshot", "restore"):
+        assert f"{name}(" in text
+    assert "keyword-only" in text
+    # Signatures show the real defaults where they are simple.
+    assert "step(self, /, *, dt=None, steps=1)" in text
+    assert "offset=0.0" in text
 
 
 def _stub_members() -> dict[str, set[str]]:

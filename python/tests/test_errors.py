@@ -362,3 +362,15 @@ def test_far_away_inputs_never_make_the_state_nan() -> None:
         pass
     assert np.isfinite(w.positions()).all()
     tether.World.restore(w.snapshot())
+
+
+@pytest.mark.xfail(strict=True, reason="core bug: stale contact constraints index removed bodies (solve/contact.rs:141)")
+def test_removing_bodies_that_touched_then_stepping() -> None:
+    w = tether.World()
+    plane = w.add_plane(normal=(0, 1, 0))
+    boxes = [w.add_box(half_extents=(0.5, 0.5, 0.5), position=(0.9 * i, 0.5, 0)) for i in range(2)]
+    w.step(steps=2)
+    w.remove_body(plane)
+    w.remove_body(boxes[0])
+    w.step()
+    assert boxes[1].velocity[1] == pytest.approx(-9.81 * w.dt, rel=1e-5)

@@ -285,3 +285,18 @@ def test_other_threads_get_an_error_not_a_crash_while_a_world_steps() -> None:
     # The thread ran while the World stepped, and was told so each time.
     assert errors and all("busy" in str(e) for e in errors)
     assert np.isfinite(w.positions()).all()
+
+
+@pytest.mark.xfail(strict=True, reason="core bug: last step's contact constraints are re-applied when a step finds none (reported)")
+def test_a_body_lifted_off_its_support_falls_freely() -> None:
+    """A sphere resting on a plane, moved 100 m up: nothing touches it any
+    more, so one step later it has fallen like any free body, v = g·dt."""
+    w = tether.World()
+    w.add_plane(normal=(0, 1, 0))
+    s = w.add_sphere(radius=0.5, position=(0, 0.5, 0), mass=1.0)
+    w.step(steps=60)
+    s.position = (0, 100, 0)
+    s.velocity = (0, 0, 0)
+    w.step()
+    assert w.contacts() == []
+    assert s.velocity[1] == pytest.approx(-9.81 * w.dt, rel=1e-5)

@@ -487,7 +487,10 @@ impl PyWorld {
     ) -> PyResult<PyBody> {
         let raw = floats::<3>(&normal, "normal")?;
         let [x, y, z] = convert::normalised(raw).ok_or_else(|| {
-            value_error("normal", format!("must be a finite non-zero direction, got ({}, {}, {})", raw[0], raw[1], raw[2]))
+            value_error(
+                "normal",
+                format!("must be a finite non-zero direction, got ({}, {}, {})", raw[0], raw[1], raw[2]),
+            )
         })?;
         let offset = opt_real(offset.as_ref(), "offset")?.unwrap_or(0.0);
         if !(offset.is_finite() && (offset as f32).is_finite()) {

@@ -196,6 +196,9 @@ pub struct World {
     /// Body slot pairs that joints keep from colliding, with how many joints
     /// do so.
     pub(crate) no_collide: HashMap<(u32, u32), u32>,
+    /// Bumped whenever bodies, joints or the settings change, so cached
+    /// structure (the direct solver's forest) is rebuilt.
+    topology: u64,
     scratch: Scratch,
     stats: StepStats,
 }
@@ -229,6 +232,7 @@ impl World {
             joint_slots: Slots::default(),
             contacts: ContactSet::default(),
             no_collide: HashMap::new(),
+            topology: 0,
             scratch: Scratch::default(),
             stats: StepStats::default(),
         })
@@ -243,6 +247,7 @@ impl World {
     pub fn set_config(&mut self, config: WorldConfig) -> Result<(), Error> {
         config.validate()?;
         self.config = config;
+        self.topology += 1;
         Ok(())
     }
 
@@ -264,6 +269,7 @@ impl World {
         let (index, generation) = self.body_slots.insert(self.bodies.len() as u32);
         debug_assert_eq!(index, slot_hint);
         self.bodies.push(body);
+        self.topology += 1;
         Ok(BodyHandle { index, generation })
     }
 
@@ -285,6 +291,7 @@ impl World {
             self.body_slots.relocate(b.slot, i as u32);
         }
         self.contacts.forget_body(dense as u32);
+        self.topology += 1;
         Ok(())
     }
 
@@ -391,6 +398,7 @@ impl World {
             *self.no_collide.entry(pair_key(ha.index, body_b.index)).or_insert(0) += 1;
         }
         self.joints.push(joint);
+        self.topology += 1;
         Ok(JointHandle { index, generation })
     }
 
@@ -411,6 +419,7 @@ impl World {
         for (i, j) in self.joints.iter().enumerate().skip(dense) {
             self.joint_slots.relocate(j.slot, i as u32);
         }
+        self.topology += 1;
         Ok(())
     }
 
@@ -501,7 +510,8 @@ impl World {
         self.detect_contacts(&ctx, &mut stats);
         if stats.dynamic_bodies > 0 {
             let slots = &self.body_slots;
-            let times = self.scratch.solver.step(&ctx, &mut self.bodies, &mut self.contacts, &mut self.joints, |h| {
+            let topology = self.topology;
+            let times = self.scratch.solver.step(&ctx, &mut self.bodies, &mut self.contacts, &mut self.joints, topology, |h| {
                 slots.get(h.index, h.generation).expect("joints of removed bodies are removed with them")
             });
             let t = &mut stats.times;

@@ -52,8 +52,12 @@ struct Node {
     dim: usize,
     /// Position of the parent in `order`, or `usize::MAX` for a root.
     parent: usize,
-    /// `D⁻¹`, the inverse of the Schur-complemented diagonal block.
-    d_inv: Block,
+    /// Cholesky factor (lower, row-major) of `sign · D`, `D` the
+    /// Schur-complemented diagonal block: positive definite for bodies,
+    /// negative definite for joints.
+    chol: Block,
+    /// +1 for bodies, −1 for joints.
+    sign: f64,
     /// `H(node, parent)`, dim × parent dim.
     h_up: Block,
     /// `L = D⁻¹ H(node, parent)`.
@@ -69,8 +73,9 @@ pub(crate) struct JointForest {
     order: Vec<Node>,
     /// Per joint constraint: whether the forest solves it.
     pub(crate) in_forest: Vec<bool>,
-    // Scratch for building the order.
+    // Scratch for building the order and factoring.
     adjacency: Vec<Vec<usize>>,
+    diag: Vec<Block>,
     parent_of: Vec<usize>,
 }
 
@@ -203,7 +208,8 @@ impl JointForest {
                     kind: kinds[u],
                     dim,
                     parent: self.parent_of[u],
-                    d_inv: [0.0; 36],
+                    chol: [0.0; 36],
+                    sign: if matches!(kinds[u], NodeKind::Body(_)) { 1.0 } else { -1.0 },
                     h_up: [0.0; 36],
                     l: [0.0; 36],
                     x: [0.0; 6],
@@ -226,44 +232,37 @@ impl JointForest {
     /// Builds and factors the system for the current poses.
     pub(crate) fn factor(&mut self, joints: &[JointConstraint], bodies: &[SolverBody]) {
         // Diagonal blocks, accumulated into as children are eliminated.
-        let mut diag: Vec<Block> = Vec::with_capacity(self.order.len());
+        let diag = &mut self.diag;
+        diag.clear();
         for n in &self.order {
             let mut d = [0.0; 36];
-            match n.kind {
-                NodeKind::Body(i) => {
-                    let b = &bodies[i as usize];
-                    let m = f64::from(recip_or_zero(b.inv_mass));
-                    let inertia = inverse(&to_block(b.inv_i), 3).unwrap_or([0.0; 36]);
-                    for k in 0..3 {
-                        d[k * 6 + k] = m;
-                        for c in 0..3 {
-                            d[(3 + k) * 6 + 3 + c] = inertia[k * 3 + c];
-                        }
+            if let NodeKind::Body(i) = n.kind {
+                let b = &bodies[i as usize];
+                let m = f64::from(recip_or_zero(b.inv_mass));
+                let inertia = b.inv_i.inverse();
+                for k in 0..3 {
+                    d[k * 6 + k] = m;
+                    for c in 0..3 {
+                        d[(3 + k) * 6 + 3 + c] = f64::from(inertia.col(c)[k]);
                     }
                 }
-                NodeKind::Joint(_) => {}
             }
             diag.push(d);
         }
         for idx in 0..self.order.len() {
             let parent = self.order[idx].parent;
-            // H(node, parent).
-            if parent != usize::MAX {
+            let pd = if parent != usize::MAX {
                 let h = coupling(&self.order[idx], &self.order[parent], joints, bodies);
                 self.order[idx].h_up = h;
-            }
+                self.order[parent].dim
+            } else {
+                0
+            };
+            // `parent` comes after `idx` in the order.
+            let (head, tail) = diag.split_at_mut(idx + 1);
+            let parent_diag = if pd > 0 { Some(&mut tail[parent - idx - 1]) } else { None };
             let n = &mut self.order[idx];
-            n.d_inv = inverse(&diag[idx], n.dim).unwrap_or([0.0; 36]);
-            if parent != usize::MAX {
-                let pd = self.order[parent].dim;
-                let n = &mut self.order[idx];
-                n.l = mul(&n.d_inv, &n.h_up, n.dim, n.dim, pd);
-                // D_parent −= H(node, parent)ᵀ L.
-                let update = mul_tn(&n.h_up, &n.l, n.dim, pd, pd);
-                for (d, u) in diag[parent].iter_mut().zip(update.iter()).take(pd * pd) {
-                    *d -= u;
-                }
-            }
+            dims!(n.dim, pd, eliminate(n, &head[idx], parent_diag));
         }
     }
 
@@ -338,18 +337,16 @@ impl JointForest {
     fn back_substitute(&mut self) {
         // Forward: y_parent −= H(c, p)ᵀ D_c⁻¹ y_c, keeping z_c = D_c⁻¹ y_c.
         for idx in 0..self.order.len() {
-            let n = &self.order[idx];
-            let z = mul_vec(&n.d_inv, &n.x, n.dim, n.dim);
-            let parent = n.parent;
-            if parent != usize::MAX {
-                let pd = self.order[parent].dim;
-                let up = mul_t_vec(&n.h_up, &z, n.dim, pd);
+            let parent = self.order[idx].parent;
+            let pd = if parent != usize::MAX { self.order[parent].dim } else { 0 };
+            let n = &mut self.order[idx];
+            let up = dims!(n.dim, pd, forward(n));
+            if pd > 0 {
                 let p = &mut self.order[parent];
                 for r in 0..pd {
                     p.x[r] -= up[r];
                 }
             }
-            self.order[idx].x = z;
         }
         // Backward: x_c = z_c − L_c x_parent, root first.
         for idx in (0..self.order.len()).rev() {
@@ -358,10 +355,7 @@ impl JointForest {
                 let px = self.order[parent].x;
                 let pd = self.order[parent].dim;
                 let n = &mut self.order[idx];
-                let lx = mul_vec(&n.l, &px, n.dim, pd);
-                for r in 0..n.dim {
-                    n.x[r] -= lx[r];
-                }
+                dims!(n.dim, pd, backward(n, &px));
             }
         }
     }
@@ -385,48 +379,6 @@ fn coupling(node: &Node, parent: &Node, joints: &[JointConstraint], bodies: &[So
     }
 }
 
-fn to_block(m: crate::Mat3) -> Block {
-    let mut b = [0.0; 36];
-    for r in 0..3 {
-        for c in 0..3 {
-            b[r * 3 + c] = f64::from(m.col(c)[r]);
-        }
-    }
-    b
-}
-
-/// `A (r×k) · B (k×c)`.
-fn mul(a: &Block, b: &Block, r: usize, k: usize, c: usize) -> Block {
-    let mut out = [0.0; 36];
-    for i in 0..r {
-        for t in 0..k {
-            let x = a[i * k + t];
-            if x != 0.0 {
-                for j in 0..c {
-                    out[i * c + j] += x * b[t * c + j];
-                }
-            }
-        }
-    }
-    out
-}
-
-/// `Aᵀ B` for `A (k×r)`, `B (k×c)`.
-fn mul_tn(a: &Block, b: &Block, k: usize, r: usize, c: usize) -> Block {
-    let mut out = [0.0; 36];
-    for t in 0..k {
-        for i in 0..r {
-            let x = a[t * r + i];
-            if x != 0.0 {
-                for j in 0..c {
-                    out[i * c + j] += x * b[t * c + j];
-                }
-            }
-        }
-    }
-    out
-}
-
 fn transpose(a: &Block, r: usize, c: usize) -> Block {
     let mut out = [0.0; 36];
     for i in 0..r {
@@ -437,66 +389,133 @@ fn transpose(a: &Block, r: usize, c: usize) -> Block {
     out
 }
 
-fn mul_vec(a: &Block, x: &[f64; 6], r: usize, c: usize) -> [f64; 6] {
-    let mut out = [0.0; 6];
-    for i in 0..r {
-        out[i] = (0..c).map(|j| a[i * c + j] * x[j]).sum();
+/// Calls a kernel with the node's and the parent's block sizes as
+/// constants (0 for a root's missing parent), so each size pair gets its own
+/// unrolled code: bodies are 6, ball joints 3, distance joints 1.
+macro_rules! dims {
+    ($n:expr, $p:expr, $f:ident($($arg:expr),*)) => {
+        match ($n, $p) {
+            (6, 1) => $f::<6, 1>($($arg),*),
+            (6, 3) => $f::<6, 3>($($arg),*),
+            (1, 6) => $f::<1, 6>($($arg),*),
+            (3, 6) => $f::<3, 6>($($arg),*),
+            (6, 0) => $f::<6, 0>($($arg),*),
+            (3, 0) => $f::<3, 0>($($arg),*),
+            (1, 0) => $f::<1, 0>($($arg),*),
+            _ => unreachable!("node sizes are 1, 3 or 6 and alternate body/joint"),
+        }
+    };
+}
+use dims;
+
+/// Eliminates one node: factors its diagonal block (times its sign, so the
+/// factor is of a positive definite block), forms `L = D⁻¹ H(node, parent)`
+/// and subtracts `H(node, parent)ᵀ L` from the parent's diagonal block.
+fn eliminate<const N: usize, const P: usize>(n: &mut Node, diag: &Block, parent_diag: Option<&mut Block>) {
+    let mut a = [0.0; 36];
+    for k in 0..N * N {
+        a[k] = n.sign * diag[k];
     }
-    out
+    n.chol = cholesky::<N>(&a);
+    let Some(pdiag) = parent_diag else { return };
+    for c in 0..P {
+        let mut col = [0.0; 6];
+        for r in 0..N {
+            col[r] = n.h_up[r * P + c];
+        }
+        chol_solve::<N>(&n.chol, &mut col);
+        for r in 0..N {
+            n.l[r * P + c] = n.sign * col[r];
+        }
+    }
+    for i in 0..P {
+        for j in 0..P {
+            let mut v = 0.0;
+            for r in 0..N {
+                v += n.h_up[r * P + i] * n.l[r * P + j];
+            }
+            pdiag[i * P + j] -= v;
+        }
+    }
 }
 
-/// `Aᵀ x` for `A (r×c)`.
-fn mul_t_vec(a: &Block, x: &[f64; 6], r: usize, c: usize) -> [f64; 6] {
-    let mut out = [0.0; 6];
-    for j in 0..c {
-        out[j] = (0..r).map(|i| a[i * c + j] * x[i]).sum();
+/// Forward substitution at one node: `z = D⁻¹ y` stored in `x`; returns the
+/// parent's share `H(node, parent)ᵀ z`.
+fn forward<const N: usize, const P: usize>(n: &mut Node) -> [f64; 6] {
+    chol_solve::<N>(&n.chol, &mut n.x);
+    for r in 0..N {
+        n.x[r] *= n.sign;
     }
-    out
+    let mut up = [0.0; 6];
+    for c in 0..P {
+        for r in 0..N {
+            up[c] += n.h_up[r * P + c] * n.x[r];
+        }
+    }
+    up
 }
 
-/// Inverse of an `n×n` block by Gauss–Jordan elimination with partial
-/// pivoting; `None` when singular.
-fn inverse(a: &Block, n: usize) -> Option<Block> {
-    let mut m = [0.0f64; 72];
-    for i in 0..n {
-        for j in 0..n {
-            m[i * 2 * n + j] = a[i * n + j];
+/// Back substitution at one node: `x −= L x_parent`.
+fn backward<const N: usize, const P: usize>(n: &mut Node, px: &[f64; 6]) {
+    for r in 0..N {
+        let mut v = 0.0;
+        for c in 0..P {
+            v += n.l[r * P + c] * px[c];
         }
-        m[i * 2 * n + n + i] = 1.0;
+        n.x[r] -= v;
     }
-    let w = 2 * n;
-    for col in 0..n {
-        let pivot = (col..n).max_by(|&x, &y| m[x * w + col].abs().total_cmp(&m[y * w + col].abs()))?;
-        if m[pivot * w + col].abs() < 1e-300 {
-            return None;
+}
+
+/// Cholesky factor `L` (lower triangular, row-major, with `1/L_jj` stored on
+/// the diagonal) with `A = L Lᵀ` of a
+/// symmetric positive definite `N×N` block. A pivot that is not positive
+/// (a degenerate joint, e.g. a distance joint whose anchors met) is replaced
+/// by a tiny positive one relative to the block's scale, so the solve stays
+/// finite and that row simply gets no impulse to speak of.
+fn cholesky<const N: usize>(a: &Block) -> Block {
+    let mut scale = 1e-300f64;
+    for i in 0..N {
+        scale = scale.max(a[i * N + i].abs());
+    }
+    let floor = 1e-12 * scale;
+    let mut l = [0.0f64; 36];
+    for j in 0..N {
+        let mut d = a[j * N + j];
+        for k in 0..j {
+            d -= l[j * N + k] * l[j * N + k];
         }
-        if pivot != col {
-            for j in 0..w {
-                m.swap(pivot * w + j, col * w + j);
+        let d = if d > floor { d.sqrt() } else { floor.sqrt() };
+        let inv = 1.0 / d;
+        // The diagonal holds 1/L_jj: the solves then multiply, not divide.
+        l[j * N + j] = inv;
+        for i in j + 1..N {
+            let mut v = a[i * N + j];
+            for k in 0..j {
+                v -= l[i * N + k] * l[j * N + k];
             }
-        }
-        let inv = 1.0 / m[col * w + col];
-        for j in 0..w {
-            m[col * w + j] *= inv;
-        }
-        for row in 0..n {
-            if row != col {
-                let f = m[row * w + col];
-                if f != 0.0 {
-                    for j in 0..w {
-                        m[row * w + j] -= f * m[col * w + j];
-                    }
-                }
-            }
+            l[i * N + j] = v * inv;
         }
     }
-    let mut out = [0.0; 36];
-    for i in 0..n {
-        for j in 0..n {
-            out[i * n + j] = m[i * w + n + j];
+    l
+}
+
+/// Solves `L Lᵀ x = b` in place (the first `N` entries of `b`), `l` as
+/// [`cholesky`] returns it (reciprocals on the diagonal).
+fn chol_solve<const N: usize>(l: &Block, b: &mut [f64; 6]) {
+    for i in 0..N {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= l[i * N + k] * b[k];
         }
+        b[i] = v * l[i * N + i];
     }
-    Some(out)
+    for i in (0..N).rev() {
+        let mut v = b[i];
+        for k in i + 1..N {
+            v -= l[k * N + i] * b[k];
+        }
+        b[i] = v * l[i * N + i];
+    }
 }
 
 #[cfg(test)]
@@ -504,18 +523,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn inverse_of_a_known_matrix() {
-        let a: Block = {
-            let mut b = [0.0; 36];
-            b[..9].copy_from_slice(&[4.0, 1.0, 0.0, 1.0, 3.0, 1.0, 0.0, 1.0, 2.0]);
-            b
-        };
-        let inv = inverse(&a, 3).unwrap();
-        let id = mul(&a, &inv, 3, 3, 3);
+    fn cholesky_solves_a_known_system() {
+        let mut a = [0.0; 36];
+        a[..9].copy_from_slice(&[4.0, 1.0, 0.5, 1.0, 3.0, 1.0, 0.5, 1.0, 2.0]);
+        let l = cholesky::<3>(&a);
+        let x = [1.0, -2.0, 0.5];
+        let mut b = [0.0; 6];
         for i in 0..3 {
-            for j in 0..3 {
-                assert!((id[i * 3 + j] - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
-            }
+            b[i] = (0..3).map(|j| a[i * 3 + j] * x[j]).sum();
+        }
+        chol_solve::<3>(&l, &mut b);
+        for i in 0..3 {
+            assert!((b[i] - x[i]).abs() < 1e-12, "{b:?}");
         }
     }
 }

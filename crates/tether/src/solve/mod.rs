@@ -144,6 +144,8 @@ pub(crate) struct Solver {
     joints: Vec<joint::JointConstraint>,
     forest: island::JointForest,
     dynamic: Vec<bool>,
+    /// The topology version the forest was built for.
+    forest_version: Option<u64>,
 }
 
 /// The gyroscopic torque `−ω × Iω` of a spinning body, integrated with the
@@ -189,6 +191,7 @@ impl Solver {
         bodies: &mut [Body],
         contact_set: &mut ContactSet,
         joints: &mut [Joint],
+        topology: u64,
         resolve: impl Fn(crate::BodyHandle) -> usize,
     ) -> SolverTimes {
         let mut times = SolverTimes::default();
@@ -200,13 +203,18 @@ impl Solver {
         let world_body = bodies.len();
         if has_joints {
             joint::prepare(&mut self.joints, ctx, joints, bodies, &resolve, world_body);
-            self.forest.in_forest.clear();
-            if ctx.direct_joints {
+            // The forest depends only on which bodies are dynamic and which
+            // joints exist: rebuilt when those change, not every step.
+            let version = Some(topology).filter(|_| ctx.direct_joints);
+            if version.is_none() {
+                self.forest = island::JointForest::default();
+            } else if self.forest_version != version {
                 self.dynamic.clear();
                 self.dynamic.extend(bodies.iter().map(Body::is_dynamic));
                 self.dynamic.push(false);
                 self.forest.build(&self.joints, &self.dynamic);
             }
+            self.forest_version = version;
         }
         let direct = has_joints && !self.forest.is_empty();
         // The direct solver's factorisation follows the poses: made here,
@@ -239,7 +247,10 @@ impl Solver {
                 // new poses, then refactor: the projection can move bodies
                 // enough that the old factorisation no longer solves the
                 // velocity rows exactly (measured: residuals of 10 m/s and a
-                // blow-up in a 1:1000 mass-ratio chain without it).
+                // blow-up in a 1:1000 mass-ratio chain without it). Projecting
+                // with the factorisation of the pose before the substep's
+                // motion instead saves a factorisation but was measured 10×
+                // less accurate (a 100-link chain opened 7% instead of 0.7%).
                 self.forest.factor(&self.joints, &self.bodies);
                 self.forest.project_positions(&self.joints, &mut self.bodies, elapsed);
                 self.forest.factor(&self.joints, &self.bodies);
