@@ -154,3 +154,44 @@ fn corrupt_snapshots_are_refused() {
         }
     }
 }
+
+/// Values beyond the world's limits are refused before they can overflow
+/// f32 arithmetic or parry's queries.
+#[test]
+fn out_of_range_inputs_are_refused() {
+    use tether::limits::*;
+    refused("position", |w, _, _| w.add_body(&sphere(1.0).position(Vec3::new(0.0, 0.0, 1e30))).map(drop));
+    refused("position", |w, _, s| w.set_position(s, Vec3::splat(2.0 * MAX_COORDINATE)));
+    refused("half_extents", |w, _, _| {
+        w.add_body(&BodyDesc::dynamic(Shape::Cuboid { half_extents: Vec3::new(1.0, 0.5, 1e30) })).map(drop)
+    });
+    refused("radius", |w, _, _| w.add_body(&sphere(MIN_SIZE * 0.1)).map(drop));
+    refused("radius", |w, _, _| w.add_body(&sphere(MAX_SIZE * 10.0)).map(drop));
+    refused("linear_velocity", |w, _, s| w.set_linear_velocity(s, Vec3::new(0.0, 2.0 * MAX_SPEED, 0.0)));
+    refused("mass", |w, _, _| w.add_body(&sphere(1.0).mass(2.0 * MAX_MASS)).map(drop));
+    refused("dt", |w, _, _| w.step(2.0 * MAX_DT));
+    refused("gravity", |w, _, _| w.set_config(WorldConfig { gravity: Vec3::new(0.0, -1e30, 0.0), ..Default::default() }));
+    // A quaternion whose f32 length overflows is still a direction.
+    let (mut w, _, _) = setup();
+    let b = w.add_body(&sphere(0.5).position(Vec3::new(5.0, 5.0, 0.0)).rotation(Quat::from_xyzw(0.0, 0.0, 3e38, 3e38))).unwrap();
+    let q = w.body(b).unwrap().rotation;
+    assert!((q.length() - 1.0).abs() < 1e-6 && (q.z - q.w).abs() < 1e-6, "{q}");
+}
+
+/// Removing bodies that had contacts, then stepping, is fine: the contacts
+/// go with them.
+#[test]
+fn removing_touching_bodies_then_stepping() {
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    let g = w.add_body(&BodyDesc::fixed(Shape::Plane { normal: Vec3::Y })).unwrap();
+    let box_ = |y: f32| BodyDesc::dynamic(Shape::Cuboid { half_extents: Vec3::splat(0.5) }).position(Vec3::new(0.0, y, 0.0));
+    let a = w.add_body(&box_(0.5)).unwrap();
+    let b = w.add_body(&box_(1.5)).unwrap();
+    w.step(1.0 / 60.0).unwrap();
+    w.step(1.0 / 60.0).unwrap();
+    w.remove_body(g).unwrap();
+    w.remove_body(a).unwrap();
+    w.step(1.0 / 60.0).unwrap();
+    let s = w.body(b).unwrap();
+    assert!(s.position.is_finite() && s.linear_velocity.y < 0.0, "{s:?}");
+}

@@ -330,3 +330,25 @@ fn free_spin_conserves_angular_momentum() {
     assert!(worst_e < 1e-4, "energy drifted by {worst_e}");
     assert!(flipped, "spin about the intermediate axis is unstable and must tumble");
 }
+
+/// A body lifted off the floor falls freely: the floor's contacts from the
+/// step before must not hold it up once the narrow phase finds none.
+#[test]
+fn lifted_body_falls_freely() {
+    let mut w = world();
+    ground(&mut w);
+    let s = w.add_body(&BodyDesc::dynamic(Shape::Sphere { radius: 0.5 }).position(Vec3::new(0.0, 0.5, 0.0))).unwrap();
+    for _ in 0..60 {
+        w.step(DT).unwrap();
+    }
+    w.set_position(s, Vec3::new(0.0, 100.0, 0.0)).unwrap();
+    w.set_linear_velocity(s, Vec3::ZERO).unwrap();
+    for _ in 0..60 {
+        w.step(DT).unwrap();
+    }
+    let b = w.body(s).unwrap();
+    // One second of free fall: v = −g t, y ≈ 100 − g t²/2 (within the
+    // integrator's h·g·t/2 of it).
+    assert!((b.linear_velocity.y + 9.81).abs() < 1e-3, "{b:?}");
+    assert!((b.position.y - (100.0 - 0.5 * 9.81)).abs() < 0.03, "{b:?}");
+}

@@ -41,24 +41,25 @@ pub(crate) struct JointRecord {
 /// A physics world: bodies, constraints and the step that moves them.
 ///
 /// Every option is keyword-only and maps to the core's `WorldConfig`; an
-/// option left out (or None) keeps the core default:
+/// option left out (or None) keeps the core default. `tether.World().config`
+/// shows the defaults in force.
 ///
-///     gravity=(0.0, -9.81, 0.0)   m/s²
-///     dt=1/60                     default step length, s (a World setting)
-///     substeps=4                  substeps per step
-///     iterations=1                solver passes with bias per substep
-///     relax_iterations=1          passes without bias per substep
-///     contact_hertz=30.0          contact stiffness, Hz
-///     contact_damping_ratio=10.0  contact damping ratio
-///     joint_hertz=60.0            rigid-constraint stiffness, Hz
-///     joint_damping_ratio=5.0     rigid-constraint damping ratio
-///     max_contact_push_speed=3.0  fastest overlap push-out, m/s
-///     restitution_threshold=1.0   no bounce below this approach speed, m/s
-///     linear_slop=0.001           overlap allowed before correction, m
-///     contact_margin=0.02         speculative contact distance, m
-///     warm_starting=True          start from the last step's impulses
-///     max_linear_speed=1000.0     speed limit of dynamic bodies, m/s
-///     direct_joints=True          solve tree-shaped joint islands exactly
+///     gravity                 (x, y, z) acceleration, m/s² (default (0, -9.81, 0))
+///     dt                      default step length, s (default 1/60; a World setting)
+///     substeps                substeps per step
+///     iterations              solver passes with bias per substep
+///     relax_iterations        passes without bias per substep
+///     contact_hertz           contact stiffness, Hz
+///     contact_damping_ratio   contact damping ratio
+///     joint_hertz             rigid-constraint stiffness, Hz
+///     joint_damping_ratio     rigid-constraint damping ratio
+///     max_contact_push_speed  fastest push-out of overlap, m/s
+///     restitution_threshold   no bounce below this approach speed, m/s
+///     linear_slop             overlap allowed before it is corrected, m
+///     contact_margin          distance of speculative contacts, m
+///     warm_starting           start from the last step's impulses
+///     max_linear_speed        speed limit of dynamic bodies, m/s
+///     direct_joints           solve tree-shaped joint islands exactly
 ///
 /// Example:
 ///
@@ -964,19 +965,6 @@ impl PyWorld {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn defaults_match_the_documented_ones() {
-        // The class docstring lists the defaults; keep them honest.
-        let c = WorldConfig::default();
-        assert_eq!(c.gravity, Vec3::new(0.0, -9.81, 0.0));
-        assert_eq!((c.substeps, c.iterations, c.relax_iterations), (4, 1, 1));
-        assert_eq!((c.contact_hertz, c.contact_damping_ratio), (30.0, 10.0));
-        assert_eq!((c.joint_hertz, c.joint_damping_ratio), (60.0, 5.0));
-        assert_eq!((c.max_contact_push_speed, c.restitution_threshold), (3.0, 1.0));
-        assert_eq!((c.linear_slop, c.contact_margin, c.max_linear_speed), (0.001, 0.02, 1000.0));
-        assert!(c.warm_starting && c.direct_joints);
-    }
 
     #[test]
     fn a_world_survives_its_own_snapshot_format() {

@@ -2,7 +2,8 @@
 //! keeps: cold data (shape, material) beside the pose and velocity the solver
 //! reads and writes.
 
-use crate::math::{finite, finite_vec, non_negative, positive, unit_quat};
+use crate::math::limits::{MAX_DENSITY, MAX_MASS, MAX_SPEED};
+use crate::math::{bounded_vec, coordinate, finite, non_negative, positive_at_most, unit_quat};
 use crate::shape::Collider;
 use crate::{Error, Mat3, Quat, Shape, Vec3};
 
@@ -231,10 +232,10 @@ impl Body {
     /// stored anywhere until this succeeds.
     pub(crate) fn from_desc(desc: &BodyDesc, slot: u32) -> Result<Body, Error> {
         let (shape, collider) = desc.shape.checked()?;
-        let position = finite_vec("position", desc.position)?;
+        let position = coordinate("position", desc.position)?;
         let rotation = unit_quat("rotation", desc.rotation)?;
-        let linear_velocity = finite_vec("linear_velocity", desc.linear_velocity)?;
-        let angular_velocity = finite_vec("angular_velocity", desc.angular_velocity)?;
+        let linear_velocity = bounded_vec("linear_velocity", desc.linear_velocity, MAX_SPEED)?;
+        let angular_velocity = bounded_vec("angular_velocity", desc.angular_velocity, MAX_SPEED)?;
         let friction = non_negative("friction", desc.friction)?;
         let restitution = non_negative("restitution", desc.restitution)?;
         if restitution > 1.0 {
@@ -253,8 +254,8 @@ impl Body {
             BodyKind::Dynamic => mass_properties(&collider, desc.mass)?,
             BodyKind::Fixed | BodyKind::Kinematic => {
                 match desc.mass {
-                    MassSpec::Density(d) => positive("density", d)?,
-                    MassSpec::Mass(m) => positive("mass", m)?,
+                    MassSpec::Density(d) => positive_at_most("density", d, MAX_DENSITY)?,
+                    MassSpec::Mass(m) => positive_at_most("mass", m, MAX_MASS)?,
                 };
                 (Vec3::ZERO, 0.0, Mat3::ZERO, Mat3::ZERO)
             }
@@ -320,12 +321,16 @@ fn mass_properties(collider: &Collider, spec: MassSpec) -> Result<(Vec3, f32, Ma
     let unit = collider.shape.mass_properties(1.0);
     let unit_mass = unit.mass();
     let density = match spec {
-        MassSpec::Density(d) => positive("density", d)?,
-        MassSpec::Mass(m) => positive("mass", m)? / unit_mass,
+        MassSpec::Density(d) => positive_at_most("density", d, MAX_DENSITY)?,
+        MassSpec::Mass(m) => positive_at_most("mass", m, MAX_MASS)? / unit_mass,
     };
     let props = collider.shape.mass_properties(density);
-    if !(props.inv_mass.is_finite() && props.inv_mass > 0.0) {
-        return Err(Error::invalid("mass", "the shape has no volume to give it mass"));
+    let finite_inertia = props.inv_principal_inertia.is_finite() && props.inv_principal_inertia.min_element() > 0.0;
+    if !(props.inv_mass.is_finite() && props.inv_mass > 0.0 && props.mass() <= MAX_MASS && finite_inertia) {
+        return Err(Error::invalid(
+            "mass",
+            format!("the shape's mass at this density is out of range (0, {MAX_MASS:e}] kg or has no finite inertia"),
+        ));
     }
     let frame = Mat3::from_quat(props.principal_inertia_local_frame);
     let inv_inertia_local = frame * Mat3::from_diagonal(props.inv_principal_inertia) * frame.transpose();

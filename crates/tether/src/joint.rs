@@ -1,7 +1,8 @@
 //! Joint descriptions and the joints a world stores. The constraint math
 //! lives in `solve::joint`.
 
-use crate::math::{finite, finite_vec, positive};
+use crate::math::limits::{MAX_COORDINATE, MAX_SPEED};
+use crate::math::{coordinate, positive_at_most};
 use crate::{BodyHandle, Error, Vec3};
 
 /// How stiff a joint is.
@@ -175,12 +176,12 @@ impl Joint {
             JointDesc::Distance(d) => (d.local_anchor_a, d.local_anchor_b),
             JointDesc::Ball(d) => (d.local_anchor_a, d.local_anchor_b),
         };
-        finite_vec("local_anchor_a", la)?;
-        finite_vec("local_anchor_b", lb)?;
+        coordinate("local_anchor_a", la)?;
+        coordinate("local_anchor_b", lb)?;
         let kind = match desc {
             JointDesc::Distance(d) => {
                 let length = match d.length {
-                    Some(l) => positive("length", l)?,
+                    Some(l) => positive_at_most("length", l, MAX_COORDINATE)?,
                     None => {
                         let l = (world_anchors.1 - world_anchors.0).length();
                         if !(l > 1e-6) {
@@ -194,12 +195,15 @@ impl Joint {
                     }
                 };
                 if let Softness::Spring { hertz, damping_ratio } = d.softness {
-                    positive("hertz", hertz)?;
+                    positive_at_most("hertz", hertz, 1e6)?;
                     if !(damping_ratio.is_finite() && damping_ratio >= 0.0) {
                         return Err(Error::invalid("damping_ratio", format!("must be finite and >= 0, got {damping_ratio}")));
                     }
                 }
-                let drive_rate = finite("drive_rate", d.drive_rate)?;
+                if !(d.drive_rate.is_finite() && d.drive_rate.abs() <= MAX_SPEED) {
+                    return Err(Error::invalid("drive_rate", format!("must be finite and within ±{MAX_SPEED:e} m/s")));
+                }
+                let drive_rate = d.drive_rate;
                 JointKind::Distance { length, softness: d.softness, drive_rate, impulse: 0.0 }
             }
             JointDesc::Ball(_) => JointKind::Ball { impulse: Vec3::ZERO },

@@ -48,7 +48,7 @@ pub use body::{BodyDesc, BodyKind, BodyState, MassSpec};
 pub use error::Error;
 pub use handle::{BodyHandle, JointHandle};
 pub use joint::{BallJointDesc, DistanceJointDesc, JointDesc, Softness};
-pub use math::{Mat3, Quat, Vec3};
+pub use math::{limits, Mat3, Quat, Vec3};
 pub use shape::Shape;
 pub use world::{Contact, StepStats, StageTimes, World, WorldConfig};
 

@@ -4,6 +4,69 @@ pub use glam::{Mat3, Quat, Vec3};
 
 use crate::Error;
 
+/// The largest and smallest values the world accepts. Beyond them f32
+/// arithmetic in the solver and in parry's collision queries overflows or
+/// loses all precision (measured: a box of half extent 1e30 made parry's EPA
+/// panic; a plane 3e38 m from the origin turned the state into NaN), so they
+/// are refused at the boundary with an error naming the argument.
+pub mod limits {
+    /// Largest coordinate of a position or anchor, metres.
+    pub const MAX_COORDINATE: f32 = 1e7;
+    /// Smallest size (radius, half extent, half height), metres.
+    pub const MIN_SIZE: f32 = 1e-4;
+    /// Largest size, metres.
+    pub const MAX_SIZE: f32 = 1e5;
+    /// Largest speed (linear, m/s; angular, rad/s) a body may be given.
+    pub const MAX_SPEED: f32 = 1e5;
+    /// Largest mass, kg.
+    pub const MAX_MASS: f32 = 1e12;
+    /// Largest density, kg/m³.
+    pub const MAX_DENSITY: f32 = 1e9;
+    /// Largest time step, seconds.
+    pub const MAX_DT: f32 = 10.0;
+    /// Largest gravitational acceleration, m/s².
+    pub const MAX_GRAVITY: f32 = 1e4;
+}
+
+use limits::*;
+
+/// Checks a position-like vector: finite, each coordinate within
+/// [`limits::MAX_COORDINATE`].
+pub(crate) fn coordinate(argument: &'static str, v: Vec3) -> Result<Vec3, Error> {
+    finite_vec(argument, v)?;
+    if v.abs().max_element() > MAX_COORDINATE {
+        return Err(Error::invalid(argument, format!("coordinates must be within ±{MAX_COORDINATE:e}, got {v}")));
+    }
+    Ok(v)
+}
+
+/// Checks a vector's length is at most `max`.
+pub(crate) fn bounded_vec(argument: &'static str, v: Vec3, max: f32) -> Result<Vec3, Error> {
+    finite_vec(argument, v)?;
+    if v.length() > max {
+        return Err(Error::invalid(argument, format!("must have magnitude at most {max:e}, got {v}")));
+    }
+    Ok(v)
+}
+
+/// Checks a size: finite and within [`limits::MIN_SIZE`, `limits::MAX_SIZE`].
+pub(crate) fn size(argument: &'static str, v: f32) -> Result<f32, Error> {
+    if v.is_finite() && (MIN_SIZE..=MAX_SIZE).contains(&v) {
+        Ok(v)
+    } else {
+        Err(Error::invalid(argument, format!("must be in [{MIN_SIZE:e}, {MAX_SIZE:e}] m, got {v}")))
+    }
+}
+
+/// Checks a scalar is positive and at most `max`.
+pub(crate) fn positive_at_most(argument: &'static str, v: f32, max: f32) -> Result<f32, Error> {
+    positive(argument, v)?;
+    if v > max {
+        return Err(Error::invalid(argument, format!("must be at most {max:e}, got {v}")));
+    }
+    Ok(v)
+}
+
 /// Checks that a scalar is finite.
 pub(crate) fn finite(argument: &'static str, v: f32) -> Result<f32, Error> {
     if v.is_finite() {
@@ -54,9 +117,12 @@ pub(crate) fn unit_vec(argument: &'static str, v: Vec3) -> Result<Vec3, Error> {
 
 /// Checks a quaternion is finite and not zero, and returns it normalised.
 pub(crate) fn unit_quat(argument: &'static str, q: Quat) -> Result<Quat, Error> {
-    let len = q.length();
+    // The length in f64: components near f32::MAX overflow an f32 length.
+    let len = q.to_array().iter().map(|&c| f64::from(c) * f64::from(c)).sum::<f64>().sqrt();
     if q.is_finite() && len > 1e-6 {
-        Ok(q / len)
+        let inv = 1.0 / len;
+        let [x, y, z, w] = q.to_array().map(|c| (f64::from(c) * inv) as f32);
+        Ok(Quat::from_xyzw(x, y, z, w))
     } else {
         Err(Error::invalid(argument, format!("must be a finite non-zero quaternion, got {q}")))
     }

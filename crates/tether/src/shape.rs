@@ -1,7 +1,8 @@
 //! tether's shape description and its bridge to parry. parry types stay in
 //! this module and in `collide`; the rest of the crate speaks glam.
 
-use crate::math::{finite_vec, positive, unit_vec};
+use crate::math::limits::MAX_SIZE;
+use crate::math::{finite_vec, size, unit_vec};
 use crate::{Error, Quat, Vec3};
 use parry3d::bounding_volume::Aabb;
 use parry3d::math::Pose;
@@ -57,13 +58,13 @@ impl Shape {
     pub(crate) fn checked(&self) -> Result<(Shape, Collider), Error> {
         let (shape, parry) = match self {
             Shape::Sphere { radius } => {
-                let r = positive("radius", *radius)?;
+                let r = size("radius", *radius)?;
                 (self.clone(), SharedShape::ball(r))
             }
             Shape::Cuboid { half_extents } => {
                 let h = finite_vec("half_extents", *half_extents)?;
-                if h.min_element() <= 0.0 {
-                    return Err(Error::invalid("half_extents", format!("each must be > 0, got {h}")));
+                for c in h.to_array() {
+                    size("half_extents", c)?;
                 }
                 (self.clone(), SharedShape::cuboid(h.x, h.y, h.z))
             }
@@ -72,13 +73,13 @@ impl Shape {
                 (Shape::Plane { normal: n }, SharedShape::halfspace(n))
             }
             Shape::Capsule { radius, half_height } => {
-                let r = positive("radius", *radius)?;
-                let hh = positive("half_height", *half_height)?;
+                let r = size("radius", *radius)?;
+                let hh = size("half_height", *half_height)?;
                 (self.clone(), SharedShape::capsule_y(hh, r))
             }
             Shape::ConvexHull { points } => {
-                if points.iter().any(|p| !p.is_finite()) {
-                    return Err(Error::invalid("points", "every point must be finite"));
+                if points.iter().any(|p| !p.is_finite() || p.abs().max_element() > MAX_SIZE) {
+                    return Err(Error::invalid("points", format!("every point must be finite and within ±{MAX_SIZE:e} m")));
                 }
                 let flat = || Error::invalid("points", "need at least four points not all in one plane");
                 let hull = SharedShape::convex_hull(points).ok_or_else(flat)?;

@@ -6,7 +6,8 @@ use crate::collide::broad::{BroadPhase, Proxy};
 use crate::collide::narrow::{ContactSet, NarrowPhase};
 use crate::handle::Slots;
 use crate::joint::{Joint, JointKind};
-use crate::math::{finite_vec, non_negative, positive, unit_quat};
+use crate::math::limits::{MAX_DT, MAX_GRAVITY, MAX_SPEED};
+use crate::math::{bounded_vec, coordinate, non_negative, positive_at_most, unit_quat};
 use crate::solve::{Soft, Solver, StepContext};
 use crate::{BodyDesc, BodyHandle, BodyKind, BodyState, Error, JointDesc, JointHandle, Quat, Shape, Vec3};
 use std::collections::HashMap;
@@ -90,7 +91,7 @@ impl Default for WorldConfig {
 
 impl WorldConfig {
     pub(crate) fn validate(&self) -> Result<(), Error> {
-        finite_vec("gravity", self.gravity)?;
+        bounded_vec("gravity", self.gravity, MAX_GRAVITY)?;
         // The upper bounds only refuse values no scene needs, which would
         // make a step take practically forever.
         if !(1..=MAX_PASSES).contains(&self.substeps) {
@@ -110,7 +111,27 @@ impl WorldConfig {
         non_negative("restitution_threshold", self.restitution_threshold)?;
         non_negative("linear_slop", self.linear_slop)?;
         non_negative("contact_margin", self.contact_margin)?;
-        positive("max_linear_speed", self.max_linear_speed)?;
+        positive_at_most("max_linear_speed", self.max_linear_speed, MAX_SPEED)?;
+        for (name, v) in [("contact_hertz", self.contact_hertz), ("joint_hertz", self.joint_hertz)] {
+            if v > 1e6 {
+                return Err(Error::invalid(name, "must be at most 1e6"));
+            }
+        }
+        for (name, v) in [
+            ("contact_damping_ratio", self.contact_damping_ratio),
+            ("joint_damping_ratio", self.joint_damping_ratio),
+            ("max_contact_push_speed", self.max_contact_push_speed),
+            ("restitution_threshold", self.restitution_threshold),
+        ] {
+            if v > MAX_SPEED {
+                return Err(Error::invalid(name, format!("must be at most {MAX_SPEED:e}")));
+            }
+        }
+        for (name, v) in [("linear_slop", self.linear_slop), ("contact_margin", self.contact_margin)] {
+            if v > 1.0 {
+                return Err(Error::invalid(name, "must be at most 1 m"));
+            }
+        }
         Ok(())
     }
 }
@@ -328,7 +349,7 @@ impl World {
 
     /// Moves the body's origin to `position` (a teleport: velocities kept).
     pub fn set_position(&mut self, handle: BodyHandle, position: Vec3) -> Result<(), Error> {
-        let p = finite_vec("position", position)?;
+        let p = coordinate("position", position)?;
         let dense = self.dense(handle)?;
         let b = &mut self.bodies[dense];
         b.center = p + b.rotation * b.local_com;
@@ -348,7 +369,7 @@ impl World {
 
     /// Sets the linear velocity (dynamic and kinematic bodies).
     pub fn set_linear_velocity(&mut self, handle: BodyHandle, v: Vec3) -> Result<(), Error> {
-        let v = finite_vec("linear_velocity", v)?;
+        let v = bounded_vec("linear_velocity", v, MAX_SPEED)?;
         let b = self.movable(handle, "linear_velocity")?;
         b.linear_velocity = v;
         Ok(())
@@ -356,7 +377,7 @@ impl World {
 
     /// Sets the angular velocity (dynamic and kinematic bodies).
     pub fn set_angular_velocity(&mut self, handle: BodyHandle, w: Vec3) -> Result<(), Error> {
-        let w = finite_vec("angular_velocity", w)?;
+        let w = bounded_vec("angular_velocity", w, MAX_SPEED)?;
         let b = self.movable(handle, "angular_velocity")?;
         b.angular_velocity = w;
         Ok(())
@@ -498,7 +519,7 @@ impl World {
 
     /// Advances the world by `dt` seconds.
     pub fn step(&mut self, dt: f32) -> Result<(), Error> {
-        positive("dt", dt)?;
+        positive_at_most("dt", dt, MAX_DT)?;
         let start = Instant::now();
         let mut stats = StepStats {
             bodies: self.bodies.len(),

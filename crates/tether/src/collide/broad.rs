@@ -1,6 +1,6 @@
-//! Broad phase: sweep-and-prune over the bodies' swept, inflated bounding
-//! boxes. Planes have no bounded box; they are tested against each body's box
-//! directly. The candidate list comes out sorted, so everything downstream
+//! Broad phase: a uniform grid over the bodies' swept, inflated bounding
+//! boxes, with the seed's AABB test on the pairs that share a cell. Planes
+//! have no bounded box; they are tested against each body's box directly. The candidate list comes out sorted, so everything downstream
 //! runs in the same order every time.
 
 use super::aabb_overlap;
@@ -20,63 +20,121 @@ pub(crate) enum Proxy {
 /// Reusable buffers, so a step allocates nothing once warmed up.
 #[derive(Default, Clone)]
 pub(crate) struct BroadPhase {
-    order: Vec<(f32, u32)>,
+    /// (cell key, box index) for every cell a regular box overlaps.
+    entries: Vec<(u64, u32)>,
+    /// Boxes much larger than a cell (walls, the ground as a box), tested
+    /// against every box directly.
+    large: Vec<u32>,
     planes: Vec<u32>,
+    sizes: Vec<f32>,
+    is_large: Vec<bool>,
+}
+
+/// Cells per axis are numbered within ±2²⁰; a box outside that range is
+/// treated as large.
+const CELL_RANGE: f32 = (1 << 20) as f32;
+
+fn cell_key(x: i32, y: i32, z: i32) -> u64 {
+    let pack = |v: i32| u64::from((v + (1 << 20)) as u32 & 0x1F_FFFF);
+    (pack(x) << 42) | (pack(y) << 21) | pack(z)
 }
 
 impl BroadPhase {
     /// Appends every pair `(i, j)`, `i < j`, whose proxies overlap and of
     /// which at least one is movable, to `pairs`, sorted. Returns how many
     /// box pairs were tested.
+    ///
+    /// Boxes go into a uniform grid whose cell is twice the median box size:
+    /// a typical box touches at most 8 cells and meets only its neighbours,
+    /// so the cost is O(n log n) for the sort plus the number of close
+    /// pairs. (A sweep along one axis, tried first, tested 77 000 pairs per
+    /// step for 1000 balls in a pit: everything in the same x slab.) A pair
+    /// sharing several cells is reported once, by the cell holding the
+    /// lower corner of the two boxes' intersection.
     pub(crate) fn find_pairs(&mut self, proxies: &[Proxy], pairs: &mut Vec<(u32, u32)>) -> usize {
         pairs.clear();
-        self.order.clear();
+        self.entries.clear();
+        self.large.clear();
         self.planes.clear();
-        // Sweep along the axis on which box centres spread most: it
-        // separates the most boxes.
-        let (mut sum, mut sum2, mut n) = (Vec3::ZERO, Vec3::ZERO, 0.0f32);
+        self.sizes.clear();
+        self.is_large.clear();
+        self.is_large.resize(proxies.len(), false);
         for p in proxies {
-            if let Proxy::Box { center, .. } = p {
-                sum += *center;
-                sum2 += *center * *center;
-                n += 1.0;
+            if let Proxy::Box { half, .. } = p {
+                self.sizes.push(2.0 * half.max_element());
             }
         }
-        let axis = if n > 0.0 {
-            let var = sum2 / n - (sum / n) * (sum / n);
-            if var.x >= var.y && var.x >= var.z {
-                0
-            } else if var.y >= var.z {
-                1
-            } else {
-                2
-            }
+        let cell = if self.sizes.is_empty() {
+            1.0
         } else {
-            0
+            let mid = self.sizes.len() / 2;
+            let (_, median, _) = self.sizes.select_nth_unstable_by(mid, f32::total_cmp);
+            median.max(1e-6)
         };
+        let inv = 1.0 / cell;
         for (i, p) in proxies.iter().enumerate() {
-            match p {
-                Proxy::Box { center, half, .. } => self.order.push((center[axis] - half[axis], i as u32)),
+            match *p {
+                Proxy::Box { center, half, .. } => {
+                    let lo = ((center - half) * inv).floor();
+                    let hi = ((center + half) * inv).floor();
+                    let span = hi - lo;
+                    if span.max_element() > 3.0 || lo.min_element() < -CELL_RANGE || hi.max_element() >= CELL_RANGE {
+                        self.large.push(i as u32);
+                        self.is_large[i] = true;
+                        continue;
+                    }
+                    let (lo, hi) = (lo.as_ivec3(), hi.as_ivec3());
+                    for x in lo.x..=hi.x {
+                        for y in lo.y..=hi.y {
+                            for z in lo.z..=hi.z {
+                                self.entries.push((cell_key(x, y, z), i as u32));
+                            }
+                        }
+                    }
+                }
                 Proxy::Plane { .. } => self.planes.push(i as u32),
             }
         }
-        // Ties broken by index: a total order, hence a deterministic sweep.
-        self.order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        self.entries.sort_unstable();
         let mut tested = 0;
-        for (k, &(_, i)) in self.order.iter().enumerate() {
-            let Proxy::Box { center: ca, half: ha, movable: ma } = proxies[i as usize] else { continue };
-            let max_a = ca[axis] + ha[axis];
-            for &(min_b, j) in &self.order[k + 1..] {
-                if min_b > max_a {
-                    break;
+        let mut start = 0;
+        while start < self.entries.len() {
+            let key = self.entries[start].0;
+            let end = start + self.entries[start..].partition_point(|e| e.0 == key);
+            let run = &self.entries[start..end];
+            for (k, &(_, i)) in run.iter().enumerate() {
+                let Proxy::Box { center: ca, half: ha, movable: ma } = proxies[i as usize] else { continue };
+                for &(_, j) in &run[k + 1..] {
+                    let Proxy::Box { center: cb, half: hb, movable: mb } = proxies[j as usize] else { continue };
+                    if !(ma || mb) {
+                        continue;
+                    }
+                    // Only the cell holding the intersection's lower corner
+                    // reports the pair.
+                    let corner = ((ca - ha).max(cb - hb) * inv).floor().as_ivec3();
+                    if cell_key(corner.x, corner.y, corner.z) != key {
+                        continue;
+                    }
+                    tested += 1;
+                    if aabb_overlap(ca, ha, cb, hb) {
+                        pairs.push((i.min(j), i.max(j)));
+                    }
                 }
-                let Proxy::Box { center: cb, half: hb, movable: mb } = proxies[j as usize] else { continue };
-                if !(ma || mb) {
+            }
+            start = end;
+        }
+        for &l in &self.large {
+            let Proxy::Box { center: ca, half: ha, movable: ma } = proxies[l as usize] else { continue };
+            for (j, p) in proxies.iter().enumerate() {
+                let Proxy::Box { center: cb, half: hb, movable: mb } = *p else { continue };
+                let j = j as u32;
+                // Large–large pairs once, from the earlier of the two.
+                if j == l || !(ma || mb) || (self.is_large[j as usize] && j < l) {
                     continue;
                 }
                 tested += 1;
                 if aabb_overlap(ca, ha, cb, hb) {
-                    pairs.push((i.min(j), i.max(j)));
+                    pairs.push((l.min(j), l.max(j)));
                 }
             }
         }

@@ -201,8 +201,13 @@ impl Solver {
         let has_contacts = !contact_set.manifolds.is_empty();
         // The world anchor of joints with no body A is this static body.
         let world_body = bodies.len();
-        if has_joints {
-            joint::prepare(&mut self.joints, ctx, joints, bodies, &resolve, world_body);
+        // Prepared even when empty: what the last step left here must never
+        // be solved again (a body lifted off the floor stayed held up by the
+        // floor's old contacts before this was so).
+        joint::prepare(&mut self.joints, ctx, joints, bodies, &resolve, world_body);
+        if !has_joints {
+            self.forest_version = None;
+        } else {
             // The forest depends only on which bodies are dynamic and which
             // joints exist: rebuilt when those change, not every step.
             let version = Some(topology).filter(|_| ctx.direct_joints);
@@ -223,9 +228,7 @@ impl Solver {
         if direct {
             self.forest.factor(&self.joints, &self.bodies);
         }
-        if has_contacts {
-            self.contacts.prepare(ctx, contact_set, bodies, &self.bodies);
-        }
+        self.contacts.prepare(ctx, contact_set, bodies, &self.bodies);
         lap(&mut t, &mut times.prepare);
 
         for substep in 0..ctx.substeps {
