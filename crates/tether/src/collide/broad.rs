@@ -28,6 +28,8 @@ pub(crate) struct BroadPhase {
     planes: Vec<u32>,
     sizes: Vec<f32>,
     is_large: Vec<bool>,
+    /// Per box: the cell of its lower corner.
+    low_cell: Vec<glam::IVec3>,
 }
 
 /// Cells per axis are numbered within ±2²⁰; a box outside that range is
@@ -59,6 +61,8 @@ impl BroadPhase {
         self.sizes.clear();
         self.is_large.clear();
         self.is_large.resize(proxies.len(), false);
+        self.low_cell.clear();
+        self.low_cell.resize(proxies.len(), glam::IVec3::ZERO);
         for p in proxies {
             if let Proxy::Box { half, .. } = p {
                 self.sizes.push(2.0 * half.max_element());
@@ -84,6 +88,7 @@ impl BroadPhase {
                         continue;
                     }
                     let (lo, hi) = (lo.as_ivec3(), hi.as_ivec3());
+                    self.low_cell[i] = lo;
                     for x in lo.x..=hi.x {
                         for y in lo.y..=hi.y {
                             for z in lo.z..=hi.z {
@@ -95,7 +100,9 @@ impl BroadPhase {
                 Proxy::Plane { .. } => self.planes.push(i as u32),
             }
         }
-        self.entries.sort_unstable();
+        // By cell only: the order within a cell does not matter, as the pair
+        // list is sorted at the end.
+        self.entries.sort_unstable_by_key(|e| e.0);
         let mut tested = 0;
         let mut start = 0;
         while start < self.entries.len() {
@@ -110,8 +117,9 @@ impl BroadPhase {
                         continue;
                     }
                     // Only the cell holding the intersection's lower corner
-                    // reports the pair.
-                    let corner = ((ca - ha).max(cb - hb) * inv).floor().as_ivec3();
+                    // reports the pair (floor is monotonic, so that cell is
+                    // the larger of the two boxes' lower-corner cells).
+                    let corner = self.low_cell[i as usize].max(self.low_cell[j as usize]);
                     if cell_key(corner.x, corner.y, corner.z) != key {
                         continue;
                     }

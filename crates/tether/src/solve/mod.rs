@@ -176,6 +176,13 @@ fn gyroscopic(w1: Vec3, inertia: Mat3, h: f32) -> Vec3 {
     w2
 }
 
+/// Whether an inertia tensor is a multiple of the identity.
+fn is_isotropic(m: Mat3) -> bool {
+    let d = m.x_axis.x;
+    m.y_axis.y == d && m.z_axis.z == d && m.x_axis.y == 0.0 && m.x_axis.z == 0.0 && m.y_axis.z == 0.0
+        && m.y_axis.x == 0.0 && m.z_axis.x == 0.0 && m.z_axis.y == 0.0
+}
+
 fn lap(t: &mut Instant, into: &mut Duration) {
     let now = Instant::now();
     *into += now - *t;
@@ -350,7 +357,9 @@ impl Solver {
             let dq = sb.dq;
             let spin = Quat::from_xyzw(w.x, w.y, w.z, 0.0) * dq;
             sb.dq = (dq + spin).normalize();
-            if sb.inv_mass > 0.0 {
+            // Spheres and cubes have the same inertia about every axis:
+            // nothing to rotate.
+            if sb.inv_mass > 0.0 && !is_isotropic(inv_local) {
                 sb.inv_i = world_inv_inertia(inv_local, sb.dq * q0);
             }
         }
