@@ -266,12 +266,9 @@ impl JointForest {
         }
     }
 
-    /// Post-stabilisation (Cline and Pai, 2003): moves the bodies by the
-    /// smallest mass-weighted displacement `Δx` with `J Δx = −C`, one Newton
-    /// step onto the joints' position manifold. It uses the current
-    /// factorisation (the displacement is small, so `J` barely changes) and
-    /// leaves velocities alone, so it adds no energy.
-    pub(crate) fn project_positions(&mut self, joints: &[JointConstraint], bodies: &mut [SolverBody], elapsed: f32) {
+    /// One Newton step `J Δx = −C(x)` along `M⁻¹ Jᵀ` of the current
+    /// factorisation.
+    fn correct(&mut self, joints: &[JointConstraint], bodies: &mut [SolverBody], elapsed: f32) {
         for n in &mut self.order {
             n.x = [0.0; 6];
             if let NodeKind::Joint(k) = n.kind {
@@ -286,11 +283,29 @@ impl JointForest {
         for n in &self.order {
             if let NodeKind::Body(i) = n.kind {
                 let b = &mut bodies[i as usize];
-                b.dp += Vec3::new(n.x[0] as f32, n.x[1] as f32, n.x[2] as f32);
+                let dx = Vec3::new(n.x[0] as f32, n.x[1] as f32, n.x[2] as f32);
                 let turn = Vec3::new(n.x[3] as f32, n.x[4] as f32, n.x[5] as f32);
+                b.dp += dx;
                 b.dq = (Quat::from_scaled_axis(turn) * b.dq).normalize();
             }
         }
+    }
+
+    /// Post-stabilisation (Cline and Pai, 2003): one Newton step onto the
+    /// position manifold along the current factorisation (made at the
+    /// current poses), velocities untouched, so it adds no energy.
+    ///
+    /// Known cost: the relax pass that follows removes, every substep, the
+    /// radial velocity a curved path needs, so swinging joints lose energy
+    /// (a 2 m pendulum released at 90° keeps 88% after 10 s at 4 substeps
+    /// of 1/240 s; the iterative solver keeps 99.5%). Tried: SHAKE's
+    /// position step (project along the substep's starting Jacobian and
+    /// change velocities by `Δx/h`) kept the pendulum's energy to 0.4%, but
+    /// a chain holding a 1000× heavier ball gained energy until links moved
+    /// at 200 m/s, even when each projection was refused if it raised the
+    /// error or the kinetic energy.
+    pub(crate) fn post_stabilize(&mut self, joints: &[JointConstraint], bodies: &mut [SolverBody], elapsed: f32) {
+        self.correct(joints, bodies, elapsed);
     }
 
     /// Solves for the impulses that make every forest joint's velocity row

@@ -257,12 +257,9 @@ impl Solver {
                 // new poses, then refactor: the projection can move bodies
                 // enough that the old factorisation no longer solves the
                 // velocity rows exactly (measured: residuals of 10 m/s and a
-                // blow-up in a 1:1000 mass-ratio chain without it). Projecting
-                // with the factorisation of the pose before the substep's
-                // motion instead saves a factorisation but was measured 10×
-                // less accurate (a 100-link chain opened 7% instead of 0.7%).
+                // blow-up in a 1:1000 mass-ratio chain without it).
                 self.forest.factor(&self.joints, &self.bodies);
-                self.forest.project_positions(&self.joints, &mut self.bodies, elapsed);
+                self.forest.post_stabilize(&self.joints, &mut self.bodies, elapsed);
                 self.forest.factor(&self.joints, &self.bodies);
             }
             lap(&mut t, &mut times.integrate);
