@@ -40,8 +40,11 @@ def test_world_defaults() -> None:
     assert w.contacts() == []
 
 
-def test_every_config_key_is_a_keyword_only_world_option() -> None:
+def test_every_config_key_is_a_documented_keyword_only_world_option() -> None:
     defaults = tether.World().config
+    doc = tether.World.__doc__ or ""
+    for key in [*defaults, "dt"]:
+        assert f"\n    {key} " in doc, f"World's docstring does not describe {key}"
     for key, value in defaults.items():
         assert tether.World(**{key: value}).config == defaults, key
     with pytest.raises(TypeError):

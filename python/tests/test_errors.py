@@ -335,36 +335,35 @@ def test_a_huge_but_finite_quaternion_is_a_rotation() -> None:
     assert w.add_plane(normal=(3e38, 0, 0)).geometry == {"normal": (1.0, 0.0, 0.0)}
 
 
-# Known core bugs, reported to the core's owner. strict=True: when the core is
-# fixed these pass, pytest reports XPASS as a failure, and the marks go.
+# Inputs beyond the core's limits (tether.limits in Rust) are refused before
+# they can overflow f32 arithmetic; earlier versions panicked in parry's EPA on
+# a 1e30-long box and turned a 3e38-offset plane into a NaN state.
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: parry's EPA panics (epa3.rs:100) on a 1e30-long box")
-def test_extreme_geometry_does_not_panic() -> None:
+def test_extreme_geometry_is_refused() -> None:
     w = tether.World()
     w.add_capsule(radius=0.5, half_height=0.3, position=(100, 100, 1))
-    w.add_box(half_extents=(1, 0.5, 1e30), position=(1, 100, 0), rotation=(1, 100, 2, 2))
-    try:
-        w.step()
-    except ValueError:
-        pass
+    before = w.snapshot()
+    with pytest.raises(ValueError, match="half_extents"):
+        w.add_box(half_extents=(1, 0.5, 1e30), position=(1, 100, 0), rotation=(1, 100, 2, 2))
+    assert w.snapshot() == before
+    w.step()
     assert np.isfinite(w.positions()).all()
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: finite inputs far out (3e38) overflow to a NaN state")
-def test_far_away_inputs_never_make_the_state_nan() -> None:
+def test_far_away_inputs_are_refused() -> None:
     w = tether.World(substeps=1)
-    w.add_plane(normal=(0.5, 1, -1), offset=3e38)
-    w.add_sphere(radius=0.5, position=(0, 2, 1e30), velocity=(2, -1, 0), mass=100.0)
-    try:
+    with pytest.raises(ValueError, match="offset"):
+        w.add_plane(normal=(0.5, 1, -1), offset=3e38)
+    with pytest.raises(ValueError, match="position"):
+        w.add_sphere(radius=0.5, position=(0, 2, 1e30), velocity=(2, -1, 0), mass=100.0)
+    w.add_sphere(radius=0.5, position=(0, 2, 0), velocity=(2, -1, 0), mass=100.0)
+    with pytest.raises(ValueError, match="dt"):
         w.step(dt=100.0, steps=2)
-    except ValueError:
-        pass
     assert np.isfinite(w.positions()).all()
     tether.World.restore(w.snapshot())
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: stale contact constraints index removed bodies (solve/contact.rs:141)")
 def test_removing_bodies_that_touched_then_stepping() -> None:
     w = tether.World()
     plane = w.add_plane(normal=(0, 1, 0))
@@ -372,5 +371,7 @@ def test_removing_bodies_that_touched_then_stepping() -> None:
     w.step(steps=2)
     w.remove_body(plane)
     w.remove_body(boxes[0])
+    before = boxes[1].velocity[1]
     w.step()
-    assert boxes[1].velocity[1] == pytest.approx(-9.81 * w.dt, rel=1e-5)
+    # Nothing touches the remaining box: only gravity changes its velocity.
+    assert boxes[1].velocity[1] - before == pytest.approx(-9.81 * w.dt, rel=1e-4)

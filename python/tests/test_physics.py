@@ -287,7 +287,6 @@ def test_other_threads_get_an_error_not_a_crash_while_a_world_steps() -> None:
     assert np.isfinite(w.positions()).all()
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: last step's contact constraints are re-applied when a step finds none (reported)")
 def test_a_body_lifted_off_its_support_falls_freely() -> None:
     """A sphere resting on a plane, moved 100 m up: nothing touches it any
     more, so one step later it has fallen like any free body, v = g·dt."""

@@ -494,8 +494,9 @@ impl PyWorld {
             )
         })?;
         let offset = opt_real(offset.as_ref(), "offset")?.unwrap_or(0.0);
-        if !(offset.is_finite() && (offset as f32).is_finite()) {
-            return Err(value_error("offset", format!("must be finite, got {offset}")));
+        let limit = f64::from(tether::limits::MAX_COORDINATE);
+        if !(offset.is_finite() && offset.abs() <= limit) {
+            return Err(value_error("offset", format!("must be finite and within ±{limit:e} m, got {offset}")));
         }
         // The unit normal and the point on the plane, computed in f64.
         let n = Vec3::new(x as f32, y as f32, z as f32);
