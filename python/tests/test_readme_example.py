@@ -55,3 +55,9 @@ def test_the_stubs_catch_a_wrong_call(tmp_path: pathlib.Path) -> None:
     result = run_mypy(bad, tmp_path / "cache")
     assert result.returncode != 0
     assert result.stdout.count("error:") == 3, result.stdout
+
+
+def test_the_readme_shows_this_example_verbatim() -> None:
+    readme = (pathlib.Path(__file__).resolve().parents[2] / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", readme, flags=re.S)
+    assert EXAMPLE.read_text() in blocks, "README.md's Python example differs from python/examples/readme_example.py"

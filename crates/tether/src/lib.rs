@@ -52,5 +52,10 @@ pub use math::{limits, Mat3, Quat, Vec3};
 pub use shape::Shape;
 pub use world::{Contact, StepStats, StageTimes, World, WorldConfig};
 
+/// The README's Rust example, compiled and run as a doctest so it stays true.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeDoctests;
+
 /// The result type of every fallible call in tether.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
