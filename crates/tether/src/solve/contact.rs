@@ -29,18 +29,58 @@ use super::{Soft, SolverBody, StepContext};
 use crate::body::Body;
 use crate::collide::narrow::ContactSet;
 use crate::math::{recip_or_zero, tangent_basis};
-use crate::Vec3;
+use crate::{Quat, Vec3};
+
+/// One constraint row (the normal or a tangent `d`) of a contact point,
+/// with what the solver needs precomputed once per step: the angular
+/// Jacobian entries `r_A × d`, `r_B × d` (the seed's `j2`, `j4` up to sign),
+/// their images under the inverse inertia, and the constraint mass. The
+/// inertia is that of the step's start; within one step a body turns too
+/// little for it to matter, and the rows then cost a few dot products
+/// instead of cross products and matrix products.
+#[derive(Copy, Clone, Debug, Default)]
+struct Row {
+    ang_a: Vec3,
+    ang_b: Vec3,
+    inv_i_ang_a: Vec3,
+    inv_i_ang_b: Vec3,
+    /// `1 / m_c`.
+    mass: f32,
+}
+
+impl Row {
+    fn new(a: &SolverBody, b: &SolverBody, r_a: Vec3, r_b: Vec3, d: Vec3) -> Row {
+        let ang_a = r_a.cross(d);
+        let ang_b = r_b.cross(d);
+        let inv_i_ang_a = a.inv_i * ang_a;
+        let inv_i_ang_b = b.inv_i * ang_b;
+        // m_c = m_A⁻¹ + j2·I_A⁻¹ j2 + m_B⁻¹ + j4·I_B⁻¹ j4.
+        let m_c = a.inv_mass + ang_a.dot(inv_i_ang_a) + b.inv_mass + ang_b.dot(inv_i_ang_b);
+        Row { ang_a, ang_b, inv_i_ang_a, inv_i_ang_b, mass: recip_or_zero(m_c) }
+    }
+
+    /// `JV`: the relative velocity of the contact point along `d`.
+    #[inline]
+    fn velocity(&self, a: &SolverBody, b: &SolverBody, d: Vec3) -> f32 {
+        d.dot(b.v - a.v) + self.ang_b.dot(b.w) - self.ang_a.dot(a.w)
+    }
+
+    /// The seed's velocity update for an impulse `λ` along `d`.
+    #[inline]
+    fn apply(&self, a: &mut SolverBody, b: &mut SolverBody, d: Vec3, lambda: f32) {
+        a.v -= d * (lambda * a.inv_mass);
+        a.w -= self.inv_i_ang_a * lambda;
+        b.v += d * (lambda * b.inv_mass);
+        b.w += self.inv_i_ang_b * lambda;
+    }
+}
 
 #[derive(Copy, Clone, Debug)]
 struct PointConstraint {
-    r_a: Vec3,
-    r_b: Vec3,
-    /// Separation at the step start minus the anchors' offset along the
-    /// normal: adding the anchors' current offset gives the current
-    /// separation.
-    adjusted_separation: f32,
-    normal_mass: f32,
-    tangent_mass: [f32; 2],
+    normal: Row,
+    tangent: [Row; 2],
+    /// Separation at detection time.
+    separation: f32,
     normal_impulse: f32,
     tangent_impulse: [f32; 2],
     max_normal_impulse: f32,
@@ -69,12 +109,15 @@ pub(crate) struct ContactConstraints {
     points: Vec<PointConstraint>,
 }
 
-/// `m_c` for one row with direction `n`.
+/// The small rotation `θ` with `q ≈ exp(θ/2)`, for `q` near the identity.
 #[inline]
-fn constraint_mass(a: &SolverBody, b: &SolverBody, r_a: Vec3, r_b: Vec3, n: Vec3) -> f32 {
-    let j2 = r_a.cross(n);
-    let j4 = r_b.cross(n);
-    a.inv_mass + j2.dot(a.inv_i * j2) + b.inv_mass + j4.dot(b.inv_i * j4)
+fn rotation_vector(q: Quat) -> Vec3 {
+    let v = Vec3::new(q.x, q.y, q.z) * 2.0;
+    if q.w < 0.0 {
+        -v
+    } else {
+        v
+    }
 }
 
 impl ContactConstraints {
@@ -100,25 +143,20 @@ impl ContactConstraints {
                 let mid = 0.5 * (p.point_a + p.point_b);
                 let r_a = mid - ba.center;
                 let r_b = mid - bb.center;
-                let vn = n.dot(sb.point_velocity(r_b) - sa.point_velocity(r_a));
+                let normal = Row::new(sa, sb, r_a, r_b, n);
                 let (ti1, ti2) = if ctx.warm_starting {
                     (p.tangent_impulse.dot(tangents[0]), p.tangent_impulse.dot(tangents[1]))
                 } else {
                     (0.0, 0.0)
                 };
                 self.points.push(PointConstraint {
-                    r_a,
-                    r_b,
-                    adjusted_separation: p.separation - (r_b - r_a).dot(n),
-                    normal_mass: recip_or_zero(constraint_mass(sa, sb, r_a, r_b, n)),
-                    tangent_mass: [
-                        recip_or_zero(constraint_mass(sa, sb, r_a, r_b, tangents[0])),
-                        recip_or_zero(constraint_mass(sa, sb, r_a, r_b, tangents[1])),
-                    ],
+                    relative_velocity: normal.velocity(sa, sb, n),
+                    normal,
+                    tangent: [Row::new(sa, sb, r_a, r_b, tangents[0]), Row::new(sa, sb, r_a, r_b, tangents[1])],
+                    separation: p.separation,
                     normal_impulse: if ctx.warm_starting { p.normal_impulse } else { 0.0 },
                     tangent_impulse: [ti1, ti2],
                     max_normal_impulse: 0.0,
-                    relative_velocity: vn,
                 });
             }
             self.manifolds.push(ManifoldConstraint {
@@ -140,11 +178,9 @@ impl ContactConstraints {
         for m in &self.manifolds {
             let (mut a, mut b) = (bodies[m.a as usize], bodies[m.b as usize]);
             for p in &self.points[m.first as usize..(m.first + m.count) as usize] {
-                let impulse = m.normal * p.normal_impulse
-                    + m.tangents[0] * p.tangent_impulse[0]
-                    + m.tangents[1] * p.tangent_impulse[1];
-                a.apply(-impulse, p.r_a);
-                b.apply(impulse, p.r_b);
+                p.normal.apply(&mut a, &mut b, m.normal, p.normal_impulse);
+                p.tangent[0].apply(&mut a, &mut b, m.tangents[0], p.tangent_impulse[0]);
+                p.tangent[1].apply(&mut a, &mut b, m.tangents[1], p.tangent_impulse[1]);
             }
             write_pair(bodies, m.a, m.b, a, b);
         }
@@ -154,13 +190,14 @@ impl ContactConstraints {
         for m in &self.manifolds {
             let (mut a, mut b) = (bodies[m.a as usize], bodies[m.b as usize]);
             let n = m.normal;
-            // Displacement of B relative to A since the step start.
-            let dp = b.dp - a.dp;
+            // Motion of B relative to A since the step start, to first
+            // order: the separation changes by n·Δp + θ_B·(r_B × n) −
+            // θ_A·(r_A × n).
+            let dp = n.dot(b.dp - a.dp);
+            let (theta_a, theta_b) = (rotation_vector(a.dq), rotation_vector(b.dq));
             let points = &mut self.points[m.first as usize..(m.first + m.count) as usize];
             for p in points.iter_mut() {
-                // Current separation, anchors carried by each body's rotation.
-                let d = dp + (b.dq * p.r_b) - (a.dq * p.r_a);
-                let s = d.dot(n) + p.adjusted_separation;
+                let s = p.separation + dp + theta_b.dot(p.normal.ang_b) - theta_a.dot(p.normal.ang_a);
                 let (bias, soft) = if s > 0.0 {
                     (s * ctx.inv_h, Soft::RIGID)
                 } else if use_bias {
@@ -168,23 +205,20 @@ impl ContactConstraints {
                 } else {
                     (0.0, Soft::RIGID)
                 };
-                let vn = n.dot(b.point_velocity(p.r_b) - a.point_velocity(p.r_a));
-                let lambda = -p.normal_mass * soft.mass_scale * (vn + bias) - soft.impulse_scale * p.normal_impulse;
+                let vn = p.normal.velocity(&a, &b, n);
+                let lambda = -p.normal.mass * soft.mass_scale * (vn + bias) - soft.impulse_scale * p.normal_impulse;
                 let total = (p.normal_impulse + lambda).max(0.0);
                 let lambda = total - p.normal_impulse;
                 p.normal_impulse = total;
                 p.max_normal_impulse = p.max_normal_impulse.max(total);
-                let impulse = n * lambda;
-                a.apply(-impulse, p.r_a);
-                b.apply(impulse, p.r_b);
+                p.normal.apply(&mut a, &mut b, n, lambda);
             }
             // Friction, within the disc |λ_t| <= μ λ_n.
             for p in points.iter_mut() {
-                let vt = b.point_velocity(p.r_b) - a.point_velocity(p.r_a);
                 let old = p.tangent_impulse;
                 let mut new = [
-                    old[0] - p.tangent_mass[0] * vt.dot(m.tangents[0]),
-                    old[1] - p.tangent_mass[1] * vt.dot(m.tangents[1]),
+                    old[0] - p.tangent[0].mass * p.tangent[0].velocity(&a, &b, m.tangents[0]),
+                    old[1] - p.tangent[1].mass * p.tangent[1].velocity(&a, &b, m.tangents[1]),
                 ];
                 let limit = m.friction * p.normal_impulse;
                 let len2 = new[0] * new[0] + new[1] * new[1];
@@ -193,9 +227,8 @@ impl ContactConstraints {
                     new = [new[0] * scale, new[1] * scale];
                 }
                 p.tangent_impulse = new;
-                let impulse = m.tangents[0] * (new[0] - old[0]) + m.tangents[1] * (new[1] - old[1]);
-                a.apply(-impulse, p.r_a);
-                b.apply(impulse, p.r_b);
+                p.tangent[0].apply(&mut a, &mut b, m.tangents[0], new[0] - old[0]);
+                p.tangent[1].apply(&mut a, &mut b, m.tangents[1], new[1] - old[1]);
             }
             write_pair(bodies, m.a, m.b, a, b);
         }
@@ -213,14 +246,12 @@ impl ContactConstraints {
                 if p.relative_velocity > -ctx.restitution_threshold || p.max_normal_impulse == 0.0 {
                     continue;
                 }
-                let vn = m.normal.dot(b.point_velocity(p.r_b) - a.point_velocity(p.r_a));
-                let lambda = -p.normal_mass * (vn + m.restitution * p.relative_velocity);
+                let vn = p.normal.velocity(&a, &b, m.normal);
+                let lambda = -p.normal.mass * (vn + m.restitution * p.relative_velocity);
                 let total = (p.normal_impulse + lambda).max(0.0);
                 let lambda = total - p.normal_impulse;
                 p.normal_impulse = total;
-                let impulse = m.normal * lambda;
-                a.apply(-impulse, p.r_a);
-                b.apply(impulse, p.r_b);
+                p.normal.apply(&mut a, &mut b, m.normal, lambda);
             }
             write_pair(bodies, m.a, m.b, a, b);
         }
