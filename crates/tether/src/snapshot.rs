@@ -332,6 +332,9 @@ impl World {
             w.u32(m.a);
             w.u32(m.b);
             w.vec3(m.normal);
+            w.vec3(m.local_normal);
+            w.vec3(m.rel_position);
+            w.quat(m.rel_rotation);
             w.u32(m.first);
             w.u32(m.count);
         }
@@ -342,6 +345,7 @@ impl World {
             w.f32(p.separation);
             w.u64(p.key);
             w.vec3(p.local_a);
+            w.vec3(p.local_b);
             w.f32(p.normal_impulse);
             w.vec3(p.tangent_impulse);
         }
@@ -365,17 +369,20 @@ impl World {
         world.joint_slots = r.slots()?;
         let n = r.len(8)?;
         world.joints = (0..n).map(|_| read_joint(&mut r)).collect::<Result<_, _>>()?;
-        let n = r.len(28)?;
+        let n = r.len(68)?;
         for _ in 0..n {
             world.contacts.manifolds.push(Manifold {
                 a: r.u32()?,
                 b: r.u32()?,
                 normal: r.vec3()?,
+                local_normal: r.vec3()?,
+                rel_position: r.vec3()?,
+                rel_rotation: r.quat()?,
                 first: r.u32()?,
                 count: r.u32()?,
             });
         }
-        let n = r.len(64)?;
+        let n = r.len(76)?;
         for _ in 0..n {
             world.contacts.points.push(ManifoldPoint {
                 point_a: r.vec3()?,
@@ -383,14 +390,18 @@ impl World {
                 separation: r.f32()?,
                 key: r.u64()?,
                 local_a: r.vec3()?,
+                local_b: r.vec3()?,
                 normal_impulse: r.f32()?,
                 tangent_impulse: r.vec3()?,
             });
         }
         let finite = world.contacts.points.iter().all(|p| {
-            p.point_a.is_finite() && p.point_b.is_finite() && p.separation.is_finite() && p.local_a.is_finite()
+            p.point_a.is_finite() && p.point_b.is_finite() && p.separation.is_finite() && p.local_a.is_finite() && p.local_b.is_finite()
                 && p.normal_impulse.is_finite() && p.tangent_impulse.is_finite()
-        }) && world.contacts.manifolds.iter().all(|m| m.normal.is_normalized())
+        }) && world.contacts.manifolds.iter().all(|m| {
+            m.normal.is_normalized() && m.local_normal.is_normalized() && m.rel_position.is_finite()
+                && m.rel_rotation.is_normalized()
+        })
             && world.joints.iter().all(|j| match j.kind {
                 JointKind::Distance { length, drive_rate, impulse, .. } => {
                     length.is_finite() && length >= 0.0 && drive_rate.is_finite() && impulse.is_finite()

@@ -4,7 +4,7 @@
 
 use super::{sphere_plane, sphere_sphere_or, ContactData};
 use crate::body::Body;
-use crate::{Shape, Vec3};
+use crate::{Quat, Shape, Vec3};
 use parry3d::math::Pose;
 use parry3d::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 
@@ -22,6 +22,8 @@ pub(crate) struct ManifoldPoint {
     /// The point on A in A's frame, relative to its centre of mass: where a
     /// point whose features changed is matched by position instead.
     pub(crate) local_a: Vec3,
+    /// The point on B in B's frame, relative to its centre of mass.
+    pub(crate) local_b: Vec3,
     /// Accumulated normal impulse, N·s (the solver's λ), from the last step.
     pub(crate) normal_impulse: f32,
     /// Accumulated friction impulse, world frame.
@@ -37,6 +39,12 @@ pub(crate) struct Manifold {
     pub(crate) b: u32,
     /// Unit normal from A to B.
     pub(crate) normal: Vec3,
+    /// The normal in A's frame.
+    pub(crate) local_normal: Vec3,
+    /// B's centre of mass in A's frame when the points were computed.
+    pub(crate) rel_position: Vec3,
+    /// B's orientation relative to A's when the points were computed.
+    pub(crate) rel_rotation: Quat,
     /// First point in [`ContactSet::points`].
     pub(crate) first: u32,
     /// Number of points.
@@ -116,6 +124,22 @@ fn warm_start(old: &[ManifoldPoint], new: &mut [ManifoldPoint], tolerance: f32) 
     }
 }
 
+/// How far (relative to the smaller body's size) and by what angle (rad)
+/// two bodies may move relative to each other and keep their manifold. At
+/// 0.002 a 20-box tower jittered at 0.17 m/s; at 0.0005 resting piles keep
+/// their metrics and the pyramid's narrow phase takes 0.26 ms instead of 0.70.
+const REUSE_DISTANCE: f32 = 0.0005;
+const REUSE_ANGLE: f32 = 0.0005;
+
+/// Whether a pair goes to parry (the seed's analytic pairs are cheaper to
+/// recompute than to reuse).
+fn uses_parry(a: &Body, b: &Body) -> bool {
+    !matches!(
+        (&a.shape, &b.shape),
+        (Shape::Sphere { .. }, Shape::Sphere { .. }) | (Shape::Plane { .. }, Shape::Sphere { .. })
+    )
+}
+
 /// Reusable state of the narrow phase.
 #[derive(Default, Clone)]
 pub(crate) struct NarrowPhase {
@@ -154,13 +178,6 @@ impl NarrowPhase {
             // A plane is always body A, so the normal is the plane's.
             let (a, b) = if bodies[j as usize].shape.is_plane() { (j, i) } else { (i, j) };
             let (ba, bb) = (&bodies[a as usize], &bodies[b as usize]);
-            let reach = margin + prediction[a as usize] + prediction[b as usize];
-            let first = out.points.len() as u32;
-            let Some(normal) = self.collide_pair(ba, bb, reach, &mut out.points) else { continue };
-            let count = out.points.len() as u32 - first;
-            if count == 0 {
-                continue;
-            }
             // Both lists are sorted by pair: advance through the old one.
             let key = (a.min(b), a.max(b));
             while cursor < previous.manifolds.len() {
@@ -170,19 +187,58 @@ impl NarrowPhase {
                 }
                 cursor += 1;
             }
-            if let Some(old) = previous.manifolds.get(cursor) {
-                if old.a == a && old.b == b {
-                    let tolerance = MATCH_TOLERANCE * ba.collider.bounding_radius.min(bb.collider.bounding_radius);
-                    warm_start(previous.points_of(old), &mut out.points[first as usize..], tolerance);
+            let old = previous.manifolds.get(cursor).filter(|m| m.a == a && m.b == b);
+            let inv_rot_a = ba.rotation.inverse();
+            let rel_position = inv_rot_a * (bb.center - ba.center);
+            let rel_rotation = inv_rot_a * bb.rotation;
+            let size = ba.collider.bounding_radius.min(bb.collider.bounding_radius);
+            let first = out.points.len() as u32;
+            // Shapes that barely moved relative to each other keep their
+            // manifold: its points ride along with the bodies (parry's
+            // manifold computation was most of the narrow phase for resting
+            // piles). The tolerance is measured from when the points were
+            // computed, so the error never accumulates.
+            if let Some(old) = old.filter(|m| {
+                uses_parry(ba, bb)
+                    && (m.rel_position - rel_position).length() <= REUSE_DISTANCE * size
+                    && m.rel_rotation.angle_between(rel_rotation) <= REUSE_ANGLE
+            }) {
+                let normal = ba.rotation * old.local_normal;
+                for p in previous.points_of(old) {
+                    let point_a = ba.center + ba.rotation * p.local_a;
+                    let point_b = bb.center + bb.rotation * p.local_b;
+                    out.points.push(ManifoldPoint { point_a, point_b, separation: (point_b - point_a).dot(normal), ..*p });
                 }
+                out.manifolds.push(Manifold { a, b, normal, first, ..*old });
+                continue;
             }
-            out.manifolds.push(Manifold { a, b, normal, first, count });
+            let reach = margin + prediction[a as usize] + prediction[b as usize];
+            let Some(normal) = self.collide_pair(ba, bb, reach, &mut out.points) else { continue };
+            let count = out.points.len() as u32 - first;
+            if count == 0 {
+                continue;
+            }
+            if let Some(old) = old {
+                let tolerance = MATCH_TOLERANCE * size;
+                warm_start(previous.points_of(old), &mut out.points[first as usize..], tolerance);
+            }
+            out.manifolds.push(Manifold {
+                a,
+                b,
+                normal,
+                local_normal: inv_rot_a * normal,
+                rel_position,
+                rel_rotation,
+                first,
+                count,
+            });
         }
     }
 
     /// Appends the contact points of one pair; returns the normal.
     fn collide_pair(&mut self, a: &Body, b: &Body, reach: f32, points: &mut Vec<ManifoldPoint>) -> Option<Vec3> {
         let inv_rot_a = a.rotation.inverse();
+        let inv_rot_b = b.rotation.inverse();
         let push = |points: &mut Vec<ManifoldPoint>, c: ContactData| {
             // The seed's P lies on A's surface; B's deepest point is `p`
             // back along N from it.
@@ -192,6 +248,7 @@ impl NarrowPhase {
                 separation: -c.depth,
                 key: 0,
                 local_a: inv_rot_a * (c.point - a.center),
+                local_b: inv_rot_b * (c.point - c.normal * c.depth - b.center),
                 normal_impulse: 0.0,
                 tangent_impulse: Vec3::ZERO,
             });
@@ -237,6 +294,7 @@ impl NarrowPhase {
                 for p in &m.points {
                     points.push(ManifoldPoint {
                         local_a: p.local_p1 - a.local_com,
+                        local_b: p.local_p2 - b.local_com,
                         point_a: pose_a.transform_point(p.local_p1),
                         point_b: pose_b.transform_point(p.local_p2),
                         separation: p.dist,
