@@ -122,7 +122,9 @@ fn bad_configs_are_refused() {
 fn stale_handles_are_refused() {
     let (mut w, g, s) = setup();
     let j = w.add_joint(DistanceJointDesc::new(Some(g), s, Vec3::new(0.0, 3.0, 0.0), Vec3::ZERO)).unwrap();
+    assert_eq!(w.joint_bodies(j), Ok((Some(g), s)));
     w.remove_body(s).unwrap();
+    assert_eq!(w.joint_bodies(j), Err(Error::StaleJoint(j)));
     assert!(!w.contains_joint(j), "joints go with their body");
     assert_eq!(w.remove_joint(j), Err(Error::StaleJoint(j)));
     let reuse = w.add_body(&sphere(0.2).position(Vec3::new(5.0, 1.0, 0.0))).unwrap();

@@ -459,6 +459,13 @@ impl World {
         self.joints.iter().map(|j| self.joint_handle(j.slot))
     }
 
+    /// The bodies a joint connects: `(body_a, body_b)`, `body_a` being
+    /// `None` for a joint to a world point.
+    pub fn joint_bodies(&self, handle: JointHandle) -> Result<(Option<BodyHandle>, BodyHandle), Error> {
+        let j = &self.joints[self.joint_slots.get(handle.index, handle.generation).ok_or(Error::StaleJoint(handle))?];
+        Ok((j.body_a, j.body_b))
+    }
+
     /// The world positions of a joint's two anchors.
     pub fn joint_anchors(&self, handle: JointHandle) -> Result<(Vec3, Vec3), Error> {
         let j = &self.joints[self.joint_slots.get(handle.index, handle.generation).ok_or(Error::StaleJoint(handle))?];
