@@ -61,9 +61,9 @@ pub struct WorldConfig {
     /// values. Default 1000.
     pub max_linear_speed: f32,
     /// Solve the joints of each tree-shaped island together and exactly (a
-    /// direct, linear-time solver) instead of one at a time. Joints closing
-    /// a loop and springs stay iterative. Default true: long chains and
-    /// large mass ratios then hold together.
+    /// direct, linear-time solver) instead of one at a time. Islands whose
+    /// joints close a loop, or that hold a spring, stay iterative. Default
+    /// true: long chains and large mass ratios then hold together.
     pub direct_joints: bool,
 }
 
