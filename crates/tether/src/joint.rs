@@ -184,7 +184,7 @@ impl Joint {
                     Some(l) => positive_at_most("length", l, MAX_COORDINATE)?,
                     None => {
                         let l = (world_anchors.1 - world_anchors.0).length();
-                        if !(l > 1e-6) {
+                        if l <= 1e-6 || !l.is_finite() {
                             return Err(Error::invalid(
                                 "length",
                                 "the anchors coincide, so the current distance is 0 and the constraint has no \

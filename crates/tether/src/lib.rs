@@ -4,16 +4,18 @@
 //! A step of a [`World`] runs named stages, each skipped when it has nothing to
 //! do:
 //!
-//! 1. **Broad phase** ([`collide::broad`]): sweep-and-prune over bounding boxes
-//!    finds the pairs of shapes that may touch.
-//! 2. **Narrow phase** ([`collide::narrow`]): for each pair, the contact point
-//!    `P`, normal `N` and penetration `p`. Sphere–sphere and sphere–plane use the
-//!    seed's closed forms; other pairs use parry's multi-point manifolds.
+//! 1. **Broad phase**: a uniform grid over bounding boxes, with the seed's
+//!    AABB test ([`collide::aabb_overlap`]), finds the pairs that may touch.
+//! 2. **Narrow phase**: for each pair, the contact point `P`, normal `N` and
+//!    penetration `p`. Sphere–sphere and sphere–plane use the seed's closed
+//!    forms ([`collide::sphere_sphere`], [`collide::sphere_plane`]); other
+//!    pairs use parry's multi-point manifolds.
 //! 3. **Solve** ([`solve`]): each contact point and joint becomes a constraint
 //!    with a Jacobian `J`, a constraint mass `m_c = J M⁻¹ Jᵀ`, and an impulse
 //!    `λ = −(JV + b) / m_c` applied to both bodies' velocities. The bias `b`
 //!    removes position error (soft constraints) or adds energy (a drive).
-//!    Substepping integrates positions between solves.
+//!    Substepping integrates positions between solves. The joints of
+//!    tree-shaped islands are solved together, exactly, by a direct solver.
 //!
 //! ```
 //! use tether::{BodyDesc, Shape, Vec3, World, WorldConfig};

@@ -5,7 +5,8 @@
 //! penetration depth `p`.
 //!
 //! The analytic tests of the course material are here as free functions;
-//! [`broad`] finds candidate pairs and [`narrow`] turns them into manifolds.
+//! The (internal) broad phase finds candidate pairs and the narrow phase
+//! turns them into manifolds.
 
 pub(crate) mod broad;
 pub(crate) mod narrow;

@@ -30,6 +30,10 @@
 //! corrected with the same bias as the iterative joints; the relax pass
 //! projects the velocities onto `J v = 0` with the same factorisation.
 
+// The block kernels index rows and columns of small dense matrices; index
+// loops say that most plainly.
+#![allow(clippy::needless_range_loop)]
+
 use super::joint::{JointConstraint, Row};
 use super::{SolverBody, StepContext};
 use crate::math::recip_or_zero;
