@@ -117,12 +117,7 @@ def test_pendulum_keeps_its_length(direct_joints: bool) -> None:
 @pytest.mark.parametrize(
     "direct_joints",
     [
-        pytest.param(
-            True,
-            marks=pytest.mark.xfail(
-                strict=True, reason="core: the direct joint solver loses 12 % of m g L in 10 s (reported)"
-            ),
-        ),
+        True,
         False,
     ],
     ids=["direct", "iterative"],

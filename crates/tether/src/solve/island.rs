@@ -80,6 +80,8 @@ pub(crate) struct JointForest {
     // Scratch for building the order and factoring.
     adjacency: Vec<Vec<usize>>,
     diag: Vec<Block>,
+    /// Per tree: kinetic energy before the relax projection.
+    energy: Vec<f64>,
     parent_of: Vec<usize>,
 }
 
@@ -299,10 +301,9 @@ impl JointForest {
     /// position manifold along the current factorisation (made at the
     /// current poses), velocities untouched, so it adds no energy.
     ///
-    /// Known cost: the relax pass that follows removes, every substep, the
-    /// radial velocity a curved path needs, so swinging joints lose energy
-    /// (a 2 m pendulum released at 90° keeps 88% after 10 s at 4 substeps
-    /// of 1/240 s; the iterative solver keeps 99.5%). Tried: SHAKE's
+    /// The relax pass that follows removes, every substep, the radial
+    /// velocity a curved path needs; `restore_energy` gives that energy
+    /// back. Tried first: SHAKE's
     /// position step (project along the substep's starting Jacobian and
     /// change velocities by `Δx/h`) kept the pendulum's energy to 0.4%, but
     /// a chain holding a 1000× heavier ball gained energy until links moved
@@ -322,7 +323,14 @@ impl JointForest {
         ctx: &StepContext,
         elapsed: f32,
         use_bias: bool,
+        touching: &[bool],
     ) {
+        // The relax pass restores the kinetic energy its projection takes
+        // from each tree that touches nothing (see `restore_energy`).
+        let restore = !use_bias;
+        if restore {
+            self.tree_energy(bodies);
+        }
         // Right-hand side: 0 for bodies and grounds, −(J v + b) for joints.
         for n in &mut self.order {
             n.x = [0.0; 6];
@@ -348,6 +356,68 @@ impl JointForest {
                     joints[k as usize].add_impulse(lambda);
                 }
             }
+        }
+        if restore {
+            self.restore_energy(bodies, touching);
+        }
+    }
+
+    /// Each tree's kinetic energy `½ vᵀ M v` into `self.energy`. A tree is a
+    /// run of the post-order ending at a root.
+    fn tree_energy(&mut self, bodies: &[SolverBody]) {
+        self.energy.clear();
+        let mut e = 0.0;
+        for n in &self.order {
+            if let NodeKind::Body(i) = n.kind {
+                e += kinetic_energy(&bodies[i as usize]);
+            }
+            if n.parent == usize::MAX {
+                self.energy.push(e);
+                e = 0.0;
+            }
+        }
+    }
+
+    /// Velocity projection at successive poses is dissipative: the path of
+    /// a swinging joint curves, and each projection removes the velocity
+    /// component normal to the new tangent space, a fraction `(hω)²` of the
+    /// kinetic energy per substep (a 2 m pendulum released at 90° lost 12%
+    /// of its energy in 10 s). Since `J v = 0` is linear, scaling a tree's
+    /// velocities by `√(E_before / E_after)` keeps every joint satisfied and
+    /// gives the energy back, like turning the velocity instead of
+    /// shortening it. Only for trees that touch nothing (a projection after
+    /// a contact impulse is a real inelastic exchange) and only when the
+    /// loss is below 1% (larger ones are not curvature but an inconsistent
+    /// velocity being made consistent, which must lose energy).
+    fn restore_energy(&mut self, bodies: &mut [SolverBody], touching: &[bool]) {
+        let mut tree = 0;
+        let mut start = 0;
+        for end in 0..self.order.len() {
+            if self.order[end].parent != usize::MAX {
+                continue;
+            }
+            let nodes = &self.order[start..=end];
+            let before = self.energy.get(tree).copied().unwrap_or(0.0);
+            let mut after = 0.0;
+            let mut touches = false;
+            for n in nodes {
+                if let NodeKind::Body(i) = n.kind {
+                    after += kinetic_energy(&bodies[i as usize]);
+                    touches |= touching.get(i as usize).copied().unwrap_or(true);
+                }
+            }
+            if !touches && after > 0.0 && after < before && before < 1.01 * after {
+                let scale = (before / after).sqrt() as f32;
+                for n in nodes {
+                    if let NodeKind::Body(i) = n.kind {
+                        let b = &mut bodies[i as usize];
+                        b.v *= scale;
+                        b.w *= scale;
+                    }
+                }
+            }
+            tree += 1;
+            start = end + 1;
         }
     }
 
@@ -406,6 +476,13 @@ fn transpose(a: &Block, r: usize, c: usize) -> Block {
         }
     }
     out
+}
+
+/// `½ (m v² + ωᵀ I ω)` of one body.
+fn kinetic_energy(b: &SolverBody) -> f64 {
+    let lin = f64::from(recip_or_zero(b.inv_mass)) * f64::from(b.v.length_squared());
+    let ang = f64::from(b.w.dot(b.inv_i.inverse() * b.w));
+    0.5 * (lin + ang)
 }
 
 /// Calls a kernel with the node's and the parent's block sizes as

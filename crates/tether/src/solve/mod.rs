@@ -146,6 +146,8 @@ pub(crate) struct Solver {
     dynamic: Vec<bool>,
     /// The topology version the forest was built for.
     forest_version: Option<u64>,
+    /// Per solver body: whether it has a contact this step.
+    touching: Vec<bool>,
 }
 
 /// The gyroscopic torque `−ω × Iω` of a spinning body, integrated with the
@@ -236,6 +238,14 @@ impl Solver {
             self.forest.factor(&self.joints, &self.bodies);
         }
         self.contacts.prepare(ctx, contact_set, bodies, &self.bodies);
+        if direct {
+            self.touching.clear();
+            self.touching.resize(self.bodies.len(), false);
+            for m in &contact_set.manifolds {
+                self.touching[m.a as usize] = true;
+                self.touching[m.b as usize] = true;
+            }
+        }
         lap(&mut t, &mut times.prepare);
 
         for substep in 0..ctx.substeps {
@@ -290,7 +300,7 @@ impl Solver {
             joint::solve(&mut self.joints, &self.forest.in_forest, &mut self.bodies, ctx, elapsed, use_bias);
         }
         if direct {
-            self.forest.solve(&mut self.joints, &mut self.bodies, ctx, elapsed, use_bias);
+            self.forest.solve(&mut self.joints, &mut self.bodies, ctx, elapsed, use_bias, &self.touching);
         }
         self.contacts.solve(&mut self.bodies, ctx, use_bias);
     }
