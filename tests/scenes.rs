@@ -255,7 +255,7 @@ fn heavy_on_light_holds() {
 
 /// Resting contacts under a 1000:1 load: overlap and sinking at most 2.5 cm (5 % of a cube).
 #[test]
-#[ignore = "fails in tether (8.9 cm overlap) and in rapier (7.1 cm): soft contacts sized by the light body's mass"]
+#[ignore = "fails in tether (overlap 2.2 cm passes, but the slab sinks 3.9 cm) and in rapier (7.1 cm overlap): soft contacts sized by the light bodies' mass"]
 fn heavy_on_light() {
     let (_, m) = tether_small("heavy_on_light");
     assert_below(
@@ -307,7 +307,7 @@ fn tiny_and_huge_stays_on_top() {
 
 /// 0.01 m bodies on a 100 m slab overlap it by at most 1 mm (10 % of their size).
 #[test]
-#[ignore = "fails in tether (1.15 mm overlap on 0.01 m bodies); rapier meets it (0.28 mm)"]
+#[ignore = "fails in tether (1.13 mm overlap, set by the 1 mm slop); rapier meets it (0.28 mm)"]
 fn tiny_and_huge() {
     let (_, m) = tether_small("tiny_and_huge");
     assert_below(

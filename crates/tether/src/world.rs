@@ -28,7 +28,12 @@ pub struct WorldConfig {
     pub substeps: u32,
     /// Solver passes with bias per substep (≥ 1). Default 1.
     pub iterations: u32,
-    /// Passes without bias per substep, after positions move. Default 1.
+    /// Passes without bias per substep, after positions move. Default 3:
+    /// they converge the contact velocities of loaded piles. With 1, the
+    /// boxes of a 210-box pyramid kept bobbing at 0.24 m/s and a 1000 kg
+    /// slab on 1 kg cubes sank 3.9 cm; with 3, 1.2 mm/s and 2.2 cm, for
+    /// about 35% more time per step in contact-heavy scenes (the direct
+    /// joint solve runs only in the first).
     pub relax_iterations: u32,
     /// Stiffness of contact position correction, Hz (capped at a quarter of
     /// the substep rate). Default 60, the cap at 4 substeps of 1/60 s: a soft
@@ -73,7 +78,7 @@ impl Default for WorldConfig {
             gravity: Vec3::new(0.0, -9.81, 0.0),
             substeps: 4,
             iterations: 1,
-            relax_iterations: 1,
+            relax_iterations: 3,
             contact_hertz: 60.0,
             contact_damping_ratio: 10.0,
             joint_hertz: 60.0,

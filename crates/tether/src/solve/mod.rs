@@ -273,8 +273,10 @@ impl Solver {
                 self.forest.factor(&self.joints, &self.bodies);
             }
             lap(&mut t, &mut times.integrate);
-            for _ in 0..ctx.relax_iterations {
-                self.solve_pass(ctx, elapsed, false, direct);
+            // The direct solve is exact the first time; later relax passes
+            // are for the iterative constraints (contacts under load).
+            for pass in 0..ctx.relax_iterations {
+                self.solve_pass(ctx, elapsed, false, direct && pass == 0);
             }
             lap(&mut t, &mut times.relax);
         }
