@@ -430,7 +430,7 @@ impl World {
 
     /// Removes a joint.
     pub fn remove_joint(&mut self, handle: JointHandle) -> Result<(), Error> {
-        let dense = self.joint_slots.get(handle.index, handle.generation).ok_or(Error::StaleJoint(handle))?;
+        let dense = self.joint_dense(handle)?;
         let joint = self.joints.remove(dense);
         if let (Some(a), false) = (joint.body_a, joint.collide_connected) {
             let key = pair_key(a.index, joint.body_b.index);
@@ -467,13 +467,13 @@ impl World {
     /// The bodies a joint connects: `(body_a, body_b)`, `body_a` being
     /// `None` for a joint to a world point.
     pub fn joint_bodies(&self, handle: JointHandle) -> Result<(Option<BodyHandle>, BodyHandle), Error> {
-        let j = &self.joints[self.joint_slots.get(handle.index, handle.generation).ok_or(Error::StaleJoint(handle))?];
+        let j = &self.joints[self.joint_dense(handle)?];
         Ok((j.body_a, j.body_b))
     }
 
     /// The world positions of a joint's two anchors.
     pub fn joint_anchors(&self, handle: JointHandle) -> Result<(Vec3, Vec3), Error> {
-        let j = &self.joints[self.joint_slots.get(handle.index, handle.generation).ok_or(Error::StaleJoint(handle))?];
+        let j = &self.joints[self.joint_dense(handle)?];
         let anchor = |h: BodyHandle, local: Vec3| -> Result<Vec3, Error> {
             let b = &self.bodies[self.dense(h)?];
             Ok(b.position() + b.rotation * local)
@@ -489,17 +489,16 @@ impl World {
     /// for a distance joint, the anchors' separation for a ball joint.
     pub fn joint_violation(&self, handle: JointHandle) -> Result<f32, Error> {
         let (a, b) = self.joint_anchors(handle)?;
-        let dense = self.joint_slots.get(handle.index, handle.generation).ok_or(Error::StaleJoint(handle))?;
-        Ok(match self.joints[dense].kind {
-            JointKind::Distance { length, .. } => ((b - a).length() - length).abs(),
-            JointKind::Ball { .. } => (b - a).length(),
+        let gap = (b - a).length();
+        Ok(match self.joint_length(handle)? {
+            Some(length) => (gap - length).abs(),
+            None => gap,
         })
     }
 
     /// The rest length of a distance joint (it changes when driven).
     pub fn joint_length(&self, handle: JointHandle) -> Result<Option<f32>, Error> {
-        let dense = self.joint_slots.get(handle.index, handle.generation).ok_or(Error::StaleJoint(handle))?;
-        Ok(match self.joints[dense].kind {
+        Ok(match self.joints[self.joint_dense(handle)?].kind {
             JointKind::Distance { length, .. } => Some(length),
             JointKind::Ball { .. } => None,
         })
@@ -654,6 +653,10 @@ impl World {
 
     pub(crate) fn dense(&self, handle: BodyHandle) -> Result<usize, Error> {
         self.body_slots.get(handle.index, handle.generation).ok_or(Error::StaleBody(handle))
+    }
+
+    fn joint_dense(&self, handle: JointHandle) -> Result<usize, Error> {
+        self.joint_slots.get(handle.index, handle.generation).ok_or(Error::StaleJoint(handle))
     }
 
     pub(crate) fn body_handle(&self, slot: u32) -> BodyHandle {

@@ -205,7 +205,7 @@ impl Solver {
     ) -> SolverTimes {
         let mut times = SolverTimes::default();
         let mut t = Instant::now();
-        self.load(ctx, bodies);
+        self.load(bodies);
         let has_joints = !joints.is_empty();
         let has_contacts = !contact_set.manifolds.is_empty();
         // The world anchor of joints with no body A is this static body.
@@ -308,7 +308,7 @@ impl Solver {
     }
     /// Copies bodies into the solver's hot arrays, plus one static body for
     /// world anchors.
-    fn load(&mut self, _ctx: &StepContext, bodies: &[Body]) {
+    fn load(&mut self, bodies: &[Body]) {
         self.bodies.clear();
         self.frames.clear();
         for b in bodies {
