@@ -4,7 +4,8 @@
 //!
 //! Run: `cargo run --release --example report` (about 10 minutes on 2 cores).
 //! Options: `--quick` (small scenes, one repeat: a smoke test), `--scenes a,b`,
-//! `--engines tether,rapier`, `--repeats N`, `--out DIR`.
+//! `--engines tether,rapier`, `--repeats N`, `--out DIR`, `--defaults` (only each engine's
+//! default settings: a quick before-and-after check).
 
 #[path = "../benches/support/mod.rs"]
 mod support;
@@ -56,6 +57,8 @@ struct Options {
     scenes: Vec<String>,
     engines: Vec<EngineKind>,
     out: PathBuf,
+    /// Only each engine's default settings (a quick before/after check).
+    defaults_only: bool,
 }
 
 fn parse_options() -> Options {
@@ -68,6 +71,7 @@ fn parse_options() -> Options {
         scenes: support::SCENE_NAMES.iter().map(|s| s.to_string()).collect(),
         engines: EngineKind::ALL.to_vec(),
         out: target.join("report"),
+        defaults_only: false,
     };
     let mut args = std::env::args().skip(1);
     let mut repeats_given = false;
@@ -91,6 +95,7 @@ fn parse_options() -> Options {
                     .collect()
             }
             "--out" => o.out = PathBuf::from(value()),
+            "--defaults" => o.defaults_only = true,
             other => panic!("unknown option {other} (see the top of examples/report.rs)"),
         }
     }
@@ -728,7 +733,11 @@ fn main() {
     for scene in &scenes {
         let geo = Geometry::new(scene);
         let scene_start = Instant::now();
-        let all: Vec<Settings> = o.engines.iter().flat_map(|&kind| sweep(kind)).collect();
+        let all: Vec<Settings> = o
+            .engines
+            .iter()
+            .flat_map(|&kind| if o.defaults_only { vec![Settings::default_for(kind)] } else { sweep(kind) })
+            .collect();
         for row in measure_scene(scene, &geo, &all, o.repeats) {
             eprintln!(
                 "{:>16} {:>6} {:<40} {:>10}  {} = {}{}",

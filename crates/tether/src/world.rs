@@ -78,7 +78,7 @@ impl Default for WorldConfig {
             gravity: Vec3::new(0.0, -9.81, 0.0),
             substeps: 4,
             iterations: 1,
-            relax_iterations: 3,
+            relax_iterations: 2,
             contact_hertz: 60.0,
             contact_damping_ratio: 10.0,
             joint_hertz: 60.0,

@@ -5,7 +5,7 @@
 //! For a contact point with normal `n` (from A to B) and anchors `r_A`, `r_B`
 //! from each centre of mass, the separation `C = (x_B + r_B − x_A − r_A)·n`
 //! must stay ≥ 0. Differentiating, exactly as the seed does for its distance
-//! constraint, gives the Jacobian rows
+//! constraint, gives the Jacobian of a [`Row`] along `n`:
 //!
 //! ```text
 //! j1 = −n    j2 = −(r_A × n)    j3 = n    j4 = r_B × n
@@ -24,257 +24,495 @@
 //! speed instead of exploding. The relax pass solves with `b = 0`, removing
 //! the velocity the bias added, so position correction does not turn into
 //! kinetic energy.
+//!
+//! **Layout.** Manifolds are coloured ([`super::graph`]) so that no two of a
+//! colour share a body that moves. Each colour is packed four manifolds to a
+//! [`Block`] of `f32x4` lanes (structure of arrays: lane `i` is manifold
+//! `i`), and solved with the same generic code as the overflow colour, whose
+//! blocks hold one manifold in `f32`. A block's points are its lanes' points
+//! side by side: point `k` of the block is point `k` of each lane's manifold,
+//! or an empty row (mass zero, so no impulse) where that manifold has fewer.
 
-use super::{Soft, SolverBody, StepContext};
+use super::graph::{Colouring, OVERFLOW};
+use super::lane::{BodyIndex, Real, Velocity, FIXED, M3, READ_ONLY, V3};
+use super::row::Row;
+use super::state::{SolverMass, SolverState};
+use super::{Soft, StepContext};
 use crate::body::Body;
 use crate::collide::narrow::ContactSet;
-use crate::math::{recip_or_zero, tangent_basis};
-use crate::{Quat, Vec3};
+use crate::math::tangent_basis;
+use crate::{BodyKind, Quat, Vec3};
+use wide::f32x4;
 
-/// One constraint row (the normal or a tangent `d`) of a contact point,
-/// with what the solver needs precomputed once per step: the angular
-/// Jacobian entries `r_A × d`, `r_B × d` (the seed's `j2`, `j4` up to sign),
-/// their images under the inverse inertia, and the constraint mass. The
-/// inertia is that of the step's start; within one step a body turns too
-/// little for it to matter, and the rows then cost a few dot products
-/// instead of cross products and matrix products.
-#[derive(Copy, Clone, Debug, Default)]
-struct Row {
-    ang_a: Vec3,
-    ang_b: Vec3,
-    inv_i_ang_a: Vec3,
-    inv_i_ang_b: Vec3,
-    /// `1 / m_c`.
-    mass: f32,
+/// The contact manifolds of one lane type, and the points they share.
+#[derive(Clone, Debug)]
+struct Blocks<S: Real> {
+    blocks: Vec<Block<S>>,
+    points: Vec<Point<S>>,
+    /// Per block and lane: the manifold's index in the step's contact set
+    /// (`u32::MAX` for an empty lane).
+    source: Vec<[u32; 4]>,
 }
 
-impl Row {
-    fn new(a: &SolverBody, b: &SolverBody, r_a: Vec3, r_b: Vec3, d: Vec3) -> Row {
-        let ang_a = r_a.cross(d);
-        let ang_b = r_b.cross(d);
-        let inv_i_ang_a = a.inv_i * ang_a;
-        let inv_i_ang_b = b.inv_i * ang_b;
-        // m_c = m_A⁻¹ + j2·I_A⁻¹ j2 + m_B⁻¹ + j4·I_B⁻¹ j4.
-        let m_c = a.inv_mass + ang_a.dot(inv_i_ang_a) + b.inv_mass + ang_b.dot(inv_i_ang_b);
-        Row { ang_a, ang_b, inv_i_ang_a, inv_i_ang_b, mass: recip_or_zero(m_c) }
-    }
-
-    /// `JV`: the relative velocity of the contact point along `d`.
-    #[inline]
-    fn velocity(&self, a: &SolverBody, b: &SolverBody, d: Vec3) -> f32 {
-        d.dot(b.v - a.v) + self.ang_b.dot(b.w) - self.ang_a.dot(a.w)
-    }
-
-    /// The seed's velocity update for an impulse `λ` along `d`.
-    #[inline]
-    fn apply(&self, a: &mut SolverBody, b: &mut SolverBody, d: Vec3, lambda: f32) {
-        a.v -= d * (lambda * a.inv_mass);
-        a.w -= self.inv_i_ang_a * lambda;
-        b.v += d * (lambda * b.inv_mass);
-        b.w += self.inv_i_ang_b * lambda;
+impl<S: Real> Default for Blocks<S> {
+    fn default() -> Self {
+        Blocks { blocks: Vec::new(), points: Vec::new(), source: Vec::new() }
     }
 }
 
+/// One manifold per lane: what its points share, and its friction.
+///
+/// Friction acts at the manifold's centre, not at each point: two tangent
+/// rows through the centroid of the points and one twist row about the
+/// normal, each limited by `μ` times the manifold's total normal impulse
+/// (the twist by `μ` times that and the points' mean distance from the
+/// centre). Three rows instead of two per point, solved in the relax pass
+/// only, where the normal impulses have converged most.
 #[derive(Copy, Clone, Debug)]
-struct PointConstraint {
-    normal: Row,
-    tangent: [Row; 2],
-    /// Separation at detection time.
-    separation: f32,
-    normal_impulse: f32,
-    tangent_impulse: [f32; 2],
-    max_normal_impulse: f32,
-    /// Normal velocity at the step start (for restitution).
-    relative_velocity: f32,
-}
-
-#[derive(Copy, Clone, Debug)]
-struct ManifoldConstraint {
-    a: u32,
-    b: u32,
-    normal: Vec3,
-    tangents: [Vec3; 2],
-    friction: f32,
-    restitution: f32,
-    slop: f32,
-    soft: Soft,
+struct Block<S: Real> {
+    a: S::Index,
+    b: S::Index,
+    normal: V3<S>,
+    tangents: [V3<S>; 2],
+    inv_mass_a: S,
+    inv_mass_b: S,
+    friction: S,
+    restitution: S,
+    slop: S,
+    soft: Soft<S>,
+    tangent: [Row<S>; 2],
+    twist: Row<S>,
+    tangent_impulse: [S; 2],
+    twist_impulse: S,
+    /// Mean distance of the points from their centroid (m).
+    twist_radius: S,
     first: u32,
     count: u32,
+}
+
+/// Point `k` of each lane's manifold.
+#[derive(Copy, Clone, Debug, Default)]
+struct Point<S> {
+    normal: Row<S>,
+    /// Separation at detection time.
+    separation: S,
+    /// Separation now, updated after each position integration.
+    current: S,
+    normal_impulse: S,
+    max_normal_impulse: S,
+    /// Normal velocity at the step start (for restitution).
+    relative_velocity: S,
 }
 
 /// All contact constraints of a step.
 #[derive(Default, Clone)]
 pub(crate) struct ContactConstraints {
-    manifolds: Vec<ManifoldConstraint>,
-    points: Vec<PointConstraint>,
+    wide: Blocks<f32x4>,
+    overflow: Blocks<f32>,
+    colours: Vec<u8>,
+    order: Vec<u32>,
+    colouring: Colouring,
 }
 
-/// The small rotation `θ` with `q ≈ exp(θ/2)`, for `q` near the identity.
+/// The small rotation `θ` with `q = exp(θ/2)`.
 #[inline]
-fn rotation_vector(q: Quat) -> Vec3 {
-    let v = Vec3::new(q.x, q.y, q.z) * 2.0;
-    if q.w < 0.0 {
-        -v
-    } else {
-        v
+pub(crate) fn rotation_vector(q: Quat) -> Vec3 {
+    let q = if q.w < 0.0 { -q } else { q };
+    let s = Vec3::new(q.x, q.y, q.z);
+    let sin_half = s.length();
+    if sin_half < 1e-4 {
+        // 2 asin(x)/x = 2 + x²/3 + …: the first order is exact to 1e-8 here.
+        return s * 2.0;
+    }
+    s * (2.0 * sin_half.atan2(q.w) / sin_half)
+}
+
+/// The solver's index for a body: fixed bodies are the [`FIXED`] sentinel,
+/// kinematic bodies are read but never written.
+fn solver_index(b: &Body, dense: u32) -> BodyIndex {
+    match b.kind {
+        BodyKind::Fixed => FIXED,
+        BodyKind::Kinematic => dense | READ_ONLY,
+        BodyKind::Dynamic => dense,
     }
 }
 
 impl ContactConstraints {
-    pub(crate) fn prepare(&mut self, ctx: &StepContext, set: &ContactSet, bodies: &[Body], solver: &[SolverBody]) {
-        self.manifolds.clear();
-        self.points.clear();
-        for m in &set.manifolds {
-            let (ba, bb) = (&bodies[m.a as usize], &bodies[m.b as usize]);
-            let (sa, sb) = (&solver[m.a as usize], &solver[m.b as usize]);
-            let n = m.normal;
-            let tangents = {
-                let (t1, t2) = tangent_basis(n);
-                [t1, t2]
-            };
-            // Allow a little overlap before correcting it (resting contacts
-            // then keep touching instead of alternating), scaled down for
-            // tiny bodies so the slop stays a small fraction of their size.
-            let size = ba.collider.bounding_radius.min(bb.collider.bounding_radius);
-            let slop = ctx.linear_slop.min(0.1 * size);
-            let both_move = ba.is_dynamic() && bb.is_dynamic();
-            let first = self.points.len() as u32;
-            for p in set.points_of(m) {
-                let mid = 0.5 * (p.point_a + p.point_b);
-                let r_a = mid - ba.center;
-                let r_b = mid - bb.center;
-                let normal = Row::new(sa, sb, r_a, r_b, n);
-                let (ti1, ti2) = if ctx.warm_starting {
-                    (p.tangent_impulse.dot(tangents[0]), p.tangent_impulse.dot(tangents[1]))
-                } else {
-                    (0.0, 0.0)
-                };
-                self.points.push(PointConstraint {
-                    relative_velocity: normal.velocity(sa, sb, n),
-                    normal,
-                    tangent: [Row::new(sa, sb, r_a, r_b, tangents[0]), Row::new(sa, sb, r_a, r_b, tangents[1])],
-                    separation: p.separation,
-                    normal_impulse: if ctx.warm_starting { p.normal_impulse } else { 0.0 },
-                    tangent_impulse: [ti1, ti2],
-                    max_normal_impulse: 0.0,
-                });
+    /// Colours the manifolds, then builds the rows of every contact point
+    /// straight into lanes.
+    pub(crate) fn prepare(
+        &mut self,
+        ctx: &StepContext,
+        set: &ContactSet,
+        bodies: &[Body],
+        states: &[SolverState],
+        masses: &[SolverMass],
+    ) {
+        let dynamic = |i: u32| bodies[i as usize].is_dynamic().then_some(i);
+        self.colouring.colour(
+            bodies.len(),
+            set.manifolds.iter().map(|m| (dynamic(m.a), dynamic(m.b))),
+            &mut self.colours,
+        );
+        // Manifolds by colour, in contact-set order within a colour.
+        self.order.clear();
+        self.order.extend(0..set.manifolds.len() as u32);
+        let colours = &self.colours;
+        self.order.sort_by_key(|&i| colours[i as usize]);
+        let split = self.order.partition_point(|&i| colours[i as usize] != OVERFLOW);
+        let (coloured, rest) = self.order.split_at(split);
+        let input = Input { ctx, set, bodies, states, masses };
+        self.wide.clear();
+        for run in coloured.chunk_by(|&i, &j| colours[i as usize] == colours[j as usize]) {
+            for lanes in run.chunks(4) {
+                self.wide.push(&input, lanes);
             }
-            self.manifolds.push(ManifoldConstraint {
-                a: m.a,
-                b: m.b,
-                normal: n,
-                tangents,
-                friction: (ba.friction * bb.friction).sqrt(),
-                restitution: ba.restitution.max(bb.restitution),
-                slop,
-                soft: if both_move { ctx.contact_soft } else { ctx.static_soft },
-                first,
-                count: m.count,
-            });
+        }
+        self.overflow.clear();
+        for &i in rest {
+            self.overflow.push(&input, &[i]);
         }
     }
 
-    pub(crate) fn warm_start(&self, bodies: &mut [SolverBody]) {
-        for m in &self.manifolds {
-            let (mut a, mut b) = (bodies[m.a as usize], bodies[m.b as usize]);
-            for p in &self.points[m.first as usize..(m.first + m.count) as usize] {
-                p.normal.apply(&mut a, &mut b, m.normal, p.normal_impulse);
-                p.tangent[0].apply(&mut a, &mut b, m.tangents[0], p.tangent_impulse[0]);
-                p.tangent[1].apply(&mut a, &mut b, m.tangents[1], p.tangent_impulse[1]);
-            }
-            write_pair(bodies, m.a, m.b, a, b);
-        }
+    /// Re-applies the impulses accumulated so far.
+    pub(crate) fn warm_start(&self, states: &mut [SolverState]) {
+        self.wide.warm_start(states);
+        self.overflow.warm_start(states);
     }
 
-    pub(crate) fn solve(&mut self, bodies: &mut [SolverBody], ctx: &StepContext, use_bias: bool) {
-        for m in &self.manifolds {
-            let (mut a, mut b) = (bodies[m.a as usize], bodies[m.b as usize]);
-            let n = m.normal;
-            // Motion of B relative to A since the step start, to first
-            // order: the separation changes by n·Δp + θ_B·(r_B × n) −
-            // θ_A·(r_A × n).
-            let dp = n.dot(b.dp - a.dp);
-            let (theta_a, theta_b) = (rotation_vector(a.dq), rotation_vector(b.dq));
-            let points = &mut self.points[m.first as usize..(m.first + m.count) as usize];
-            for p in points.iter_mut() {
-                let s = p.separation + dp + theta_b.dot(p.normal.ang_b) - theta_a.dot(p.normal.ang_a);
-                let (bias, soft) = if s > 0.0 {
-                    (s * ctx.inv_h, Soft::RIGID)
-                } else if use_bias {
-                    ((m.soft.bias_rate * (s + m.slop).min(0.0)).max(-ctx.max_push), m.soft)
-                } else {
-                    (0.0, Soft::RIGID)
-                };
-                let vn = p.normal.velocity(&a, &b, n);
-                let lambda = -p.normal.mass * soft.mass_scale * (vn + bias) - soft.impulse_scale * p.normal_impulse;
-                let total = (p.normal_impulse + lambda).max(0.0);
-                let lambda = total - p.normal_impulse;
-                p.normal_impulse = total;
-                p.max_normal_impulse = p.max_normal_impulse.max(total);
-                p.normal.apply(&mut a, &mut b, n, lambda);
-            }
-            // Friction, within the disc |λ_t| <= μ λ_n.
-            for p in points.iter_mut() {
-                let old = p.tangent_impulse;
-                let mut new = [
-                    old[0] - p.tangent[0].mass * p.tangent[0].velocity(&a, &b, m.tangents[0]),
-                    old[1] - p.tangent[1].mass * p.tangent[1].velocity(&a, &b, m.tangents[1]),
-                ];
-                let limit = m.friction * p.normal_impulse;
-                let len2 = new[0] * new[0] + new[1] * new[1];
-                if len2 > limit * limit {
-                    let scale = limit / len2.sqrt();
-                    new = [new[0] * scale, new[1] * scale];
-                }
-                p.tangent_impulse = new;
-                p.tangent[0].apply(&mut a, &mut b, m.tangents[0], new[0] - old[0]);
-                p.tangent[1].apply(&mut a, &mut b, m.tangents[1], new[1] - old[1]);
-            }
-            write_pair(bodies, m.a, m.b, a, b);
-        }
+    /// The separation of every point at the current poses, to first order in
+    /// the motion since the step start: it changes by `n·Δp + θ_B·(r_B × n)
+    /// − θ_A·(r_A × n)`. `theta` holds each body's rotation vector.
+    pub(crate) fn update_separations(&mut self, states: &[SolverState], theta: &[Vec3]) {
+        self.wide.update_separations(states, theta);
+        self.overflow.update_separations(states, theta);
+    }
+
+    /// One pass over every contact, with the position bias or without
+    /// (relax); friction too when `friction`.
+    pub(crate) fn solve(&mut self, states: &mut [SolverState], ctx: &StepContext, use_bias: bool, friction: bool) {
+        self.wide.solve(states, ctx, use_bias, friction);
+        self.overflow.solve(states, ctx, use_bias, friction);
     }
 
     /// Where a point approached faster than the threshold and was pushed
     /// apart, set its normal velocity to `−e` times the approach velocity.
-    pub(crate) fn restitution(&mut self, bodies: &mut [SolverBody], ctx: &StepContext) {
-        for m in &self.manifolds {
-            if m.restitution == 0.0 {
-                continue;
-            }
-            let (mut a, mut b) = (bodies[m.a as usize], bodies[m.b as usize]);
-            for p in &mut self.points[m.first as usize..(m.first + m.count) as usize] {
-                if p.relative_velocity > -ctx.restitution_threshold || p.max_normal_impulse == 0.0 {
-                    continue;
-                }
-                let vn = p.normal.velocity(&a, &b, m.normal);
-                let lambda = -p.normal.mass * (vn + m.restitution * p.relative_velocity);
-                let total = (p.normal_impulse + lambda).max(0.0);
-                let lambda = total - p.normal_impulse;
-                p.normal_impulse = total;
-                p.normal.apply(&mut a, &mut b, m.normal, lambda);
-            }
-            write_pair(bodies, m.a, m.b, a, b);
-        }
+    pub(crate) fn restitution(&mut self, states: &mut [SolverState], ctx: &StepContext) {
+        self.wide.restitution(states, ctx);
+        self.overflow.restitution(states, ctx);
     }
 
     /// Copies accumulated impulses back to the contact set (the warm-start
     /// cache of the next step).
     pub(crate) fn store(&self, set: &mut ContactSet) {
-        for (m, c) in set.manifolds.iter().zip(&self.manifolds) {
-            let points = &mut set.points[m.first as usize..(m.first + m.count) as usize];
-            for (p, q) in points.iter_mut().zip(&self.points[c.first as usize..]) {
-                p.normal_impulse = q.normal_impulse;
-                p.tangent_impulse = c.tangents[0] * q.tangent_impulse[0] + c.tangents[1] * q.tangent_impulse[1];
-            }
-        }
+        self.wide.store(set);
+        self.overflow.store(set);
+    }
+
+    /// The largest overlap left beyond the slop (m, ≥ 0) at the current poses.
+    pub(crate) fn max_penetration(&self) -> f32 {
+        self.wide.max_penetration().max(self.overflow.max_penetration())
     }
 }
 
-/// Writes back a pair of bodies loaded by value. Fixed and kinematic bodies
-/// are never changed by an impulse (their inverse mass is zero), so writing
-/// them back is harmless.
-#[inline]
-fn write_pair(bodies: &mut [SolverBody], a: u32, b: u32, va: SolverBody, vb: SolverBody) {
-    bodies[a as usize] = va;
-    bodies[b as usize] = vb;
+/// What preparing a block reads.
+struct Input<'a> {
+    ctx: &'a StepContext,
+    set: &'a ContactSet,
+    bodies: &'a [Body],
+    states: &'a [SolverState],
+    masses: &'a [SolverMass],
+}
+
+impl<S: Real> Blocks<S> {
+    fn clear(&mut self) {
+        self.blocks.clear();
+        self.points.clear();
+        self.source.clear();
+    }
+
+    /// Builds one block from the manifolds `lanes` (indices into the
+    /// contact set, at most one per lane).
+    fn push(&mut self, input: &Input, lanes: &[u32]) {
+        let Input { ctx, set, bodies, states, masses } = *input;
+        let manifold = |i: usize| lanes.get(i).map(|&m| &set.manifolds[m as usize]);
+        let body = |i: usize, b: bool| manifold(i).map(|m| &bodies[(if b { m.b } else { m.a }) as usize]);
+        let mass = |i: usize, b: bool| manifold(i).map_or(&SolverMass::IMMOVABLE, |m| &masses[(if b { m.b } else { m.a }) as usize]);
+        let a = S::index_from_fn(|i| manifold(i).map_or(FIXED, |m| solver_index(&bodies[m.a as usize], m.a)));
+        let b = S::index_from_fn(|i| manifold(i).map_or(FIXED, |m| solver_index(&bodies[m.b as usize], m.b)));
+        let (va, vb) = (S::gather(states, a), S::gather(states, b));
+        let inv_ma = S::from_fn(|i| mass(i, false).inv_mass);
+        let inv_mb = S::from_fn(|i| mass(i, true).inv_mass);
+        let inv_ia = M3::from_fn(|i| mass(i, false).inv_i);
+        let inv_ib = M3::from_fn(|i| mass(i, true).inv_i);
+        let normals: [Vec3; 4] = std::array::from_fn(|i| manifold(i).map_or(Vec3::X, |m| m.normal));
+        let bases: [(Vec3, Vec3); 4] = normals.map(tangent_basis);
+        let n = V3::from_fn(|i| normals[i]);
+        let t = [V3::from_fn(|i| bases[i].0), V3::from_fn(|i| bases[i].1)];
+        let count = lanes.iter().map(|&m| set.manifolds[m as usize].count).max().unwrap_or(0);
+        let first = self.points.len() as u32;
+        // Per lane: the centroid of the points, their mean distance from it,
+        // and the warm-start friction (each point holds its share).
+        let mut centroid = [Vec3::ZERO; 4];
+        let mut radius = [0.0f32; 4];
+        let mut friction_impulse = [Vec3::ZERO; 4];
+        let mut twist_impulse = [0.0f32; 4];
+        for i in 0..S::LANES {
+            let Some(m) = manifold(i) else { continue };
+            let points = set.points_of(m);
+            let mids = points.iter().map(|p| 0.5 * (p.point_a + p.point_b));
+            centroid[i] = mids.clone().sum::<Vec3>() / points.len() as f32;
+            radius[i] = mids.map(|q| q.distance(centroid[i])).sum::<f32>() / points.len() as f32;
+            if ctx.warm_starting {
+                for p in points {
+                    let along = p.tangent_impulse.dot(m.normal);
+                    twist_impulse[i] += along;
+                    friction_impulse[i] += p.tangent_impulse - m.normal * along;
+                }
+            }
+        }
+        let center = |i: usize, b: bool| body(i, b).map_or(Vec3::ZERO, |x| x.center);
+        let r_a = V3::from_fn(|i| centroid[i] - center(i, false));
+        let r_b = V3::from_fn(|i| centroid[i] - center(i, true));
+        for k in 0..count {
+            let point = |i: usize| manifold(i).filter(|m| k < m.count).map(|m| &set.points[(m.first + k) as usize]);
+            let mid = |i: usize| point(i).map_or(Vec3::ZERO, |p| 0.5 * (p.point_a + p.point_b));
+            let r_a = V3::from_fn(|i| mid(i) - center(i, false));
+            let r_b = V3::from_fn(|i| mid(i) - center(i, true));
+            let mut normal = Row::new(n, r_a, r_b, inv_ma, inv_mb, &inv_ia, &inv_ib);
+            // An empty lane gets no impulse.
+            normal.mass = normal.mass * S::from_fn(|i| if point(i).is_some() { 1.0 } else { 0.0 });
+            let separation = S::from_fn(|i| point(i).map_or(0.0, |p| p.separation));
+            self.points.push(Point {
+                relative_velocity: normal.velocity(n, &va, &vb),
+                normal,
+                separation,
+                current: separation,
+                normal_impulse: S::from_fn(|i| point(i).filter(|_| ctx.warm_starting).map_or(0.0, |p| p.normal_impulse)),
+                max_normal_impulse: S::splat(0.0),
+            });
+        }
+        // Allow a little overlap before correcting it (resting contacts then
+        // keep touching instead of alternating), scaled down for small
+        // bodies so the slop stays a small fraction of their size.
+        let slop = S::from_fn(|i| {
+            let size = |b| body(i, b).map_or(f32::INFINITY, |x| x.collider.bounding_radius);
+            ctx.linear_slop.min(0.05 * size(false).min(size(true)))
+        });
+        let soft = Soft::pack(|i| match (body(i, false), body(i, true)) {
+            (Some(x), Some(y)) if x.is_dynamic() && y.is_dynamic() => ctx.contact_soft,
+            _ => ctx.static_soft,
+        });
+        self.blocks.push(Block {
+            a,
+            b,
+            normal: n,
+            tangents: t,
+            inv_mass_a: inv_ma,
+            inv_mass_b: inv_mb,
+            friction: S::from_fn(|i| match (body(i, false), body(i, true)) {
+                (Some(x), Some(y)) => (x.friction * y.friction).sqrt(),
+                _ => 0.0,
+            }),
+            restitution: S::from_fn(|i| match (body(i, false), body(i, true)) {
+                (Some(x), Some(y)) => x.restitution.max(y.restitution),
+                _ => 0.0,
+            }),
+            slop,
+            soft,
+            tangent: [
+                Row::new(t[0], r_a, r_b, inv_ma, inv_mb, &inv_ia, &inv_ib),
+                Row::new(t[1], r_a, r_b, inv_ma, inv_mb, &inv_ia, &inv_ib),
+            ],
+            twist: Row::angular(n, &inv_ia, &inv_ib),
+            tangent_impulse: [
+                S::from_fn(|i| friction_impulse[i].dot(bases[i].0)),
+                S::from_fn(|i| friction_impulse[i].dot(bases[i].1)),
+            ],
+            twist_impulse: S::from_fn(|i| twist_impulse[i]),
+            twist_radius: S::from_fn(|i| radius[i]),
+            first,
+            count,
+        });
+        let mut source = [u32::MAX; 4];
+        source[..lanes.len()].copy_from_slice(lanes);
+        self.source.push(source);
+    }
+
+    fn points_of(&self, b: &Block<S>) -> std::ops::Range<usize> {
+        b.first as usize..(b.first + b.count) as usize
+    }
+
+    fn warm_start(&self, states: &mut [SolverState]) {
+        let zero = S::splat(0.0);
+        let none = V3::default();
+        for blk in &self.blocks {
+            let (mut va, mut vb) = (S::gather(states, blk.a), S::gather(states, blk.b));
+            for p in &self.points[self.points_of(blk)] {
+                p.normal.apply(blk.normal, blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, p.normal_impulse);
+            }
+            for k in 0..2 {
+                blk.tangent[k].apply(blk.tangents[k], blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, blk.tangent_impulse[k]);
+            }
+            blk.twist.apply(none, zero, zero, &mut va, &mut vb, blk.twist_impulse);
+            S::scatter(states, blk.a, &va);
+            S::scatter(states, blk.b, &vb);
+        }
+    }
+
+    fn update_separations(&mut self, states: &[SolverState], theta: &[Vec3]) {
+        let motion = |i: BodyIndex| {
+            if i == FIXED {
+                (Vec3::ZERO, Vec3::ZERO)
+            } else {
+                let i = (i & !READ_ONLY) as usize;
+                (states[i].dp, theta[i])
+            }
+        };
+        for blk in &self.blocks {
+            let (a, b) = (S::index_lanes(blk.a), S::index_lanes(blk.b));
+            let dp = V3::<S>::from_fn(|i| motion(b[i]).0 - motion(a[i]).0);
+            let theta_a = V3::<S>::from_fn(|i| motion(a[i]).1);
+            let theta_b = V3::<S>::from_fn(|i| motion(b[i]).1);
+            let shift = blk.normal.dot(dp);
+            let range = blk.first as usize..(blk.first + blk.count) as usize;
+            for p in &mut self.points[range] {
+                p.current = p.separation + shift + theta_b.dot(p.normal.ang_b) - theta_a.dot(p.normal.ang_a);
+            }
+        }
+    }
+
+    fn solve(&mut self, states: &mut [SolverState], ctx: &StepContext, use_bias: bool, friction: bool) {
+        let zero = S::splat(0.0);
+        let one = S::splat(1.0);
+        let inv_h = S::splat(ctx.inv_h);
+        let max_push = S::splat(-ctx.max_push);
+        for blk_index in 0..self.blocks.len() {
+            let blk = self.blocks[blk_index];
+            let (mut va, mut vb) = (S::gather(states, blk.a), S::gather(states, blk.b));
+            let n = blk.normal;
+            let range = blk.first as usize..(blk.first + blk.count) as usize;
+            let points = &mut self.points[range];
+            for p in points.iter_mut() {
+                let s = p.current;
+                // Apart: close the gap within the substep, rigidly. Overlapping:
+                // the soft bias beyond the slop (biased pass) or none (relax).
+                let (soft_bias, mass_scale, impulse_scale) = if use_bias {
+                    ((blk.soft.bias_rate * (s + blk.slop).min(zero)).max(max_push), blk.soft.mass_scale, blk.soft.impulse_scale)
+                } else {
+                    (zero, one, zero)
+                };
+                let bias = s.gt_select(zero, s * inv_h, soft_bias);
+                let mass_scale = s.gt_select(zero, one, mass_scale);
+                let impulse_scale = s.gt_select(zero, zero, impulse_scale);
+                let vn = p.normal.velocity(n, &va, &vb);
+                let lambda = p.normal.impulse(vn, bias, mass_scale, impulse_scale, p.normal_impulse);
+                let total = (p.normal_impulse + lambda).max(zero);
+                let lambda = total - p.normal_impulse;
+                p.normal_impulse = total;
+                p.max_normal_impulse = p.max_normal_impulse.max(total);
+                p.normal.apply(n, blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, lambda);
+            }
+            if friction {
+                self.friction(blk_index, &mut va, &mut vb);
+            }
+            S::scatter(states, blk.a, &va);
+            S::scatter(states, blk.b, &vb);
+        }
+    }
+
+    /// The manifold's friction: the tangent impulse at the centre within
+    /// the disc `|λ_t| ≤ μ Σλ_n`, the twist within `μ ρ Σλ_n`.
+    #[inline]
+    fn friction(&mut self, index: usize, va: &mut Velocity<S>, vb: &mut Velocity<S>) {
+        let zero = S::splat(0.0);
+        let one = S::splat(1.0);
+        let blk = &mut self.blocks[index];
+        let mut total = zero;
+        for p in &self.points[blk.first as usize..(blk.first + blk.count) as usize] {
+            total += p.normal_impulse;
+        }
+        let limit = blk.friction * total;
+        let old = blk.tangent_impulse;
+        let t = blk.tangents;
+        let new0 = old[0] - blk.tangent[0].mass * blk.tangent[0].velocity(t[0], va, vb);
+        let new1 = old[1] - blk.tangent[1].mass * blk.tangent[1].velocity(t[1], va, vb);
+        let len2 = new0 * new0 + new1 * new1;
+        let scale = len2.gt_select(limit * limit, limit / len2.sqrt(), one);
+        let new = [new0 * scale, new1 * scale];
+        blk.tangent_impulse = new;
+        for k in 0..2 {
+            blk.tangent[k].apply(t[k], blk.inv_mass_a, blk.inv_mass_b, va, vb, new[k] - old[k]);
+        }
+        let none = V3::default();
+        let twist_limit = limit * blk.twist_radius;
+        let old = blk.twist_impulse;
+        let new = (old - blk.twist.mass * blk.twist.velocity(none, va, vb)).min(twist_limit).max(-twist_limit);
+        blk.twist_impulse = new;
+        blk.twist.apply(none, zero, zero, va, vb, new - old);
+    }
+
+    fn restitution(&mut self, states: &mut [SolverState], ctx: &StepContext) {
+        let zero = S::splat(0.0);
+        let threshold = S::splat(-ctx.restitution_threshold);
+        for blk in &self.blocks {
+            if (0..S::LANES).all(|i| blk.restitution.lane(i) == 0.0) {
+                continue;
+            }
+            let (mut va, mut vb) = (S::gather(states, blk.a), S::gather(states, blk.b));
+            let range = blk.first as usize..(blk.first + blk.count) as usize;
+            for p in &mut self.points[range] {
+                // Only where the point approached fast and was pushed.
+                let pushed = p.max_normal_impulse.gt_select(zero, S::splat(1.0), zero);
+                let fast = threshold.gt_select(p.relative_velocity, pushed, zero);
+                let vn = p.normal.velocity(blk.normal, &va, &vb);
+                let lambda = -(p.normal.mass * (vn + blk.restitution * p.relative_velocity)) * fast;
+                let total = (p.normal_impulse + lambda).max(zero);
+                let lambda = total - p.normal_impulse;
+                p.normal_impulse = total;
+                p.normal.apply(blk.normal, blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, lambda);
+            }
+            S::scatter(states, blk.a, &va);
+            S::scatter(states, blk.b, &vb);
+        }
+    }
+
+    /// Saves the impulses into the contact set. Each point keeps its
+    /// normal impulse, and an equal share of the manifold's friction: the
+    /// tangent impulse in the plane, the twist impulse (N·m·s) along the
+    /// normal, so the next step's manifold can sum them back up.
+    fn store(&self, set: &mut ContactSet) {
+        for (blk, source) in self.blocks.iter().zip(&self.source) {
+            for (lane, &m) in source.iter().enumerate().take(S::LANES) {
+                if m == u32::MAX {
+                    continue;
+                }
+                let manifold = set.manifolds[m as usize];
+                let share = 1.0 / manifold.count as f32;
+                let (t1, t2, n) = (blk.tangents[0].lane(lane), blk.tangents[1].lane(lane), blk.normal.lane(lane));
+                let friction = (t1 * blk.tangent_impulse[0].lane(lane) + t2 * blk.tangent_impulse[1].lane(lane)
+                    + n * blk.twist_impulse.lane(lane))
+                    * share;
+                let points = &mut set.points[manifold.first as usize..(manifold.first + manifold.count) as usize];
+                for (q, p) in points.iter_mut().zip(&self.points[self.points_of(blk)]) {
+                    q.normal_impulse = p.normal_impulse.lane(lane);
+                    q.tangent_impulse = friction;
+                }
+            }
+        }
+    }
+
+    fn max_penetration(&self) -> f32 {
+        let mut worst = 0.0f32;
+        for blk in &self.blocks {
+            for p in &self.points[self.points_of(blk)] {
+                for i in 0..S::LANES {
+                    if p.normal.mass.lane(i) > 0.0 {
+                        worst = worst.max(-(p.current.lane(i) + blk.slop.lane(i)));
+                    }
+                }
+            }
+        }
+        worst
+    }
 }

@@ -35,7 +35,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::joint::{JointConstraint, Row};
-use super::{SolverBody, StepContext};
+use super::state::{SolverMass, SolverState};
+use super::StepContext;
 use crate::math::recip_or_zero;
 use crate::{Quat, Vec3};
 
@@ -236,14 +237,14 @@ impl JointForest {
     }
 
     /// Builds and factors the system for the current poses.
-    pub(crate) fn factor(&mut self, joints: &[JointConstraint], bodies: &[SolverBody]) {
+    pub(crate) fn factor(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass]) {
         // Diagonal blocks, accumulated into as children are eliminated.
         let diag = &mut self.diag;
         diag.clear();
         for n in &self.order {
             let mut d = [0.0; 36];
             if let NodeKind::Body(i) = n.kind {
-                let b = &bodies[i as usize];
+                let b = &masses[i as usize];
                 let m = f64::from(recip_or_zero(b.inv_mass));
                 let inertia = b.inv_i.inverse();
                 for k in 0..3 {
@@ -274,7 +275,7 @@ impl JointForest {
 
     /// One Newton step `J Δx = −C(x)` along `M⁻¹ Jᵀ` of the current
     /// factorisation.
-    fn correct(&mut self, joints: &[JointConstraint], bodies: &mut [SolverBody], elapsed: f32) {
+    fn correct(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], elapsed: f32) {
         for n in &mut self.order {
             n.x = [0.0; 6];
             if let NodeKind::Joint(k) = n.kind {
@@ -309,7 +310,7 @@ impl JointForest {
     /// a chain holding a 1000× heavier ball gained energy until links moved
     /// at 200 m/s, even when each projection was refused if it raised the
     /// error or the kinetic energy.
-    pub(crate) fn post_stabilize(&mut self, joints: &[JointConstraint], bodies: &mut [SolverBody], elapsed: f32) {
+    pub(crate) fn post_stabilize(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], elapsed: f32) {
         self.correct(joints, bodies, elapsed);
     }
 
@@ -319,7 +320,8 @@ impl JointForest {
     pub(crate) fn solve(
         &mut self,
         joints: &mut [JointConstraint],
-        bodies: &mut [SolverBody],
+        bodies: &mut [SolverState],
+        masses: &[SolverMass],
         ctx: &StepContext,
         elapsed: f32,
         use_bias: bool,
@@ -329,7 +331,7 @@ impl JointForest {
         // from each tree that touches nothing (see `restore_energy`).
         let restore = !use_bias;
         if restore {
-            self.tree_energy(bodies);
+            self.tree_energy(bodies, masses);
         }
         // Right-hand side: 0 for bodies and grounds, −(J v + b) for joints.
         for n in &mut self.order {
@@ -358,18 +360,18 @@ impl JointForest {
             }
         }
         if restore {
-            self.restore_energy(bodies, touching);
+            self.restore_energy(bodies, masses, touching);
         }
     }
 
     /// Each tree's kinetic energy `½ vᵀ M v` into `self.energy`. A tree is a
     /// run of the post-order ending at a root.
-    fn tree_energy(&mut self, bodies: &[SolverBody]) {
+    fn tree_energy(&mut self, bodies: &[SolverState], masses: &[SolverMass]) {
         self.energy.clear();
         let mut e = 0.0;
         for n in &self.order {
             if let NodeKind::Body(i) = n.kind {
-                e += kinetic_energy(&bodies[i as usize]);
+                e += kinetic_energy(&bodies[i as usize], &masses[i as usize]);
             }
             if n.parent == usize::MAX {
                 self.energy.push(e);
@@ -389,7 +391,7 @@ impl JointForest {
     /// a contact impulse is a real inelastic exchange) and only when the
     /// loss is below 1% (larger ones are not curvature but an inconsistent
     /// velocity being made consistent, which must lose energy).
-    fn restore_energy(&mut self, bodies: &mut [SolverBody], touching: &[bool]) {
+    fn restore_energy(&mut self, bodies: &mut [SolverState], masses: &[SolverMass], touching: &[bool]) {
         let mut tree = 0;
         let mut start = 0;
         for end in 0..self.order.len() {
@@ -402,7 +404,7 @@ impl JointForest {
             let mut touches = false;
             for n in nodes {
                 if let NodeKind::Body(i) = n.kind {
-                    after += kinetic_energy(&bodies[i as usize]);
+                    after += kinetic_energy(&bodies[i as usize], &masses[i as usize]);
                     touches |= touching.get(i as usize).copied().unwrap_or(true);
                 }
             }
@@ -452,7 +454,7 @@ impl JointForest {
 
 /// `H(node, parent)`: the Jacobian block between a joint and one of its
 /// bodies, oriented as (node dim × parent dim).
-fn coupling(node: &Node, parent: &Node, joints: &[JointConstraint], bodies: &[SolverBody]) -> Block {
+fn coupling(node: &Node, parent: &Node, joints: &[JointConstraint], bodies: &[SolverState]) -> Block {
     let (joint, body, joint_is_node) = match (node.kind, parent.kind) {
         (NodeKind::Joint(k), NodeKind::Body(i)) => (k, i, true),
         (NodeKind::Body(i), NodeKind::Joint(k)) => (k, i, false),
@@ -479,9 +481,9 @@ fn transpose(a: &Block, r: usize, c: usize) -> Block {
 }
 
 /// `½ (m v² + ωᵀ I ω)` of one body.
-fn kinetic_energy(b: &SolverBody) -> f64 {
-    let lin = f64::from(recip_or_zero(b.inv_mass)) * f64::from(b.v.length_squared());
-    let ang = f64::from(b.w.dot(b.inv_i.inverse() * b.w));
+fn kinetic_energy(b: &SolverState, m: &SolverMass) -> f64 {
+    let lin = f64::from(recip_or_zero(m.inv_mass)) * f64::from(b.v.length_squared());
+    let ang = f64::from(b.w.dot(m.inv_i.inverse() * b.w));
     0.5 * (lin + ang)
 }
 

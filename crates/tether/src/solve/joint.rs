@@ -28,10 +28,13 @@
 //! Anchors are re-rotated every substep by the body's rotation so far, so the
 //! Jacobian follows the bodies as they turn.
 
-use super::{Soft, SolverBody, StepContext};
+use super::lane::Velocity;
+use super::row::Row as Row1;
+use super::state::{apply_impulse, SolverMass, SolverState};
+use super::{Soft, StepContext};
 use crate::body::Body;
 use crate::joint::{Joint, JointKind, Softness};
-use crate::math::{recip_or_zero, skew};
+use crate::math::skew;
 use crate::{BodyHandle, Mat3, Vec3};
 
 #[derive(Copy, Clone, Debug)]
@@ -56,7 +59,7 @@ pub(crate) struct JointConstraint {
 impl JointConstraint {
     /// Current anchors (re-rotated by each body's rotation so far) and the
     /// separation vector `d = x_b − x_a`.
-    fn geometry(&self, a: &SolverBody, b: &SolverBody) -> (Vec3, Vec3, Vec3) {
+    fn geometry(&self, a: &SolverState, b: &SolverState) -> (Vec3, Vec3, Vec3) {
         let r_a = a.dq * self.r_a;
         let r_b = b.dq * self.r_b;
         (r_a, r_b, self.delta_center + (b.dp - a.dp) + r_b - r_a)
@@ -78,8 +81,8 @@ impl JointConstraint {
     /// minus any drive rate.
     pub(super) fn velocity_error(
         &self,
-        a: &SolverBody,
-        b: &SolverBody,
+        a: &SolverState,
+        b: &SolverState,
         ctx: &StepContext,
         elapsed: f32,
         use_bias: bool,
@@ -101,7 +104,7 @@ impl JointConstraint {
     }
 
     /// The position error `C` per row: `|d| − L` for distance, `d` for ball.
-    pub(super) fn position_error(&self, a: &SolverBody, b: &SolverBody, elapsed: f32) -> [f32; 3] {
+    pub(super) fn position_error(&self, a: &SolverState, b: &SolverState, elapsed: f32) -> [f32; 3] {
         let (_, _, d) = self.geometry(a, b);
         match self.row {
             Row::Distance { length, drive_rate, .. } => {
@@ -117,7 +120,7 @@ impl JointConstraint {
 
     /// The Jacobian blocks `(J_a, J_b)`, rows × 6 (linear, then angular),
     /// row-major.
-    pub(super) fn jacobian(&self, a: &SolverBody, b: &SolverBody) -> ([f64; 36], [f64; 36]) {
+    pub(super) fn jacobian(&self, a: &SolverState, b: &SolverState) -> ([f64; 36], [f64; 36]) {
         let (r_a, r_b, d) = self.geometry(a, b);
         let (mut ja, mut jb) = ([0.0f64; 36], [0.0f64; 36]);
         let put = |m: &mut [f64; 36], row: usize, lin: Vec3, ang: Vec3| {
@@ -195,21 +198,21 @@ pub(crate) fn prepare(
 /// direct solver takes are not warm started: its solve is exact from any
 /// starting velocity, and an impulse applied along last substep's Jacobian
 /// would leave a part the projection cannot remove.
-pub(crate) fn warm_start(joints: &[JointConstraint], in_forest: &[bool], bodies: &mut [SolverBody]) {
+pub(crate) fn warm_start(joints: &[JointConstraint], in_forest: &[bool], states: &mut [SolverState], masses: &[SolverMass]) {
     for (k, j) in joints.iter().enumerate() {
         if in_forest.get(k).copied().unwrap_or(false) {
             continue;
         }
-        let (mut a, mut b) = (bodies[j.a as usize], bodies[j.b as usize]);
+        let (mut a, mut b) = (states[j.a as usize], states[j.b as usize]);
         let (r_a, r_b, d) = j.geometry(&a, &b);
         let impulse = match j.row {
             Row::Distance { impulse, .. } => d.normalize_or_zero() * impulse,
             Row::Ball { impulse } => impulse,
         };
-        a.apply(-impulse, r_a);
-        b.apply(impulse, r_b);
-        bodies[j.a as usize] = a;
-        bodies[j.b as usize] = b;
+        apply_impulse(&mut a, &masses[j.a as usize], -impulse, r_a);
+        apply_impulse(&mut b, &masses[j.b as usize], impulse, r_b);
+        states[j.a as usize] = a;
+        states[j.b as usize] = b;
     }
 }
 
@@ -219,7 +222,8 @@ pub(crate) fn warm_start(joints: &[JointConstraint], in_forest: &[bool], bodies:
 pub(crate) fn solve(
     joints: &mut [JointConstraint],
     in_forest: &[bool],
-    bodies: &mut [SolverBody],
+    states: &mut [SolverState],
+    masses: &[SolverMass],
     ctx: &StepContext,
     elapsed: f32,
     use_bias: bool,
@@ -228,7 +232,8 @@ pub(crate) fn solve(
         if in_forest.get(k).copied().unwrap_or(false) {
             continue;
         }
-        let (mut a, mut b) = (bodies[j.a as usize], bodies[j.b as usize]);
+        let (mut a, mut b) = (states[j.a as usize], states[j.b as usize]);
+        let (ma, mb) = (&masses[j.a as usize], &masses[j.b as usize]);
         let (r_a, r_b, d) = j.geometry(&a, &b);
         let dv = b.point_velocity(r_b) - a.point_velocity(r_a);
         match &mut j.row {
@@ -248,35 +253,37 @@ pub(crate) fn solve(
                 };
                 let position_bias = if spring.is_some() || use_bias { soft.bias_rate * c } else { 0.0 };
                 let bias = position_bias - rate;
-                let j2 = r_a.cross(n);
-                let j4 = r_b.cross(n);
-                let m_c = a.inv_mass + j2.dot(a.inv_i * j2) + b.inv_mass + j4.dot(b.inv_i * j4);
-                let jv = n.dot(dv);
-                // The seed's λ = −(JV + b)/m_c, softened (see `Soft`).
-                let lambda = -soft.mass_scale * recip_or_zero(m_c) * (jv + bias) - soft.impulse_scale * *impulse;
+                // The seed's row along n: λ = −(JV + b)/m_c, softened (see `Soft`).
+                let row = Row1::new(n.into(), r_a.into(), r_b.into(), ma.inv_mass, mb.inv_mass, &ma.inv_i.into(), &mb.inv_i.into());
+                let (mut va, mut vb) = (velocity(&a), velocity(&b));
+                let jv = row.velocity(n.into(), &va, &vb);
+                let lambda = row.impulse(jv, bias, soft.mass_scale, soft.impulse_scale, *impulse);
                 *impulse += lambda;
-                let p = n * lambda;
-                a.apply(-p, r_a);
-                b.apply(p, r_b);
+                row.apply(n.into(), ma.inv_mass, mb.inv_mass, &mut va, &mut vb, lambda);
+                (a.v, a.w, b.v, b.w) = (va.v.into(), va.w.into(), vb.v.into(), vb.w.into());
             }
             Row::Ball { impulse } => {
                 let soft = if use_bias { ctx.joint_soft } else { Soft::RIGID };
                 let bias = d * soft.bias_rate;
-                let k = point_mass_matrix(&a, &b, r_a, r_b);
+                let k = point_mass_matrix(ma, mb, r_a, r_b);
                 let lambda = -(k.inverse() * (dv + bias)) * soft.mass_scale - *impulse * soft.impulse_scale;
                 *impulse += lambda;
-                a.apply(-lambda, r_a);
-                b.apply(lambda, r_b);
+                apply_impulse(&mut a, ma, -lambda, r_a);
+                apply_impulse(&mut b, mb, lambda, r_b);
             }
         }
-        bodies[j.a as usize] = a;
-        bodies[j.b as usize] = b;
+        states[j.a as usize] = a;
+        states[j.b as usize] = b;
     }
+}
+
+fn velocity(s: &SolverState) -> Velocity<f32> {
+    Velocity { v: s.v.into(), w: s.w.into() }
 }
 
 /// `K = (m₁⁻¹ + m₂⁻¹) 1 − [r₁] I₁⁻¹ [r₁] − [r₂] I₂⁻¹ [r₂]`, never singular
 /// while one body is dynamic (both inverse masses zero is refused earlier).
-fn point_mass_matrix(a: &SolverBody, b: &SolverBody, r_a: Vec3, r_b: Vec3) -> Mat3 {
+fn point_mass_matrix(a: &SolverMass, b: &SolverMass, r_a: Vec3, r_b: Vec3) -> Mat3 {
     let ca = skew(r_a);
     let cb = skew(r_b);
     Mat3::from_diagonal(Vec3::splat(a.inv_mass + b.inv_mass)) - ca * a.inv_i * ca - cb * b.inv_i * cb

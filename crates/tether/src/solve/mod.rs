@@ -22,17 +22,22 @@
 //! joints out of the iterative pass.
 
 mod contact;
+mod graph;
 mod island;
 mod joint;
+mod lane;
+mod row;
 mod soft;
+mod state;
 
 pub(crate) use soft::Soft;
 
 use crate::body::{world_inv_inertia, Body};
-use crate::math::skew;
 use crate::collide::narrow::ContactSet;
 use crate::joint::Joint;
+use crate::math::skew;
 use crate::{BodyKind, Mat3, Quat, Vec3};
+use state::{SolverMass, SolverState};
 use std::time::{Duration, Instant};
 
 /// The stages of a step, in order.
@@ -56,46 +61,6 @@ pub enum Stage {
     Restitution,
     /// Save impulses for the next step.
     StoreImpulses,
-}
-
-/// What the solver reads from and writes to a body during a step: the hot
-/// data, kept small and contiguous.
-#[derive(Copy, Clone, Debug)]
-pub(crate) struct SolverBody {
-    pub(crate) v: Vec3,
-    pub(crate) w: Vec3,
-    /// Displacement of the centre of mass since the start of the step.
-    pub(crate) dp: Vec3,
-    /// Rotation since the start of the step.
-    pub(crate) dq: Quat,
-    pub(crate) inv_mass: f32,
-    /// World inverse inertia at the current orientation.
-    pub(crate) inv_i: Mat3,
-}
-
-impl SolverBody {
-    const STATIC: SolverBody = SolverBody {
-        v: Vec3::ZERO,
-        w: Vec3::ZERO,
-        dp: Vec3::ZERO,
-        dq: Quat::IDENTITY,
-        inv_mass: 0.0,
-        inv_i: Mat3::ZERO,
-    };
-
-    /// Applies the impulse `p` at offset `r` from the centre of mass (the
-    /// seed's velocity update `v += M⁻¹ Jᵀ λ`).
-    #[inline]
-    pub(crate) fn apply(&mut self, p: Vec3, r: Vec3) {
-        self.v += p * self.inv_mass;
-        self.w += self.inv_i * r.cross(p);
-    }
-
-    /// Velocity of the material point at offset `r`.
-    #[inline]
-    pub(crate) fn point_velocity(&self, r: Vec3) -> Vec3 {
-        self.v + self.w.cross(r)
-    }
 }
 
 /// Settings of one step, derived from the world configuration.
@@ -136,10 +101,14 @@ pub(crate) struct SolverTimes {
 /// The solver's reusable buffers.
 #[derive(Default, Clone)]
 pub(crate) struct Solver {
-    bodies: Vec<SolverBody>,
+    /// Hot state per body, plus one static body for world anchors.
+    states: Vec<SolverState>,
+    masses: Vec<SolverMass>,
     /// Per body: orientation at the step start, body-frame inverse inertia
-    /// and inertia.
-    frames: Vec<(Quat, Mat3, Mat3)>,
+    /// and inertia, and whether the inertia is the same about every axis.
+    frames: Vec<Frame>,
+    /// Per body: rotation vector since the step start (for contacts).
+    theta: Vec<Vec3>,
     contacts: contact::ContactConstraints,
     joints: Vec<joint::JointConstraint>,
     forest: island::JointForest,
@@ -148,6 +117,15 @@ pub(crate) struct Solver {
     forest_version: Option<u64>,
     /// Per solver body: whether it has a contact this step.
     touching: Vec<bool>,
+}
+
+#[derive(Copy, Clone, Debug)]
+struct Frame {
+    rotation: Quat,
+    inv_inertia: Mat3,
+    inertia: Mat3,
+    /// Spheres and cubes: no gyroscopic torque, nothing to re-rotate.
+    isotropic: bool,
 }
 
 /// The gyroscopic torque `−ω × Iω` of a spinning body, integrated with the
@@ -232,15 +210,14 @@ impl Solver {
         }
         let direct = has_joints && !self.forest.is_empty();
         // The direct solver's factorisation follows the poses: made here,
-        // and again each time positions move (so the relax pass of one
-        // substep and the solve of the next share it).
+        // and again each time positions move.
         if direct {
-            self.forest.factor(&self.joints, &self.bodies);
+            self.forest.factor(&self.joints, &self.states, &self.masses);
         }
-        self.contacts.prepare(ctx, contact_set, bodies, &self.bodies);
+        self.contacts.prepare(ctx, contact_set, bodies, &self.states, &self.masses);
         if direct {
             self.touching.clear();
-            self.touching.resize(self.bodies.len(), false);
+            self.touching.resize(self.states.len(), false);
             for m in &contact_set.manifolds {
                 self.touching[m.a as usize] = true;
                 self.touching[m.b as usize] = true;
@@ -252,37 +229,47 @@ impl Solver {
             self.integrate_velocities(ctx, bodies);
             lap(&mut t, &mut times.integrate);
             if ctx.warm_starting {
-                joint::warm_start(&self.joints, &self.forest.in_forest, &mut self.bodies);
-                self.contacts.warm_start(&mut self.bodies);
+                if has_joints {
+                    joint::warm_start(&self.joints, &self.forest.in_forest, &mut self.states, &self.masses);
+                }
+                if has_contacts {
+                    self.contacts.warm_start(&mut self.states);
+                }
                 lap(&mut t, &mut times.warm_start);
             }
             let elapsed = ctx.h * (substep + 1) as f32;
             for _ in 0..ctx.iterations {
-                self.solve_pass(ctx, elapsed, true, direct);
+                self.solve_pass(ctx, elapsed, true, direct, has_contacts);
             }
             lap(&mut t, &mut times.solve);
-            self.integrate_positions(ctx);
+            self.integrate_positions(ctx, has_joints);
             if direct {
                 // Project onto the joint manifold with the Jacobian of the
                 // new poses, then refactor: the projection can move bodies
                 // enough that the old factorisation no longer solves the
                 // velocity rows exactly (measured: residuals of 10 m/s and a
                 // blow-up in a 1:1000 mass-ratio chain without it).
-                self.forest.factor(&self.joints, &self.bodies);
-                self.forest.post_stabilize(&self.joints, &mut self.bodies, elapsed);
-                self.forest.factor(&self.joints, &self.bodies);
+                self.forest.factor(&self.joints, &self.states, &self.masses);
+                self.forest.post_stabilize(&self.joints, &mut self.states, elapsed);
+                self.forest.factor(&self.joints, &self.states, &self.masses);
+            }
+            if has_contacts {
+                for (theta, s) in self.theta.iter_mut().zip(&self.states) {
+                    *theta = contact::rotation_vector(s.dq);
+                }
+                self.contacts.update_separations(&self.states, &self.theta);
             }
             lap(&mut t, &mut times.integrate);
             // The direct solve is exact the first time; later relax passes
             // are for the iterative constraints (contacts under load).
             for pass in 0..ctx.relax_iterations {
-                self.solve_pass(ctx, elapsed, false, direct && pass == 0);
+                self.solve_pass(ctx, elapsed, false, direct && pass == 0, has_contacts);
             }
             lap(&mut t, &mut times.relax);
         }
 
         if has_contacts {
-            self.contacts.restitution(&mut self.bodies, ctx);
+            self.contacts.restitution(&mut self.states, ctx);
             lap(&mut t, &mut times.restitution);
             self.contacts.store(contact_set);
         }
@@ -297,93 +284,101 @@ impl Solver {
     /// One pass over every constraint: iterative joints, the direct joint
     /// solve, then contacts, so contacts have the last word within a pass
     /// (the other order let a ragdoll pile overlap 1.7 cm instead of < 1 cm).
-    fn solve_pass(&mut self, ctx: &StepContext, elapsed: f32, use_bias: bool, direct: bool) {
+    fn solve_pass(&mut self, ctx: &StepContext, elapsed: f32, use_bias: bool, direct: bool, contacts: bool) {
         if !self.joints.is_empty() {
-            joint::solve(&mut self.joints, &self.forest.in_forest, &mut self.bodies, ctx, elapsed, use_bias);
+            joint::solve(&mut self.joints, &self.forest.in_forest, &mut self.states, &self.masses, ctx, elapsed, use_bias);
         }
         if direct {
-            self.forest.solve(&mut self.joints, &mut self.bodies, ctx, elapsed, use_bias, &self.touching);
+            self.forest.solve(&mut self.joints, &mut self.states, &self.masses, ctx, elapsed, use_bias, &self.touching);
         }
-        self.contacts.solve(&mut self.bodies, ctx, use_bias);
+        if contacts {
+            self.contacts.solve(&mut self.states, ctx, use_bias, !use_bias);
+        }
     }
-    /// Copies bodies into the solver's hot arrays, plus one static body for
-    /// world anchors.
+
+    /// Copies bodies into the solver's hot and cold arrays, plus one static
+    /// body for world anchors.
     fn load(&mut self, bodies: &[Body]) {
-        self.bodies.clear();
+        self.states.clear();
+        self.masses.clear();
         self.frames.clear();
         for b in bodies {
             let moving = b.kind != BodyKind::Fixed;
-            self.bodies.push(SolverBody {
+            self.states.push(SolverState {
                 v: if moving { b.linear_velocity } else { Vec3::ZERO },
                 w: if moving { b.angular_velocity } else { Vec3::ZERO },
-                dp: Vec3::ZERO,
-                dq: Quat::IDENTITY,
-                inv_mass: b.inv_mass,
-                inv_i: if b.is_dynamic() { b.inv_inertia_world() } else { Mat3::ZERO },
+                ..SolverState::REST
             });
-            self.frames.push((b.rotation, b.inv_inertia_local, b.inertia_local));
+            self.masses.push(if b.is_dynamic() {
+                SolverMass { inv_mass: b.inv_mass, inv_i: b.inv_inertia_world() }
+            } else {
+                SolverMass::IMMOVABLE
+            });
+            self.frames.push(Frame {
+                rotation: b.rotation,
+                inv_inertia: b.inv_inertia_local,
+                inertia: b.inertia_local,
+                isotropic: is_isotropic(b.inertia_local),
+            });
         }
-        self.bodies.push(SolverBody::STATIC);
-        self.frames.push((Quat::IDENTITY, Mat3::ZERO, Mat3::ZERO));
+        self.states.push(SolverState::REST);
+        self.masses.push(SolverMass::IMMOVABLE);
+        self.frames.push(Frame { rotation: Quat::IDENTITY, inv_inertia: Mat3::ZERO, inertia: Mat3::ZERO, isotropic: true });
+        self.theta.clear();
+        self.theta.resize(self.states.len(), Vec3::ZERO);
     }
 
     fn integrate_velocities(&mut self, ctx: &StepContext, bodies: &[Body]) {
         let h = ctx.h;
-        // At most a quarter turn per substep: beyond that the linearised
-        // rotation update is meaningless.
-        let max_angle = 0.25 * std::f32::consts::PI;
-        for ((sb, b), &(q0, _, inertia_local)) in self.bodies.iter_mut().zip(bodies).zip(&self.frames) {
+        for ((s, b), f) in self.states.iter_mut().zip(bodies).zip(&self.frames) {
             if !b.is_dynamic() {
                 continue;
             }
-            let mut v = sb.v + ctx.gravity * (b.gravity_scale * h);
+            let mut v = s.v + ctx.gravity * (b.gravity_scale * h);
             // Implicit damping: v' = v / (1 + h c), stable for any rate.
             v *= 1.0 / (1.0 + h * b.linear_damping);
-            let mut w = gyroscopic(sb.w, world_inv_inertia(inertia_local, sb.dq * q0), h);
+            let mut w = if f.isotropic { s.w } else { gyroscopic(s.w, world_inv_inertia(f.inertia, s.dq * f.rotation), h) };
             w *= 1.0 / (1.0 + h * b.angular_damping);
             let speed = v.length();
             if speed > ctx.max_linear_speed {
                 v *= ctx.max_linear_speed / speed;
             }
-            let angle = w.length() * h;
-            if angle > max_angle {
-                w *= max_angle / angle;
-            }
-            sb.v = v;
-            sb.w = w;
+            s.v = v;
+            s.w = w;
         }
     }
 
-    fn integrate_positions(&mut self, ctx: &StepContext) {
+    /// Moves every body by its velocity over one substep. Rotation is the
+    /// exact exponential map `q' = exp(½ h ω) q` of a constant ω, so free
+    /// spin is integrated without error at any speed. The inverse inertia
+    /// follows the rotation only where joints read it (contact rows use the
+    /// step start's, folded in when they were prepared).
+    fn integrate_positions(&mut self, ctx: &StepContext, joints: bool) {
         let h = ctx.h;
-        for (sb, &(q0, inv_local, _)) in self.bodies.iter_mut().zip(&self.frames) {
-            if sb.v == Vec3::ZERO && sb.w == Vec3::ZERO {
+        for ((s, m), f) in self.states.iter_mut().zip(&mut self.masses).zip(&self.frames) {
+            if s.v == Vec3::ZERO && s.w == Vec3::ZERO {
                 continue;
             }
-            sb.dp += sb.v * h;
-            // q' = q + ½ h (ω, 0) q, renormalised.
-            let w = sb.w * (0.5 * h);
-            let dq = sb.dq;
-            let spin = Quat::from_xyzw(w.x, w.y, w.z, 0.0) * dq;
-            sb.dq = (dq + spin).normalize();
-            // Spheres and cubes have the same inertia about every axis:
-            // nothing to rotate.
-            if sb.inv_mass > 0.0 && !is_isotropic(inv_local) {
-                sb.inv_i = world_inv_inertia(inv_local, sb.dq * q0);
+            s.dp += s.v * h;
+            if s.w != Vec3::ZERO {
+                s.dq = (Quat::from_scaled_axis(s.w * h) * s.dq).normalize();
+                if joints && m.inv_mass > 0.0 && !f.isotropic {
+                    m.inv_i = world_inv_inertia(f.inv_inertia, s.dq * f.rotation);
+                }
             }
         }
     }
 
     fn write_back(&self, bodies: &mut [Body]) {
-        for (b, sb) in bodies.iter_mut().zip(&self.bodies) {
+        for (b, s) in bodies.iter_mut().zip(&self.states) {
             if b.kind == BodyKind::Fixed {
                 continue;
             }
-            b.center += sb.dp;
-            b.rotation = (sb.dq * b.rotation).normalize();
+            b.center += s.dp;
+            b.rotation = (s.dq * b.rotation).normalize();
             if b.is_dynamic() {
-                b.linear_velocity = sb.v;
-                b.angular_velocity = sb.w;
+                b.linear_velocity = s.v;
+                b.angular_velocity = s.w;
             }
         }
     }

@@ -30,12 +30,13 @@
 //! We keep `f` at or below a quarter of the substep rate, where the implicit
 //! spring is stable and does not ring.
 
-/// The coefficients of one soft constraint row for a given substep.
-#[derive(Copy, Clone, Debug, PartialEq)]
-pub(crate) struct Soft {
-    pub(crate) bias_rate: f32,
-    pub(crate) mass_scale: f32,
-    pub(crate) impulse_scale: f32,
+/// The coefficients of one soft constraint row for a given substep (or of
+/// one per lane, `S` a lane type).
+#[derive(Copy, Clone, Debug, PartialEq, Default)]
+pub(crate) struct Soft<S = f32> {
+    pub(crate) bias_rate: S,
+    pub(crate) mass_scale: S,
+    pub(crate) impulse_scale: S,
 }
 
 impl Soft {

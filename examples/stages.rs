@@ -1,0 +1,40 @@
+//! Where one scene's step time goes, stage by stage (tether only), from
+//! `World::stats()`: `cargo run --release --example stages -- pyramid`.
+
+#[path = "../benches/support/mod.rs"]
+mod support;
+
+use support::tether_engine::{default_settings, TetherEngine};
+use support::{Engine, Size};
+use std::time::Duration;
+
+fn main() {
+    let names: Vec<String> = std::env::args().skip(1).collect();
+    let names = if names.is_empty() { support::SCENE_NAMES.iter().map(|s| s.to_string()).collect() } else { names };
+    for name in names {
+        let scene = support::scene(&name, Size::Full);
+        let mut engine = TetherEngine::new(&scene, &default_settings()).expect("scene builds");
+        let mut sum = tether::StageTimes::default();
+        for _ in 0..scene.steps {
+            engine.step().expect("step");
+            let t = engine.world().stats().times;
+            sum.broad_phase += t.broad_phase;
+            sum.narrow_phase += t.narrow_phase;
+            sum.prepare += t.prepare;
+            sum.integrate += t.integrate;
+            sum.warm_start += t.warm_start;
+            sum.solve += t.solve;
+            sum.relax += t.relax;
+            sum.restitution += t.restitution;
+            sum.store += t.store;
+            sum.total += t.total;
+        }
+        let per = |d: Duration| d.as_secs_f64() * 1e6 / scene.steps as f64;
+        let s = engine.world().stats();
+        println!(
+            "{name:>16}: total {:7.1} µs | broad {:6.1} narrow {:6.1} prepare {:6.1} integrate {:6.1} warm {:6.1} solve {:6.1} relax {:6.1} restitution {:5.1} store {:5.1} | {} contacts, {} joints",
+            per(sum.total), per(sum.broad_phase), per(sum.narrow_phase), per(sum.prepare), per(sum.integrate),
+            per(sum.warm_start), per(sum.solve), per(sum.relax), per(sum.restitution), per(sum.store), s.contacts, s.joints
+        );
+    }
+}
