@@ -311,6 +311,8 @@ impl Metrics {
             MainMetric::JointViolation => self.max_joint_violation,
             MainMetric::Intrusion => self.intrusion.unwrap_or(f32::NAN),
             MainMetric::MaxSpeed => self.max_speed,
+            MainMetric::EnergyDrift => self.energy_drift.unwrap_or(f32::NAN),
+            MainMetric::EnergyLoss => self.energy_final.map_or(f32::NAN, |e| -e),
         }
     }
 

@@ -37,6 +37,14 @@ pub const SCENE_NAMES: &[&str] = &[
     "long_chain",
     "big_dt",
     "tiny_and_huge",
+    "chain_1000",
+    "heavy_bob",
+    "distance_chain",
+    "heavy_tower",
+    "heavy_pair",
+    "free_spin",
+    "cradle",
+    "tiny_spheres",
 ];
 
 /// Which size of a scene to build.
@@ -248,6 +256,10 @@ pub enum MainMetric {
     Intrusion,
     /// Largest body speed over the run (m/s).
     MaxSpeed,
+    /// Largest |E(t) − E(0)| over the run, relative to the scene's energy scale.
+    EnergyDrift,
+    /// Energy lost by the end of the run, relative to the scene's energy scale.
+    EnergyLoss,
 }
 
 impl MainMetric {
@@ -259,6 +271,8 @@ impl MainMetric {
             MainMetric::JointViolation => "max joint violation (rel.)",
             MainMetric::Intrusion => "projectile intrusion (m)",
             MainMetric::MaxSpeed => "max speed (m/s)",
+            MainMetric::EnergyDrift => "energy drift (rel.)",
+            MainMetric::EnergyLoss => "energy lost (rel.)",
         }
     }
 }
@@ -361,11 +375,11 @@ pub fn scene(name: &str, size: Size) -> Scene {
             "chain",
             if full { 100 } else { 10 },
             DT,
-            if full { 180 } else { 60 },
+            if full { 600 } else { 60 },
         ),
         "joint_grid" => joint_grid(if full { 30 } else { 6 }, if full { 180 } else { 60 }),
         "ragdoll_pile" => ragdoll_pile(if full { 10 } else { 2 }, if full { 240 } else { 90 }),
-        "mass_ratio" => mass_ratio(if full { 240 } else { 90 }),
+        "mass_ratio" => mass_ratio(if full { 600 } else { 90 }),
         "heavy_on_light" => heavy_on_light(if full { 300 } else { 90 }),
         "fast_projectile" => fast_projectile(60),
         "deep_overlap" => deep_overlap(if full { 50 } else { 10 }, if full { 180 } else { 90 }),
@@ -373,15 +387,28 @@ pub fn scene(name: &str, size: Size) -> Scene {
             "long_chain",
             if full { 500 } else { 50 },
             DT,
-            if full { 120 } else { 30 },
+            if full { 600 } else { 30 },
         ),
         "big_dt" => chain(
             "big_dt",
             if full { 100 } else { 10 },
             0.1,
-            if full { 30 } else { 10 },
+            if full { 100 } else { 10 },
         ),
         "tiny_and_huge" => tiny_and_huge(if full { 5 } else { 3 }, if full { 180 } else { 60 }),
+        "chain_1000" => chain(
+            "chain_1000",
+            if full { 1000 } else { 20 },
+            DT,
+            if full { 600 } else { 30 },
+        ),
+        "heavy_bob" => heavy_bob(if full { 600 } else { 90 }),
+        "distance_chain" => distance_chain(if full { 1000 } else { 30 }, if full { 600 } else { 60 }),
+        "heavy_tower" => heavy_tower(if full { 600 } else { 120 }),
+        "heavy_pair" => heavy_pair(if full { 300 } else { 90 }),
+        "free_spin" => free_spin(if full { 120 } else { 30 }),
+        "cradle" => cradle(if full { 120 } else { 60 }),
+        "tiny_spheres" => tiny_spheres(if full { 5 } else { 2 }, if full { 300 } else { 90 }),
         other => panic!("no scene named {other:?}"),
     }
 }
@@ -958,5 +985,147 @@ fn tiny_and_huge(n: usize, steps: usize) -> Scene {
         n * n,
         n * n
     );
+    s
+}
+
+/// A point mass on a chain of the seed's distance constraints: 10 light links of 1 kg, 0.5 m
+/// apart, ending in a bob 10⁴ times heavier, released horizontally. No ground.
+fn heavy_bob(steps: usize) -> Scene {
+    let mut s = Scene::new("heavy_bob", steps, MainMetric::JointViolation);
+    let n = 11;
+    let spacing = 0.5;
+    let pivot = Vec3::new(0.0, n as f32 * spacing + 2.0, 0.0);
+    for i in 0..n {
+        let heavy = i == n - 1;
+        let (radius, mass) = if heavy { (0.2, 1.0e4) } else { (0.02, 1.0) };
+        let b = s.push(BodySpec::dynamic(ShapeDesc::Sphere { radius }, mass, pivot + Vec3::X * (spacing * (i + 1) as f32)));
+        s.joints.push(JointSpec {
+            kind: JointKind::Distance { length: spacing },
+            body_a: if i == 0 { None } else { Some(b - 1) },
+            body_b: b,
+            anchor_a: if i == 0 { pivot } else { Vec3::ZERO },
+            anchor_b: Vec3::ZERO,
+            ref_length: spacing,
+        });
+    }
+    let length = n as f32 * spacing;
+    s.energy_scale = Some(1.0e4 * GRAVITY.length() * length);
+    s.explode_speed = 4.0 * (2.0 * GRAVITY.length() * length).sqrt();
+    s.moving_window = (1, 61);
+    s.description = format!(
+        "{} point links (1 kg, {spacing} m apart) on distance constraints ending in a 10⁴ kg bob (ratio 1:10⁴), released horizontally; no ground",
+        n - 1
+    );
+    s
+}
+
+/// The seed's distance constraint in bulk: `n` small balls of 0.1 kg, 0.1 m apart, hanging from
+/// a fixed point and released horizontally. Balls that are not neighbours collide when the
+/// chain folds.
+fn distance_chain(n: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("distance_chain", steps, MainMetric::JointViolation);
+    let spacing = 0.1;
+    let pivot = Vec3::new(0.0, n as f32 * spacing + 1.0, 0.0);
+    for i in 0..n {
+        let b = s.push(BodySpec::dynamic(ShapeDesc::Sphere { radius: 0.02 }, 0.1, pivot + Vec3::X * (spacing * (i + 1) as f32)));
+        s.joints.push(JointSpec {
+            kind: JointKind::Distance { length: spacing },
+            body_a: if i == 0 { None } else { Some(b - 1) },
+            body_b: b,
+            anchor_a: if i == 0 { pivot } else { Vec3::ZERO },
+            anchor_b: Vec3::ZERO,
+            ref_length: spacing,
+        });
+    }
+    let length = n as f32 * spacing;
+    s.energy_scale = Some(n as f32 * 0.1 * GRAVITY.length() * length);
+    s.explode_speed = 4.0 * (2.0 * GRAVITY.length() * length).sqrt();
+    s.moving_window = (1, steps.min(60));
+    s.description = format!("{n} balls (r 0.02 m, 0.1 kg) {spacing} m apart on the seed's distance constraints, released horizontally; no ground");
+    s
+}
+
+/// Four 1 m boxes of 1, 10, 100 and 1000 kg from the bottom up, resting on the ground.
+fn heavy_tower(steps: usize) -> Scene {
+    let mut s = Scene::new("heavy_tower", steps, MainMetric::Drift);
+    s.push(BodySpec::ground());
+    for (i, mass) in [1.0, 10.0, 100.0, 1000.0].into_iter().enumerate() {
+        let cube = ShapeDesc::Cuboid { half_extents: Vec3::splat(0.5) };
+        s.push(BodySpec::dynamic(cube, mass, Vec3::new(0.0, 0.5 + i as f32, 0.0)).resting());
+    }
+    s.keep_above_ground();
+    s.explode_speed = 10.0;
+    s.description = "a tower of four 1 m boxes of 1, 10, 100 and 1000 kg from the bottom up (ratio 1:1000)".into();
+    s
+}
+
+/// A 100 kg box resting on a 1 kg box on the ground.
+fn heavy_pair(steps: usize) -> Scene {
+    let mut s = Scene::new("heavy_pair", steps, MainMetric::Penetration);
+    s.push(BodySpec::ground());
+    let cube = ShapeDesc::Cuboid { half_extents: Vec3::splat(0.5) };
+    s.push(BodySpec::dynamic(cube.clone(), 1.0, Vec3::new(0.0, 0.5, 0.0)).resting());
+    s.push(BodySpec::dynamic(cube, 100.0, Vec3::new(0.0, 1.5, 0.0)).resting());
+    s.keep_above_ground();
+    s.explode_speed = 10.0;
+    s.description = "a 100 kg box of 1 m resting on a 1 kg box (ratio 1:100)".into();
+    s
+}
+
+/// A box spinning at 1000 rad/s about its axis of largest inertia, no gravity: its kinetic
+/// energy (so its spin) must not change.
+fn free_spin(steps: usize) -> Scene {
+    let mut s = Scene::new("free_spin", steps, MainMetric::EnergyDrift);
+    s.gravity = Vec3::ZERO;
+    let shape = ShapeDesc::Cuboid { half_extents: Vec3::new(0.4, 0.1, 0.2) };
+    let mut b = BodySpec::dynamic(shape, 1.0, Vec3::new(0.0, 2.0, 0.0));
+    let spin = 1000.0;
+    b.angular_velocity = Vec3::new(0.0, spin, 0.0);
+    // I_yy of a box: m (x² + z²) / 3 with half extents x, z.
+    let inertia = (0.4f32 * 0.4 + 0.2 * 0.2) / 3.0;
+    s.energy_scale = Some(0.5 * inertia * spin * spin);
+    s.push(b);
+    s.explode_speed = 1.0;
+    s.description = format!("a 0.8 × 0.2 × 0.4 m box of 1 kg spinning at {spin} rad/s about its axis of largest inertia; no gravity");
+    s
+}
+
+/// Newton's cradle without strings: four touching balls in a row and a fifth striking them at
+/// 2 m/s, restitution 1, no gravity. The energy must pass down the row and leave with the last.
+fn cradle(steps: usize) -> Scene {
+    let mut s = Scene::new("cradle", steps, MainMetric::EnergyLoss);
+    s.gravity = Vec3::ZERO;
+    let r = 0.1;
+    let mut striker = BodySpec::dynamic(ShapeDesc::Sphere { radius: r }, 1.0, Vec3::new(-0.1, 1.0, 0.0));
+    striker.linear_velocity = Vec3::new(2.0, 0.0, 0.0);
+    striker.restitution = 1.0;
+    striker.friction = 0.0;
+    s.push(striker);
+    for i in 1..5 {
+        let mut b = BodySpec::dynamic(ShapeDesc::Sphere { radius: r }, 1.0, Vec3::new(0.1 + 2.0 * r * i as f32, 1.0, 0.0));
+        b.restitution = 1.0;
+        b.friction = 0.0;
+        s.push(b);
+    }
+    s.energy_scale = Some(0.5 * 1.0 * 2.0 * 2.0);
+    s.explode_speed = 5.0;
+    s.description = "five balls of 0.1 m in a row, the first striking the other four (touching) at 2 m/s, restitution 1; no gravity".into();
+    s
+}
+
+/// `n × n` balls of 5 mm radius resting on the ground.
+fn tiny_spheres(n: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("tiny_spheres", steps, MainMetric::Penetration);
+    s.push(BodySpec::ground());
+    let r = 0.005;
+    for i in 0..n {
+        for j in 0..n {
+            let p = Vec3::new(4.0 * r * i as f32, r, 4.0 * r * j as f32);
+            s.push(BodySpec::dense(ShapeDesc::Sphere { radius: r }, p).resting());
+        }
+    }
+    s.keep_above_ground();
+    s.explode_speed = 1.0;
+    s.description = format!("{} balls of 5 mm radius resting on the ground", n * n);
     s
 }

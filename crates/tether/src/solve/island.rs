@@ -40,6 +40,12 @@ use super::StepContext;
 use crate::math::recip_or_zero;
 use crate::{Quat, Vec3};
 
+/// Most Newton steps of one position projection.
+const NEWTON_STEPS: usize = 10;
+/// Joint error, relative to the joint's size, below which the position
+/// projection stops.
+const NEWTON_TOLERANCE: f32 = 1e-6;
+
 /// A small dense block, row-major, at most 6×6.
 type Block = [f64; 36];
 
@@ -274,17 +280,23 @@ impl JointForest {
     }
 
     /// One Newton step `J Δx = −C(x)` along `M⁻¹ Jᵀ` of the current
-    /// factorisation.
-    fn correct(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], elapsed: f32) {
+    /// factorisation, unless every joint is already within `tolerance` of
+    /// its size. Returns whether it moved anything.
+    fn correct(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], elapsed: f32, tolerance: f32) -> bool {
+        let mut worst = 0.0f32;
         for n in &mut self.order {
             n.x = [0.0; 6];
             if let NodeKind::Joint(k) = n.kind {
                 let j = &joints[k as usize];
                 let c = j.position_error(&bodies[j.a as usize], &bodies[j.b as usize], elapsed);
+                worst = worst.max(Vec3::from(c).length() / j.size());
                 for r in 0..n.dim {
                     n.x[r] = -f64::from(c[r]);
                 }
             }
+        }
+        if worst <= tolerance {
+            return false;
         }
         self.back_substitute();
         for n in &self.order {
@@ -296,22 +308,42 @@ impl JointForest {
                 b.dq = (Quat::from_scaled_axis(turn) * b.dq).normalize();
             }
         }
+        true
     }
 
-    /// Post-stabilisation (Cline and Pai, 2003): one Newton step onto the
-    /// position manifold along the current factorisation (made at the
-    /// current poses), velocities untouched, so it adds no energy.
+    /// Post-stabilisation (Cline and Pai, 2003): Newton steps onto the
+    /// position manifold, each along the factorisation at the current
+    /// poses, velocities untouched, so it adds no energy. It stops once
+    /// every joint is within [`NEWTON_TOLERANCE`] of its size, after at most
+    /// [`NEWTON_STEPS`] steps, and leaves the factorisation made at the final
+    /// poses for the velocity solves that follow.
+    ///
+    /// One step is enough while links turn little in a substep. The whip at
+    /// the free end of a falling 500-link chain reaches 90 m/s, 0.75 rad of
+    /// turn per substep: one step then left 0.3 links of error, which grew
+    /// until the chain tore; further steps where the first leaves error
+    /// remove it (the iteration converges quadratically once it is close).
     ///
     /// The relax pass that follows removes, every substep, the radial
     /// velocity a curved path needs; `restore_energy` gives that energy
-    /// back. Tried first: SHAKE's
-    /// position step (project along the substep's starting Jacobian and
-    /// change velocities by `Δx/h`) kept the pendulum's energy to 0.4%, but
-    /// a chain holding a 1000× heavier ball gained energy until links moved
-    /// at 200 m/s, even when each projection was refused if it raised the
-    /// error or the kinetic energy.
-    pub(crate) fn post_stabilize(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], elapsed: f32) {
-        self.correct(joints, bodies, elapsed);
+    /// back. Tried first: SHAKE's position step (project along the
+    /// substep's starting Jacobian and change velocities by `Δx/h`) kept the
+    /// pendulum's energy to 0.4%, but a chain holding a 1000× heavier ball
+    /// gained energy until links moved at 200 m/s, even when each projection
+    /// was refused if it raised the error or the kinetic energy. Projecting
+    /// along the substep's starting factorisation (a quasi-Newton step that
+    /// would save a factorisation per substep) made the same 1:1000 chain
+    /// explode: the joint-space matrix of a large mass ratio is
+    /// ill-conditioned, and the small change of the Jacobian over a substep
+    /// is amplified by it.
+    pub(crate) fn post_stabilize(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], masses: &[SolverMass], elapsed: f32) {
+        self.factor(joints, bodies, masses);
+        for _ in 0..NEWTON_STEPS {
+            if !self.correct(joints, bodies, elapsed, NEWTON_TOLERANCE) {
+                return;
+            }
+            self.factor(joints, bodies, masses);
+        }
     }
 
     /// Solves for the impulses that make every forest joint's velocity row

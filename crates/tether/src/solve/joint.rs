@@ -103,6 +103,17 @@ impl JointConstraint {
         }
     }
 
+    /// A length to measure the joint's error against: the rest length of a
+    /// distance joint, the anchors' lever arms of a ball joint (at least
+    /// 1 mm).
+    pub(super) fn size(&self) -> f32 {
+        let size = match self.row {
+            Row::Distance { length, .. } => length,
+            Row::Ball { .. } => self.r_a.length() + self.r_b.length(),
+        };
+        size.max(1e-3)
+    }
+
     /// The position error `C` per row: `|d| − L` for distance, `d` for ball.
     pub(super) fn position_error(&self, a: &SolverState, b: &SolverState, elapsed: f32) -> [f32; 3] {
         let (_, _, d) = self.geometry(a, b);

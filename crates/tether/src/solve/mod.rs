@@ -244,14 +244,7 @@ impl Solver {
             lap(&mut t, &mut times.solve);
             self.integrate_positions(ctx, has_joints);
             if direct {
-                // Project onto the joint manifold with the Jacobian of the
-                // new poses, then refactor: the projection can move bodies
-                // enough that the old factorisation no longer solves the
-                // velocity rows exactly (measured: residuals of 10 m/s and a
-                // blow-up in a 1:1000 mass-ratio chain without it).
-                self.forest.factor(&self.joints, &self.states, &self.masses);
-                self.forest.post_stabilize(&self.joints, &mut self.states, elapsed);
-                self.forest.factor(&self.joints, &self.states, &self.masses);
+                self.forest.post_stabilize(&self.joints, &mut self.states, &self.masses, elapsed);
             }
             if has_contacts {
                 for (theta, s) in self.theta.iter_mut().zip(&self.states) {
@@ -260,10 +253,8 @@ impl Solver {
                 self.contacts.update_separations(&self.states, &self.theta);
             }
             lap(&mut t, &mut times.integrate);
-            // The direct solve is exact the first time; later relax passes
-            // are for the iterative constraints (contacts under load).
-            for pass in 0..ctx.relax_iterations {
-                self.solve_pass(ctx, elapsed, false, direct && pass == 0, has_contacts);
+            for _ in 0..ctx.relax_iterations {
+                self.solve_pass(ctx, elapsed, false, direct, has_contacts);
             }
             lap(&mut t, &mut times.relax);
         }
@@ -281,18 +272,20 @@ impl Solver {
         times
     }
 
-    /// One pass over every constraint: iterative joints, the direct joint
-    /// solve, then contacts, so contacts have the last word within a pass
-    /// (the other order let a ragdoll pile overlap 1.7 cm instead of < 1 cm).
+    /// One pass over every constraint: iterative joints, contacts, then the
+    /// direct joint solve, which has the last word: whatever the contacts
+    /// did, the tree's joints hold exactly at the end of the pass, so a
+    /// contact can only move a jointed tree along its joints, never tear it
+    /// (block Gauss–Seidel between the contacts and the exact tree solve).
     fn solve_pass(&mut self, ctx: &StepContext, elapsed: f32, use_bias: bool, direct: bool, contacts: bool) {
         if !self.joints.is_empty() {
             joint::solve(&mut self.joints, &self.forest.in_forest, &mut self.states, &self.masses, ctx, elapsed, use_bias);
         }
-        if direct {
-            self.forest.solve(&mut self.joints, &mut self.states, &self.masses, ctx, elapsed, use_bias, &self.touching);
-        }
         if contacts {
             self.contacts.solve(&mut self.states, ctx, use_bias, !use_bias);
+        }
+        if direct {
+            self.forest.solve(&mut self.joints, &mut self.states, &self.masses, ctx, elapsed, use_bias, &self.touching);
         }
     }
 
