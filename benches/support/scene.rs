@@ -1019,12 +1019,12 @@ fn heavy_bob(steps: usize) -> Scene {
     s
 }
 
-/// The seed's distance constraint in bulk: `n` small balls of 0.1 kg, 0.1 m apart, hanging from
-/// a fixed point and released horizontally. Balls that are not neighbours collide when the
-/// chain folds.
+/// The seed's distance constraint in bulk: `n` small balls of 0.1 kg, 0.125 m apart (exact in
+/// f32, so the joints start exact 100 m out), hanging from a fixed point and released
+/// horizontally. Balls that are not neighbours collide when the chain folds.
 fn distance_chain(n: usize, steps: usize) -> Scene {
     let mut s = Scene::new("distance_chain", steps, MainMetric::JointViolation);
-    let spacing = 0.1;
+    let spacing = 0.125;
     let pivot = Vec3::new(0.0, n as f32 * spacing + 1.0, 0.0);
     for i in 0..n {
         let b = s.push(BodySpec::dynamic(ShapeDesc::Sphere { radius: 0.02 }, 0.1, pivot + Vec3::X * (spacing * (i + 1) as f32)));

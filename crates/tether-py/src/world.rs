@@ -894,6 +894,12 @@ impl PyWorld {
         d.set_item("manifolds", s.manifolds)?;
         d.set_item("contacts", s.contacts)?;
         d.set_item("constraints", s.joints)?;
+        // The step's own error figures (see tether::StepErrors).
+        let e = &s.errors;
+        d.set_item("max_penetration", e.max_penetration)?;
+        d.set_item("max_joint_violation", e.max_joint_violation)?;
+        d.set_item("max_joint_violation_relative", e.max_joint_violation_relative)?;
+        d.set_item("max_velocity_residual", e.max_velocity_residual)?;
         let t = &s.times;
         let times = PyDict::new(py);
         for (name, value) in [

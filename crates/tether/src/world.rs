@@ -186,6 +186,27 @@ pub struct StageTimes {
     pub total: Duration,
 }
 
+/// How far from satisfied a step left its constraints. Zero where a world
+/// has no constraint of that kind.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct StepErrors {
+    /// Largest overlap of two touching shapes after the step's last position
+    /// update, m (to first order in the step's motion; it includes the
+    /// allowed [`linear_slop`](WorldConfig::linear_slop)).
+    pub max_penetration: f32,
+    /// Largest joint violation, m: the gap between a ball joint's anchors,
+    /// the stretch of a distance joint. Tree joints report what the
+    /// position projection left; other joints what the last pass found.
+    pub max_joint_violation: f32,
+    /// The same, relative to the joint's size (a distance joint's length,
+    /// the lever arms of a ball joint's anchors, at least 1 mm).
+    pub max_joint_violation_relative: f32,
+    /// Largest velocity error, m/s, that a pushing contact or an iterative
+    /// joint row had before the step's last pass corrected it: how far the
+    /// iterative solve was from converged. The exact tree solve leaves none.
+    pub max_velocity_residual: f32,
+}
+
 /// Counts and timings of the last step.
 #[derive(Copy, Clone, Debug, Default, PartialEq)]
 pub struct StepStats {
@@ -203,6 +224,10 @@ pub struct StepStats {
     pub contacts: usize,
     /// Joints.
     pub joints: usize,
+    /// The step's own error figures, from work the solver already does
+    /// (no extra pass): watch them to see error against run time in any
+    /// scene.
+    pub errors: StepErrors,
     /// Where the time went.
     pub times: StageTimes,
 }
@@ -554,6 +579,13 @@ impl World {
             t.relax = times.relax;
             t.restitution = times.restitution;
             t.store = times.store;
+            let e = times.errors;
+            stats.errors = StepErrors {
+                max_penetration: e.penetration,
+                max_joint_violation: e.joint,
+                max_joint_violation_relative: e.joint_relative,
+                max_velocity_residual: e.velocity_residual,
+            };
         }
         self.time += f64::from(dt);
         stats.times.total = start.elapsed();

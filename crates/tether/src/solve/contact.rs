@@ -189,10 +189,12 @@ impl ContactConstraints {
     }
 
     /// One pass over every contact, with the position bias or without
-    /// (relax); friction too when `friction`.
-    pub(crate) fn solve(&mut self, states: &mut [SolverState], ctx: &StepContext, use_bias: bool, friction: bool) {
-        self.wide.solve(states, ctx, use_bias, friction);
-        self.overflow.solve(states, ctx, use_bias, friction);
+    /// (relax); friction too when `friction`. Returns the largest normal
+    /// velocity error a pushing point had before this pass corrected it
+    /// (m/s): how far the pass before it was from converged.
+    pub(crate) fn solve(&mut self, states: &mut [SolverState], ctx: &StepContext, use_bias: bool, friction: bool) -> f32 {
+        let a = self.wide.solve(states, ctx, use_bias, friction);
+        a.max(self.overflow.solve(states, ctx, use_bias, friction))
     }
 
     /// Where a point approached faster than the threshold and was pushed
@@ -209,7 +211,7 @@ impl ContactConstraints {
         self.overflow.store(set);
     }
 
-    /// The largest overlap left beyond the slop (m, ≥ 0) at the current poses.
+    /// The largest overlap (m, ≥ 0) at the current poses, to first order.
     pub(crate) fn max_penetration(&self) -> f32 {
         self.wide.max_penetration().max(self.overflow.max_penetration())
     }
@@ -297,7 +299,7 @@ impl<S: Real> Blocks<S> {
         // bodies so the slop stays a small fraction of their size.
         let slop = S::from_fn(|i| {
             let size = |b| body(i, b).map_or(f32::INFINITY, |x| x.collider.bounding_radius);
-            ctx.linear_slop.min(0.05 * size(false).min(size(true)))
+            ctx.linear_slop.min(0.02 * size(false).min(size(true)))
         });
         let soft = Soft::pack(|i| match (body(i, false), body(i, true)) {
             (Some(x), Some(y)) if x.is_dynamic() && y.is_dynamic() => ctx.contact_soft,
@@ -382,7 +384,8 @@ impl<S: Real> Blocks<S> {
         }
     }
 
-    fn solve(&mut self, states: &mut [SolverState], ctx: &StepContext, use_bias: bool, friction: bool) {
+    fn solve(&mut self, states: &mut [SolverState], ctx: &StepContext, use_bias: bool, friction: bool) -> f32 {
+        let mut residual = S::splat(0.0);
         let zero = S::splat(0.0);
         let one = S::splat(1.0);
         let inv_h = S::splat(ctx.inv_h);
@@ -411,6 +414,7 @@ impl<S: Real> Blocks<S> {
                 let lambda = total - p.normal_impulse;
                 p.normal_impulse = total;
                 p.max_normal_impulse = p.max_normal_impulse.max(total);
+                residual = residual.max(total.gt_select(zero, (vn + bias).abs(), zero));
                 p.normal.apply(n, blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, lambda);
             }
             if friction {
@@ -419,6 +423,7 @@ impl<S: Real> Blocks<S> {
             S::scatter(states, blk.a, &va);
             S::scatter(states, blk.b, &vb);
         }
+        residual.reduce_max()
     }
 
     /// The manifold's friction: the tangent impulse at the centre within
@@ -508,7 +513,7 @@ impl<S: Real> Blocks<S> {
             for p in &self.points[self.points_of(blk)] {
                 for i in 0..S::LANES {
                     if p.normal.mass.lane(i) > 0.0 {
-                        worst = worst.max(-(p.current.lane(i) + blk.slop.lane(i)));
+                        worst = worst.max(-p.current.lane(i));
                     }
                 }
             }

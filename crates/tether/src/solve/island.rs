@@ -87,6 +87,9 @@ pub(crate) struct JointForest {
     // Scratch for building the order and factoring.
     adjacency: Vec<Vec<usize>>,
     diag: Vec<Block>,
+    /// The joint error the last position projection left: absolute (m)
+    /// and relative to the joint's size.
+    pub(crate) error: (f32, f32),
     /// Per tree: kinetic energy before the relax projection.
     energy: Vec<f64>,
     parent_of: Vec<usize>,
@@ -284,17 +287,21 @@ impl JointForest {
     /// its size. Returns whether it moved anything.
     fn correct(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], elapsed: f32, tolerance: f32) -> bool {
         let mut worst = 0.0f32;
+        let mut worst_abs = 0.0f32;
         for n in &mut self.order {
             n.x = [0.0; 6];
             if let NodeKind::Joint(k) = n.kind {
                 let j = &joints[k as usize];
                 let c = j.position_error(&bodies[j.a as usize], &bodies[j.b as usize], elapsed);
-                worst = worst.max(Vec3::from(c).length() / j.size());
+                let gap = Vec3::from(c).length();
+                worst = worst.max(gap / j.size());
+                worst_abs = worst_abs.max(gap);
                 for r in 0..n.dim {
                     n.x[r] = -f64::from(c[r]);
                 }
             }
         }
+        self.error = (worst_abs, worst);
         if worst <= tolerance {
             return false;
         }

@@ -238,13 +238,15 @@ pub(crate) fn solve(
     ctx: &StepContext,
     elapsed: f32,
     use_bias: bool,
-) {
+) -> Errors {
+    let mut errors = Errors::default();
     for (k, j) in joints.iter_mut().enumerate() {
         if in_forest.get(k).copied().unwrap_or(false) {
             continue;
         }
         let (mut a, mut b) = (states[j.a as usize], states[j.b as usize]);
         let (ma, mb) = (&masses[j.a as usize], &masses[j.b as usize]);
+        let j_size = j.size();
         let (r_a, r_b, d) = j.geometry(&a, &b);
         let dv = b.point_velocity(r_b) - a.point_velocity(r_a);
         match &mut j.row {
@@ -268,6 +270,7 @@ pub(crate) fn solve(
                 let row = Row1::new(n.into(), r_a.into(), r_b.into(), ma.inv_mass, mb.inv_mass, &ma.inv_i.into(), &mb.inv_i.into());
                 let (mut va, mut vb) = (velocity(&a), velocity(&b));
                 let jv = row.velocity(n.into(), &va, &vb);
+                errors.add(c.abs(), c.abs() / j_size, (jv + bias).abs());
                 let lambda = row.impulse(jv, bias, soft.mass_scale, soft.impulse_scale, *impulse);
                 *impulse += lambda;
                 row.apply(n.into(), ma.inv_mass, mb.inv_mass, &mut va, &mut vb, lambda);
@@ -276,6 +279,7 @@ pub(crate) fn solve(
             Row::Ball { impulse } => {
                 let soft = if use_bias { ctx.joint_soft } else { Soft::RIGID };
                 let bias = d * soft.bias_rate;
+                errors.add(d.length(), d.length() / j_size, (dv + bias).length());
                 let k = point_mass_matrix(ma, mb, r_a, r_b);
                 let lambda = -(k.inverse() * (dv + bias)) * soft.mass_scale - *impulse * soft.impulse_scale;
                 *impulse += lambda;
@@ -285,6 +289,25 @@ pub(crate) fn solve(
         }
         states[j.a as usize] = a;
         states[j.b as usize] = b;
+    }
+    errors
+}
+
+/// The largest errors a pass over joints met: position (m), position
+/// relative to the joint's size, and velocity (m/s), each before the pass
+/// corrected it.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub(crate) struct Errors {
+    pub(crate) position: f32,
+    pub(crate) relative: f32,
+    pub(crate) velocity: f32,
+}
+
+impl Errors {
+    pub(crate) fn add(&mut self, position: f32, relative: f32, velocity: f32) {
+        self.position = self.position.max(position);
+        self.relative = self.relative.max(relative);
+        self.velocity = self.velocity.max(velocity);
     }
 }
 

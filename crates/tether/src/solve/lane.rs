@@ -50,6 +50,10 @@ pub(crate) trait Real:
     fn min(self, o: Self) -> Self;
     /// Lane-wise square root.
     fn sqrt(self) -> Self;
+    /// Lane-wise absolute value.
+    fn abs(self) -> Self;
+    /// The largest lane.
+    fn reduce_max(self) -> f32;
     /// Lane-wise `if self > o { a } else { b }`.
     fn gt_select(self, o: Self, a: Self, b: Self) -> Self;
 
@@ -105,6 +109,14 @@ impl Real for f32 {
     #[inline]
     fn sqrt(self) -> Self {
         f32::sqrt(self)
+    }
+    #[inline]
+    fn abs(self) -> Self {
+        f32::abs(self)
+    }
+    #[inline]
+    fn reduce_max(self) -> f32 {
+        self
     }
     #[inline]
     fn gt_select(self, o: Self, a: Self, b: Self) -> Self {
@@ -164,6 +176,15 @@ impl Real for f32x4 {
     #[inline]
     fn sqrt(self) -> Self {
         f32x4::sqrt(self)
+    }
+    #[inline]
+    fn abs(self) -> Self {
+        f32x4::abs(self)
+    }
+    #[inline]
+    fn reduce_max(self) -> f32 {
+        let a = self.to_array();
+        a[0].max(a[1]).max(a[2].max(a[3]))
     }
     #[inline]
     fn gt_select(self, o: Self, a: Self, b: Self) -> Self {

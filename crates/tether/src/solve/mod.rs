@@ -96,6 +96,21 @@ pub(crate) struct SolverTimes {
     pub(crate) relax: Duration,
     pub(crate) restitution: Duration,
     pub(crate) store: Duration,
+    /// The errors the step left, from work its passes already did.
+    pub(crate) errors: SolverErrors,
+}
+
+/// How far from satisfied the constraints were at the end of a step.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub(crate) struct SolverErrors {
+    /// Largest contact overlap after the last position update (m).
+    pub(crate) penetration: f32,
+    /// Largest joint error (m), and relative to the joint's size.
+    pub(crate) joint: f32,
+    pub(crate) joint_relative: f32,
+    /// Largest velocity error a constraint row had before the last pass
+    /// corrected it (m/s).
+    pub(crate) velocity_residual: f32,
 }
 
 /// The solver's reusable buffers.
@@ -253,12 +268,24 @@ impl Solver {
                 self.contacts.update_separations(&self.states, &self.theta);
             }
             lap(&mut t, &mut times.integrate);
-            for _ in 0..ctx.relax_iterations {
-                self.solve_pass(ctx, elapsed, false, direct, has_contacts);
+            let last = substep + 1 == ctx.substeps;
+            for pass in 0..ctx.relax_iterations {
+                let errors = self.solve_pass(ctx, elapsed, false, direct, has_contacts);
+                if last && pass + 1 == ctx.relax_iterations {
+                    times.errors = errors;
+                }
             }
             lap(&mut t, &mut times.relax);
         }
 
+        if has_contacts {
+            times.errors.penetration = self.contacts.max_penetration();
+        }
+        if direct {
+            let (abs, rel) = self.forest.error;
+            times.errors.joint = times.errors.joint.max(abs);
+            times.errors.joint_relative = times.errors.joint_relative.max(rel);
+        }
         if has_contacts {
             self.contacts.restitution(&mut self.states, ctx);
             lap(&mut t, &mut times.restitution);
@@ -277,16 +304,22 @@ impl Solver {
     /// did, the tree's joints hold exactly at the end of the pass, so a
     /// contact can only move a jointed tree along its joints, never tear it
     /// (block Gauss–Seidel between the contacts and the exact tree solve).
-    fn solve_pass(&mut self, ctx: &StepContext, elapsed: f32, use_bias: bool, direct: bool, contacts: bool) {
+    fn solve_pass(&mut self, ctx: &StepContext, elapsed: f32, use_bias: bool, direct: bool, contacts: bool) -> SolverErrors {
+        let mut errors = SolverErrors::default();
         if !self.joints.is_empty() {
-            joint::solve(&mut self.joints, &self.forest.in_forest, &mut self.states, &self.masses, ctx, elapsed, use_bias);
+            let e = joint::solve(&mut self.joints, &self.forest.in_forest, &mut self.states, &self.masses, ctx, elapsed, use_bias);
+            errors.joint = e.position;
+            errors.joint_relative = e.relative;
+            errors.velocity_residual = e.velocity;
         }
         if contacts {
-            self.contacts.solve(&mut self.states, ctx, use_bias, !use_bias);
+            let residual = self.contacts.solve(&mut self.states, ctx, use_bias, !use_bias);
+            errors.velocity_residual = errors.velocity_residual.max(residual);
         }
         if direct {
             self.forest.solve(&mut self.joints, &mut self.states, &self.masses, ctx, elapsed, use_bias, &self.touching);
         }
+        errors
     }
 
     /// Copies bodies into the solver's hot and cold arrays, plus one static

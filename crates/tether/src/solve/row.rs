@@ -67,20 +67,6 @@ impl<S: Real> Row<S> {
         Row { ang_a: axis, ang_b: axis, k_a, k_b, mass: recip_or_zero(axis.dot(k_a) + axis.dot(k_b)) }
     }
 
-    /// Packs one scalar row per lane (`None`: an empty lane, which gets no
-    /// impulse since its mass is zero).
-    #[inline]
-    pub(crate) fn pack(lane: impl Fn(usize) -> Option<Row<f32>>) -> Row<S> {
-        let rows: [Row<f32>; 4] = std::array::from_fn(|i| if i < S::LANES { lane(i).unwrap_or_default() } else { Row::default() });
-        Row {
-            ang_a: V3::from_fn(|i| rows[i].ang_a.into()),
-            ang_b: V3::from_fn(|i| rows[i].ang_b.into()),
-            k_a: V3::from_fn(|i| rows[i].k_a.into()),
-            k_b: V3::from_fn(|i| rows[i].k_b.into()),
-            mass: S::from_fn(|i| rows[i].mass),
-        }
-    }
-
     /// `JV`: the relative velocity of the anchors along `d`.
     #[inline]
     pub(crate) fn velocity(&self, d: V3<S>, a: &Velocity<S>, b: &Velocity<S>) -> S {
