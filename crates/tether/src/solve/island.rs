@@ -40,8 +40,10 @@ use super::StepContext;
 use crate::math::recip_or_zero;
 use crate::{Quat, Vec3};
 
-/// Most Newton steps of one position projection.
-const NEWTON_STEPS: usize = 10;
+/// Most Newton steps of one position projection. Most substeps need one;
+/// a fast whip or a large mass ratio needs more (see
+/// [`JointForest::post_stabilize`]).
+const NEWTON_STEPS: usize = 40;
 /// Joint error, relative to the joint's size, below which the position
 /// projection stops.
 const NEWTON_TOLERANCE: f32 = 1e-6;
@@ -328,8 +330,20 @@ impl JointForest {
     /// One step is enough while links turn little in a substep. The whip at
     /// the free end of a falling 500-link chain reaches 90 m/s, 0.75 rad of
     /// turn per substep: one step then left 0.3 links of error, which grew
-    /// until the chain tore; further steps where the first leaves error
-    /// remove it (the iteration converges quadratically once it is close).
+    /// until the chain tore at 6 s. Ten steps held it to 7 s. With a large
+    /// mass ratio the iteration converges slowly (the joint-space matrix is
+    /// ill-conditioned, and the light links move far along its weak
+    /// directions): 10 point links under a bob 10⁴ times heavier needed
+    /// 10–30 steps in some substeps; capped at 10, the error left grew and
+    /// the chain blew up at 4.2 s (at 16 substeps it had held, the
+    /// clue that pointed here). With the cap at 40 every chain of the
+    /// catalog holds within 1e-4 of a link for 10 s, the dt = 0.1 chain
+    /// included. Tried and dropped: adding the joints' geometric stiffness
+    /// `h² f/L (1 − n nᵀ)` to the bodies' blocks (Andrews et al. 2017), on
+    /// the theory that the bob's tension makes the light links' sideways
+    /// mode too fast for the substep; it delayed the 1:10⁴ blow-up to 8 s,
+    /// but a projection in that altered metric is not energy-safe, and a
+    /// folding 1,000-ball distance chain gained energy until it went NaN.
     ///
     /// The relax pass that follows removes, every substep, the radial
     /// velocity a curved path needs; `restore_energy` gives that energy

@@ -1,0 +1,120 @@
+//! The stiff and extreme cases at full size and default settings, each against the bound a
+//! correct simulation must meet: long chains that fold onto themselves for 10 s, large mass
+//! ratios, free spin, restitution, tiny bodies. Bounds come from the physics (a rigid joint
+//! holds, a free spin keeps its speed, an elastic collision keeps its energy), never from
+//! tether's own output. Cases tether does not meet yet are `#[ignore]`d with the numbers
+//! measured: `cargo test --test stiff -- --ignored` shows them failing.
+
+#[path = "../benches/support/mod.rs"]
+mod support;
+
+use support::{EngineKind, Geometry, Metrics, Settings, Size};
+
+/// Runs the full scene `name` in tether at its defaults; it must stay finite and never be
+/// refused.
+fn run(name: &str) -> Metrics {
+    let scene = support::scene(name, Size::Full);
+    let geo = Geometry::new(&scene);
+    let out = support::run(&scene, &geo, &Settings::default_for(EngineKind::Tether));
+    let m = out.metrics;
+    eprintln!("{name}: {m:?}");
+    assert_eq!(m.error, None, "{name}: tether refused a step");
+    assert!(!m.nan, "{name}: NaN");
+    assert!(!m.exploded, "{name}: exploded");
+    assert_eq!(m.steps_run, scene.steps, "{name}: the run stopped early");
+    m
+}
+
+fn holds(name: &str, bound: f32) {
+    let m = run(name);
+    assert!(
+        m.max_joint_violation <= bound,
+        "{name}: joints opened by {:.3e} of a link over the run, bound {bound:.0e}",
+        m.max_joint_violation
+    );
+}
+
+/// 500 capsule links on ball joints, released horizontally, 10 s: the free end whips past
+/// 150 m/s and about 900 self-contacts fold the chain. Every joint within 1e-3 of a link.
+#[test]
+fn long_chain_holds_for_10_s() {
+    holds("long_chain", 1e-3);
+}
+
+/// The same with 1,000 links.
+#[test]
+fn chain_of_1000_holds_for_10_s() {
+    holds("chain_1000", 1e-3);
+}
+
+/// The seed's distance constraint: 1,000 balls 0.125 m apart, released horizontally, 10 s.
+#[test]
+fn distance_chain_of_1000_holds_for_10_s() {
+    holds("distance_chain", 1e-3);
+}
+
+/// 100 capsule links, 10 s.
+#[test]
+fn chain_holds_for_10_s() {
+    holds("chain", 1e-3);
+}
+
+/// A 1:1000 ball on 10 links swinging for 10 s.
+#[test]
+fn mass_ratio_chain_holds_for_10_s() {
+    holds("mass_ratio", 1e-3);
+}
+
+/// A box spinning at 1000 rad/s about its axis of largest inertia keeps its speed within 1%:
+/// its kinetic energy ½Iω² within 2%.
+#[test]
+fn free_spin_keeps_its_speed() {
+    let m = run("free_spin");
+    let drift = m.energy_drift.expect("free_spin has an energy scale");
+    assert!(drift <= 0.0199, "energy drifted by {drift:.3e} (speed by about half that)");
+}
+
+/// Balls of 5 mm radius resting on the ground overlap it by at most 10% of their radius.
+#[test]
+fn tiny_spheres_rest_on_the_surface() {
+    let m = run("tiny_spheres");
+    assert!(m.max_penetration <= 0.1 * 0.005, "overlap {:.3e} m", m.max_penetration);
+}
+
+/// A 1:10⁴ bob on 10 point links of the seed's distance constraint, released horizontally,
+/// 10 s.
+#[test]
+fn heavy_bob_holds_for_10_s() {
+    holds("heavy_bob", 1e-3);
+}
+
+/// The 100-link chain at dt = 0.1 s for 10 s: links fold onto each other and collide.
+#[test]
+fn big_dt_chain_holds() {
+    holds("big_dt", 1e-3);
+}
+
+/// Four 1 m boxes of 1, 10, 100, 1000 kg from the bottom up stand, the top sinking ≤ 1 cm.
+#[test]
+#[ignore = "topples: the top box moves 4.5 m (rapier: 5.1 m)"]
+fn heavy_tower_stands() {
+    let m = run("heavy_tower");
+    assert!(m.rest_drift <= 0.01, "rest drift {:.3e} m", m.rest_drift);
+}
+
+/// A 100 kg box on a 1 kg box overlaps it by at most 5 mm.
+#[test]
+#[ignore = "overlap 8.0 mm (rapier: 27.9 mm)"]
+fn heavy_pair_overlap() {
+    let m = run("heavy_pair");
+    assert!(m.max_penetration <= 0.005, "overlap {:.3e} m", m.max_penetration);
+}
+
+/// Newton's cradle at restitution 1 keeps at least 90% of its energy.
+#[test]
+#[ignore = "keeps 48% (rapier: 70%): restitution uses each point's approach speed at the step start, and the impact reaches the resting balls within the step"]
+fn cradle_keeps_its_energy() {
+    let m = run("cradle");
+    let kept = 1.0 + m.energy_final.expect("cradle has an energy scale");
+    assert!(kept >= 0.9, "kept {kept:.3}");
+}
