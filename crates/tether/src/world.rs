@@ -16,6 +16,15 @@ use std::time::{Duration, Instant};
 /// Upper bound of substeps and solver passes.
 const MAX_PASSES: u32 = 1024;
 
+/// Largest turn (rad) of a jointed body in one substep before the step
+/// takes more substeps. The joint projection linearises each body's motion
+/// over a substep: a chain stepped at dt = 0.1 s with 4 substeps whips its
+/// links through 2.5 rad per substep and the projection cannot recover
+/// (it tore by 24 links at 3.5 s); at 0.5 rad it holds.
+const MAX_JOINT_TURN: f32 = 0.5;
+/// At most this many times the configured substeps.
+const MAX_SUBSTEP_FACTOR: u32 = 8;
+
 /// World settings. `WorldConfig::default()` is what the benchmarks call
 /// tether's defaults; each value below says why it is what it is.
 #[derive(Copy, Clone, Debug, PartialEq)]
@@ -24,7 +33,9 @@ pub struct WorldConfig {
     pub gravity: Vec3,
     /// Substeps per step (≥ 1). Each substep integrates, solves and relaxes;
     /// substeps cut joint stretch and stack sag faster than iterations do.
-    /// Default 4.
+    /// A step takes more (up to 8 times as many) while a jointed body spins
+    /// fast enough to turn by more than 0.5 rad in one; [`StepStats::substeps`]
+    /// tells. Default 4.
     pub substeps: u32,
     /// Solver passes with bias per substep (≥ 1). Default 1.
     pub iterations: u32,
@@ -224,6 +235,9 @@ pub struct StepStats {
     pub contacts: usize,
     /// Joints.
     pub joints: usize,
+    /// Substeps the step took (more than configured while jointed bodies
+    /// spin fast, see [`WorldConfig::substeps`]).
+    pub substeps: u32,
     /// The step's own error figures, from work the solver already does
     /// (no extra pass): watch them to see error against run time in any
     /// scene.
@@ -564,6 +578,7 @@ impl World {
             ..StepStats::default()
         };
         let ctx = self.context(dt);
+        stats.substeps = ctx.substeps;
         self.detect_contacts(&ctx, &mut stats);
         if stats.dynamic_bodies > 0 {
             let slots = &self.body_slots;
@@ -593,9 +608,30 @@ impl World {
         Ok(())
     }
 
+    /// The substeps this step takes: the configured number, or more where a
+    /// jointed body would turn by more than [`MAX_JOINT_TURN`] in one.
+    fn substeps(&self, dt: f32) -> u32 {
+        let c = &self.config;
+        let mut spin = 0.0f32;
+        for j in &self.joints {
+            for h in [Some(j.body_b), j.body_a].into_iter().flatten() {
+                if let Some(i) = self.body_slots.get(h.index, h.generation) {
+                    spin = spin.max(self.bodies[i].angular_velocity.length());
+                }
+            }
+        }
+        let needed = (spin * dt / MAX_JOINT_TURN).ceil();
+        if needed.is_finite() && needed > c.substeps as f32 {
+            (needed as u32).min(c.substeps * MAX_SUBSTEP_FACTOR)
+        } else {
+            c.substeps
+        }
+    }
+
     fn context(&self, dt: f32) -> StepContext {
         let c = &self.config;
-        let h = dt / c.substeps as f32;
+        let substeps = self.substeps(dt);
+        let h = dt / substeps as f32;
         // Stiffer than a quarter of the substep rate rings or goes unstable.
         let max_hertz = 0.25 / h;
         let contact_hertz = c.contact_hertz.min(max_hertz);
@@ -603,7 +639,7 @@ impl World {
             dt,
             h,
             inv_h: 1.0 / h,
-            substeps: c.substeps,
+            substeps,
             iterations: c.iterations,
             relax_iterations: c.relax_iterations,
             gravity: c.gravity,

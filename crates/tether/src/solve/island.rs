@@ -1,44 +1,50 @@
 //! The direct joint solver: every joint of a tree-shaped island solved
-//! together, exactly, in time linear in the island's size (Baraff's
-//! "Linear-time dynamics using Lagrange multipliers", 1996).
+//! together, exactly, in time linear in the island's size.
 //!
 //! For velocities `v`, the joint impulses `λ` of an island must make every
-//! row hold at once: `J (v + M⁻¹ Jᵀ λ) = −b`. Written as one symmetric
-//! system over velocity changes `Δv` and `y = −λ`,
+//! row hold at once: `J (v + M⁻¹ Jᵀ λ) = −b`, that is
 //!
 //! ```text
-//! ⎡ M  Jᵀ ⎤ ⎡Δv⎤   ⎡     0     ⎤
-//! ⎣ J  0  ⎦ ⎣ y⎦ = ⎣ −(J v + b) ⎦
+//! S λ = −(J v + b),    S = J M⁻¹ Jᵀ,    Δv = M⁻¹ Jᵀ λ
 //! ```
 //!
-//! its sparsity is the graph whose nodes are bodies (6×6 blocks `M`) and
-//! joints (1×1 or 3×3 zero blocks), with `J` blocks on the edges. When the
-//! joints form a tree that graph is a tree, and block elimination from the
-//! leaves to the root creates no fill-in: factoring and solving are `O(n)`.
+//! with `S` the joint-space matrix: the seed's constraint mass `m_c`, for
+//! every row of the island at once. Its block `S_jk` (3×3; a distance joint
+//! has one row, padded with an identity) is non-zero only when joints `j`
+//! and `k` share a body `u`: `S_jk = J_ju M_u⁻¹ J_kuᵀ`. Root each tree at the
+//! joint that holds it to the ground (or at a body, if it floats) and
+//! eliminate the joints leaves first, each after all the joints below its
+//! lower body. A joint's neighbours still to come are then its later
+//! siblings around its upper body and that body's own joint toward the
+//! root, which are already neighbours of each other: block Cholesky creates
+//! no fill-in outside these cliques, and factoring and solving take `O(n)`
+//! for a tree whose bodies have boundedly many joints (a chain: one 3×3
+//! Cholesky, one 3×3 solve and one 3×3 update per joint).
 //!
-//! A joint node eliminated before any body would have a zero pivot, so every
-//! joint must have a body below it in the elimination order. Joints to the
-//! world (or to fixed bodies) are made the roots of their trees: the ground
-//! they hang from is the root's parent, and since it does not move its
-//! unknowns are simply zero. (Giving the ground a huge finite mass instead
-//! was tried first: it puts `10⁹`-sized entries beside 10⁻³-sized inertias in
-//! one pivot block and the solve loses all accuracy.) The world and all fixed
-//! bodies count as one ground, so a second path to it closes a loop.
+//! Tried first (the previous version of this file): Baraff's 1996
+//! formulation, the symmetric system over bodies and joints together
+//! (`[M Jᵀ; J 0]`, 6×6 body blocks), eliminated along the tree. It is exact
+//! and linear too, but eliminating a body costs a dense 6×6 Cholesky and a
+//! 6×3 solve per joint; the joint-space factorisation is 4–5 times cheaper
+//! per link, and the step of a 500-link chain spent 62% of its time there.
+//! The ground is no unknown here at all: a joint to it simply has only one
+//! body in its `S` block (a huge finite ground mass, tried before that, put
+//! `10⁹`-sized entries beside `10⁻³` ones and lost all accuracy). All fixed
+//! and kinematic bodies count as one ground, so a second path to it closes
+//! a loop.
 //!
 //! Islands whose joints close a loop stay with the iterative solver, as do
-//! islands with springs (a soft joint has nothing to solve exactly). Position drift is
-//! corrected with the same bias as the iterative joints; the relax pass
-//! projects the velocities onto `J v = 0` with the same factorisation.
-
-// The block kernels index rows and columns of small dense matrices; index
-// loops say that most plainly.
-#![allow(clippy::needless_range_loop)]
+//! islands with springs (a soft joint has nothing to solve exactly). The
+//! biased pass corrects drift with the same bias as the iterative joints;
+//! the position projection ([`JointForest::post_stabilize`]) and the relax
+//! pass use the same factorisation.
 
 use super::joint::{JointConstraint, Row};
 use super::state::{SolverMass, SolverState};
 use super::StepContext;
 use crate::math::recip_or_zero;
 use crate::{Quat, Vec3};
+use glam::{DMat3, DVec3};
 
 /// Most Newton steps of one position projection. Most substeps need one;
 /// a fast whip or a large mass ratio needs more (see
@@ -47,54 +53,70 @@ const NEWTON_STEPS: usize = 40;
 /// Joint error, relative to the joint's size, below which the position
 /// projection stops.
 const NEWTON_TOLERANCE: f32 = 1e-6;
+/// Most halvings of a Newton step that raised the error.
+const LINE_SEARCH: usize = 4;
+/// Relative joint error below which a Newton step is taken whole.
+const LINE_SEARCH_ABOVE: f32 = 1e-2;
 
-/// A small dense block, row-major, at most 6×6.
-type Block = [f64; 36];
-
+/// One joint of the forest, in elimination order.
 #[derive(Copy, Clone, Debug)]
-enum NodeKind {
-    /// A dynamic body (dense solver index).
-    Body(u32),
-    /// A joint (index into the joint constraints).
-    Joint(u32),
-}
-
-#[derive(Clone, Debug)]
 struct Node {
-    kind: NodeKind,
-    dim: usize,
-    /// Position of the parent in `order`, or `usize::MAX` for a root.
-    parent: usize,
-    /// Cholesky factor (lower, row-major) of `sign · D`, `D` the
-    /// Schur-complemented diagonal block: positive definite for bodies,
-    /// negative definite for joints.
-    chol: Block,
-    /// +1 for bodies, −1 for joints.
-    sign: f64,
-    /// `H(node, parent)`, dim × parent dim.
-    h_up: Block,
-    /// `L = D⁻¹ H(node, parent)`.
-    l: Block,
-    /// Right-hand side, then the solution.
-    x: [f64; 6],
+    /// Index into the joint constraints.
+    joint: u32,
+    /// The body toward the root (`None`: the joint holds its tree to the
+    /// ground).
+    up: Option<u32>,
+    /// The body away from the root.
+    down: u32,
+    /// Its neighbours still to come: `neighbours[first..first + count]`.
+    first: u32,
+    count: u32,
 }
 
-/// The forest of tree joints, in elimination order.
+/// The Jacobian of one joint at the current poses, with `W = M⁻¹ Jᵀ` for
+/// each of its bodies (zero for a body that does not move).
+#[derive(Copy, Clone, Debug, Default)]
+struct Rows {
+    /// Per end (A, B): `Jᵀ` linear and angular blocks.
+    jt: [(DMat3, DMat3); 2],
+    /// Per end: `M⁻¹ Jᵀ`, linear and angular.
+    w: [(DMat3, DMat3); 2],
+}
+
+/// The forest of tree joints and its factorisation.
 #[derive(Default, Clone)]
 pub(crate) struct JointForest {
-    /// Nodes in post-order: every child before its parent.
+    /// Joints in elimination order: every joint after those below it.
     order: Vec<Node>,
+    /// Per node: the positions (in `order`) of its later neighbours.
+    neighbours: Vec<u32>,
+    /// For every pair `(p, q)`, `p < q`, of one node's later neighbours (in
+    /// the order `neighbours` lists them): where `S_pq` sits among `p`'s.
+    pairs: Vec<u32>,
+    /// Per node: where its pairs start in `pairs`.
+    pair_first: Vec<u32>,
     /// Per joint constraint: whether the forest solves it.
     pub(crate) in_forest: Vec<bool>,
-    // Scratch for building the order and factoring.
-    adjacency: Vec<Vec<usize>>,
-    diag: Vec<Block>,
+    /// Trees: the bodies of each, `tree_bodies[tree_first[t]..tree_first[t + 1]]`.
+    tree_bodies: Vec<u32>,
+    tree_first: Vec<u32>,
+    /// Per node: Jacobian rows at the poses of the last factorisation.
+    rows: Vec<Rows>,
+    /// Per node: the Cholesky factor of its pivot block.
+    pivot: Vec<DMat3>,
+    /// Per neighbour slot: `S_jk`, then `L_jj⁻¹ S_jk` once factored.
+    off: Vec<DMat3>,
+    /// Scratch: the right-hand side, then the solution, per node.
+    x: Vec<DVec3>,
     /// The joint error the last position projection left: absolute (m)
     /// and relative to the joint's size.
     pub(crate) error: (f32, f32),
     /// Per tree: kinetic energy before the relax projection.
     energy: Vec<f64>,
-    parent_of: Vec<usize>,
+    /// Scratch: the poses of the tree bodies before a Newton step, and a
+    /// second right-hand side for measuring after it.
+    saved: Vec<(Vec3, Quat)>,
+    spare: Vec<DVec3>,
 }
 
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
@@ -111,6 +133,11 @@ impl JointForest {
     /// whether solver body `i` is dynamic.
     pub(crate) fn build(&mut self, joints: &[JointConstraint], dynamic: &[bool]) {
         self.order.clear();
+        self.neighbours.clear();
+        self.pairs.clear();
+        self.pair_first.clear();
+        self.tree_bodies.clear();
+        self.tree_first.clear();
         self.in_forest.clear();
         self.in_forest.resize(joints.len(), false);
         // Spanning forest, joints in insertion order; every non-dynamic body
@@ -160,86 +187,114 @@ impl JointForest {
         if !self.in_forest.iter().any(|&f| f) {
             return;
         }
-        // Graph nodes: bodies 0..nb, then one per forest joint. Edges join a
-        // joint to its dynamic bodies only.
+        // Each dynamic body's forest joints.
         let nb = dynamic.len();
-        self.adjacency.iter_mut().for_each(Vec::clear);
-        let mut kinds: Vec<NodeKind> = (0..nb as u32).map(NodeKind::Body).collect();
-        let mut roots = Vec::new();
+        let mut adjacency: Vec<Vec<u32>> = vec![Vec::new(); nb];
+        let mut grounded = Vec::new();
         for (k, j) in joints.iter().enumerate() {
             if !self.in_forest[k] {
                 continue;
             }
-            let jn = kinds.len();
-            kinds.push(NodeKind::Joint(k as u32));
-            if self.adjacency.len() <= jn {
-                self.adjacency.resize_with(jn + 1, Vec::new);
-            }
-            let grounded = !dynamic[j.a as usize] || !dynamic[j.b as usize];
-            if grounded {
-                roots.push(jn);
-            }
-            for end in [j.a as usize, j.b as usize] {
-                if dynamic[end] {
-                    self.adjacency[jn].push(end);
-                    self.adjacency[end].push(jn);
+            for end in [j.a, j.b] {
+                if dynamic[end as usize] {
+                    adjacency[end as usize].push(k as u32);
                 }
             }
+            if !dynamic[j.a as usize] || !dynamic[j.b as usize] {
+                grounded.push(k as u32);
+            }
         }
-        let total = kinds.len();
-        // Grounded joints root their trees; free-floating trees are rooted
-        // at their first body.
-        roots.extend((0..nb).filter(|&b| !self.adjacency[b].is_empty()));
-        self.parent_of.clear();
-        self.parent_of.resize(total, usize::MAX);
-        let mut position = vec![usize::MAX; total];
-        let mut visited = vec![false; total];
-        let mut stack: Vec<(usize, usize)> = Vec::new();
-        for root in roots {
-            if visited[root] {
+        let other = |k: u32, body: u32| {
+            let j = &joints[k as usize];
+            if j.a == body {
+                j.b
+            } else {
+                j.a
+            }
+        };
+        // Trees: rooted at their ground joint, else at their first body.
+        // Depth-first over bodies; a joint is placed once everything below
+        // its lower body is (post-order).
+        let mut visited = vec![false; nb];
+        let mut position = vec![u32::MAX; joints.len()];
+        let mut parent_joint = vec![u32::MAX; nb];
+        let roots: Vec<(u32, Option<u32>)> = grounded
+            .iter()
+            .map(|&k| {
+                let j = &joints[k as usize];
+                (if dynamic[j.a as usize] { j.a } else { j.b }, Some(k))
+            })
+            .chain((0..nb as u32).filter(|&b| !adjacency[b as usize].is_empty()).map(|b| (b, None)))
+            .collect();
+        // (body, next adjacency index)
+        let mut stack: Vec<(u32, usize)> = Vec::new();
+        for (root, ground_joint) in roots {
+            if visited[root as usize] {
                 continue;
             }
-            visited[root] = true;
+            self.tree_first.push(self.tree_bodies.len() as u32);
+            visited[root as usize] = true;
+            parent_joint[root as usize] = ground_joint.unwrap_or(u32::MAX);
             stack.push((root, 0));
             while let Some(top) = stack.last_mut() {
                 let (u, next) = *top;
-                if let Some(&v) = self.adjacency[u].get(next) {
+                if let Some(&k) = adjacency[u as usize].get(next) {
                     top.1 += 1;
-                    if !visited[v] {
-                        visited[v] = true;
-                        self.parent_of[v] = u;
+                    let v = other(k, u);
+                    if k != parent_joint[u as usize] && dynamic[v as usize] && !visited[v as usize] {
+                        visited[v as usize] = true;
+                        parent_joint[v as usize] = k;
                         stack.push((v, 0));
                     }
                     continue;
                 }
                 stack.pop();
-                // Post-order: a node is placed after all its children.
-                position[u] = self.order.len();
-                let dim = match kinds[u] {
-                    NodeKind::Body(_) => 6,
-                    NodeKind::Joint(k) => match joints[k as usize].row {
-                        Row::Distance { .. } => 1,
-                        Row::Ball { .. } => 3,
-                    },
-                };
-                self.order.push(Node {
-                    kind: kinds[u],
-                    dim,
-                    parent: self.parent_of[u],
-                    chol: [0.0; 36],
-                    sign: if matches!(kinds[u], NodeKind::Body(_)) { 1.0 } else { -1.0 },
-                    h_up: [0.0; 36],
-                    l: [0.0; 36],
-                    x: [0.0; 6],
-                });
+                self.tree_bodies.push(u);
+                // Everything below `u` is placed: now its joint toward the root.
+                let k = parent_joint[u as usize];
+                if k != u32::MAX {
+                    let up = stack.last().map(|&(p, _)| p);
+                    position[k as usize] = self.order.len() as u32;
+                    self.order.push(Node { joint: k, up, down: u, first: 0, count: 0 });
+                }
             }
         }
-        // Parents as positions in `order` (parents come later).
-        for node in &mut self.order {
-            if node.parent != usize::MAX {
-                node.parent = position[node.parent];
+        self.tree_first.push(self.tree_bodies.len() as u32);
+        // Later neighbours: the later siblings around the upper body, then
+        // that body's own joint toward the root.
+        for idx in 0..self.order.len() {
+            let first = self.neighbours.len() as u32;
+            if let Some(u) = self.order[idx].up {
+                let mut later: Vec<u32> = adjacency[u as usize]
+                    .iter()
+                    .map(|&k| position[k as usize])
+                    .filter(|&p| p != u32::MAX && p as usize > idx)
+                    .collect();
+                later.sort_unstable();
+                self.neighbours.extend(later);
+            }
+            self.order[idx].first = first;
+            self.order[idx].count = self.neighbours.len() as u32 - first;
+        }
+        for idx in 0..self.order.len() {
+            self.pair_first.push(self.pairs.len() as u32);
+            let n = self.order[idx];
+            let list = &self.neighbours[n.first as usize..(n.first + n.count) as usize];
+            for (i, &p) in list.iter().enumerate() {
+                for &q in &list[i + 1..] {
+                    let pn = self.order[p as usize];
+                    let of_p = &self.neighbours[pn.first as usize..(pn.first + pn.count) as usize];
+                    let slot = of_p.iter().position(|&r| r == q).expect("the later neighbours of a joint form a clique");
+                    self.pairs.push(pn.first + slot as u32);
+                }
             }
         }
+        self.pair_first.push(self.pairs.len() as u32);
+        let n = self.order.len();
+        self.rows.resize(n, Rows::default());
+        self.pivot.resize(n, DMat3::ZERO);
+        self.off.resize(self.neighbours.len(), DMat3::ZERO);
+        self.x.resize(n, DVec3::ZERO);
     }
 
     /// Whether any joint is solved here.
@@ -247,76 +302,160 @@ impl JointForest {
         self.order.is_empty()
     }
 
-    /// Builds and factors the system for the current poses.
+    /// Builds `S = J M⁻¹ Jᵀ` at the current poses and factors it.
     pub(crate) fn factor(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass]) {
-        // Diagonal blocks, accumulated into as children are eliminated.
-        let diag = &mut self.diag;
-        diag.clear();
-        for n in &self.order {
-            let mut d = [0.0; 36];
-            if let NodeKind::Body(i) = n.kind {
-                let b = &masses[i as usize];
-                let m = f64::from(recip_or_zero(b.inv_mass));
-                let inertia = b.inv_i.inverse();
-                for k in 0..3 {
-                    d[k * 6 + k] = m;
-                    for c in 0..3 {
-                        d[(3 + k) * 6 + 3 + c] = f64::from(inertia.col(c)[k]);
-                    }
+        for (n, rows) in self.order.iter().zip(&mut self.rows) {
+            let j = &joints[n.joint as usize];
+            let jt = j.jacobian_t(&bodies[j.a as usize], &bodies[j.b as usize]);
+            let w = |end: usize, body: u32| {
+                let m = &masses[body as usize];
+                let (lin, ang) = jt[end];
+                (lin * f64::from(m.inv_mass), m.inv_i.as_dmat3() * ang)
+            };
+            *rows = Rows { jt, w: [w(0, j.a), w(1, j.b)] };
+        }
+        // Pivot blocks S_jj, and S_jk for each later neighbour k (they
+        // share the upper body of j).
+        for (idx, n) in self.order.iter().enumerate() {
+            let j = &joints[n.joint as usize];
+            let r = &self.rows[idx];
+            let mut s = block(&r.jt[0], &r.w[0]) + block(&r.jt[1], &r.w[1]);
+            for pad in j.rows()..3 {
+                s.col_mut(pad)[pad] = 1.0;
+            }
+            self.pivot[idx] = s;
+            let Some(u) = n.up else { continue };
+            let end_of = |k: usize, body: u32| usize::from(joints[self.order[k].joint as usize].a != body);
+            let mine = &r.jt[end_of(idx, u)];
+            for slot in n.first..n.first + n.count {
+                let k = self.neighbours[slot as usize] as usize;
+                let theirs = &self.rows[k].w[end_of(k, u)];
+                self.off[slot as usize] = block(mine, theirs);
+            }
+        }
+        // Block Cholesky, leaves first.
+        for idx in 0..self.order.len() {
+            let n = self.order[idx];
+            let l = cholesky(&self.pivot[idx]);
+            self.pivot[idx] = l;
+            let slots = n.first as usize..(n.first + n.count) as usize;
+            for slot in slots.clone() {
+                self.off[slot] = forward_cols(&l, &self.off[slot]);
+            }
+            let mut pair = self.pair_first[idx] as usize;
+            for (i, si) in slots.clone().enumerate() {
+                let bi = self.off[si];
+                let p = self.neighbours[si] as usize;
+                self.pivot[p] -= bi.transpose() * bi;
+                for sj in slots.clone().skip(i + 1) {
+                    let target = self.pairs[pair] as usize;
+                    let update = bi.transpose() * self.off[sj];
+                    self.off[target] -= update;
+                    pair += 1;
                 }
             }
-            diag.push(d);
         }
+    }
+
+    /// Solves `S λ = x` in place (`x` per node), with the factorisation.
+    fn back_substitute(&mut self) {
         for idx in 0..self.order.len() {
-            let parent = self.order[idx].parent;
-            let pd = if parent != usize::MAX {
-                let h = coupling(&self.order[idx], &self.order[parent], joints, bodies);
-                self.order[idx].h_up = h;
-                self.order[parent].dim
-            } else {
-                0
-            };
-            // `parent` comes after `idx` in the order.
-            let (head, tail) = diag.split_at_mut(idx + 1);
-            let parent_diag = if pd > 0 { Some(&mut tail[parent - idx - 1]) } else { None };
-            let n = &mut self.order[idx];
-            dims!(n.dim, pd, eliminate(n, &head[idx], parent_diag));
+            let n = self.order[idx];
+            let y = forward(&self.pivot[idx], self.x[idx]);
+            self.x[idx] = y;
+            for slot in n.first..n.first + n.count {
+                let k = self.neighbours[slot as usize] as usize;
+                self.x[k] -= self.off[slot as usize].transpose() * y;
+            }
         }
+        for idx in (0..self.order.len()).rev() {
+            let n = self.order[idx];
+            let mut t = self.x[idx];
+            for slot in n.first..n.first + n.count {
+                let k = self.neighbours[slot as usize] as usize;
+                t -= self.off[slot as usize] * self.x[k];
+            }
+            self.x[idx] = backward(&self.pivot[idx], t);
+        }
+    }
+
+    /// `M⁻¹ Jᵀ λ` for each joint's `λ` in `x`, added to each moving body
+    /// through `apply(body, linear, angular)`.
+    fn distribute(&self, joints: &[JointConstraint], mut apply: impl FnMut(u32, Vec3, Vec3)) {
+        for (idx, n) in self.order.iter().enumerate() {
+            let j = &joints[n.joint as usize];
+            let lambda = self.x[idx];
+            for (end, body) in [(0, j.a), (1, j.b)] {
+                if Some(body) == n.up || body == n.down {
+                    let (lin, ang) = &self.rows[idx].w[end];
+                    apply(body, (*lin * lambda).as_vec3(), (*ang * lambda).as_vec3());
+                }
+            }
+        }
+    }
+
+    /// The largest joint error, absolute (m) and relative to the joint's
+    /// size, and `−C` per node into `x`.
+    fn measure(&mut self, joints: &[JointConstraint], bodies: &[SolverState], elapsed: f32) -> (f32, f32) {
+        let (mut worst_abs, mut worst) = (0.0f32, 0.0f32);
+        for (idx, n) in self.order.iter().enumerate() {
+            let j = &joints[n.joint as usize];
+            let c = Vec3::from(j.position_error(&bodies[j.a as usize], &bodies[j.b as usize], elapsed));
+            let gap = c.length();
+            worst = worst.max(gap / j.size());
+            worst_abs = worst_abs.max(gap);
+            self.x[idx] = -c.as_dvec3();
+        }
+        (worst_abs, worst)
     }
 
     /// One Newton step `J Δx = −C(x)` along `M⁻¹ Jᵀ` of the current
     /// factorisation, unless every joint is already within `tolerance` of
-    /// its size. Returns whether it moved anything.
+    /// its size. Returns whether it moved anything. A step that would raise
+    /// the largest error is halved until it does not (at most
+    /// [`LINE_SEARCH`] times): far from the manifold the linearisation can
+    /// overshoot, and a chain at dt = 0.1 s whose links move two lengths
+    /// per substep tore without this.
     fn correct(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], elapsed: f32, tolerance: f32) -> bool {
-        let mut worst = 0.0f32;
-        let mut worst_abs = 0.0f32;
-        for n in &mut self.order {
-            n.x = [0.0; 6];
-            if let NodeKind::Joint(k) = n.kind {
-                let j = &joints[k as usize];
-                let c = j.position_error(&bodies[j.a as usize], &bodies[j.b as usize], elapsed);
-                let gap = Vec3::from(c).length();
-                worst = worst.max(gap / j.size());
-                worst_abs = worst_abs.max(gap);
-                for r in 0..n.dim {
-                    n.x[r] = -f64::from(c[r]);
-                }
-            }
-        }
-        self.error = (worst_abs, worst);
-        if worst <= tolerance {
+        let before = self.measure(joints, bodies, elapsed);
+        self.error = before;
+        if before.1 <= tolerance {
             return false;
         }
         self.back_substitute();
-        for n in &self.order {
-            if let NodeKind::Body(i) = n.kind {
-                let b = &mut bodies[i as usize];
-                let dx = Vec3::new(n.x[0] as f32, n.x[1] as f32, n.x[2] as f32);
-                let turn = Vec3::new(n.x[3] as f32, n.x[4] as f32, n.x[5] as f32);
-                b.dp += dx;
-                b.dq = (Quat::from_scaled_axis(turn) * b.dq).normalize();
+        self.saved.clear();
+        self.saved.extend(self.tree_bodies.iter().map(|&i| (bodies[i as usize].dp, bodies[i as usize].dq)));
+        let step = std::mem::replace(&mut self.x, std::mem::take(&mut self.spare));
+        let mut scale = 1.0;
+        for attempt in 0..=LINE_SEARCH {
+            for (idx, n) in self.order.iter().enumerate() {
+                let j = &joints[n.joint as usize];
+                let lambda = step[idx] * scale;
+                for (end, body) in [(0, j.a), (1, j.b)] {
+                    if Some(body) == n.up || body == n.down {
+                        let (lin, ang) = &self.rows[idx].w[end];
+                        let b = &mut bodies[body as usize];
+                        b.dp += (*lin * lambda).as_vec3();
+                        b.dq = (Quat::from_scaled_axis((*ang * lambda).as_vec3()) * b.dq).normalize();
+                    }
+                }
             }
+            // Close to the manifold the step is trusted.
+            if attempt == LINE_SEARCH || before.1 < LINE_SEARCH_ABOVE {
+                break;
+            }
+            self.x.resize(step.len(), DVec3::ZERO);
+            let after = self.measure(joints, bodies, elapsed);
+            if after.1 < before.1 {
+                break;
+            }
+            for (&i, &(dp, dq)) in self.tree_bodies.iter().zip(&self.saved) {
+                bodies[i as usize].dp = dp;
+                bodies[i as usize].dq = dq;
+            }
+            scale *= 0.5;
         }
+        self.spare = std::mem::replace(&mut self.x, step);
         true
     }
 
@@ -370,6 +509,7 @@ impl JointForest {
     /// Solves for the impulses that make every forest joint's velocity row
     /// hold (`J v = −b`, `b` the position bias when `use_bias`, minus any
     /// drive), and applies them.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn solve(
         &mut self,
         joints: &mut [JointConstraint],
@@ -386,50 +526,40 @@ impl JointForest {
         if restore {
             self.tree_energy(bodies, masses);
         }
-        // Right-hand side: 0 for bodies and grounds, −(J v + b) for joints.
-        for n in &mut self.order {
-            n.x = [0.0; 6];
-            if let NodeKind::Joint(k) = n.kind {
-                let j = &joints[k as usize];
-                let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
-                let rows = j.velocity_error(a, b, ctx, elapsed, use_bias);
-                for r in 0..n.dim {
-                    n.x[r] = -f64::from(rows[r]);
-                }
-            }
+        for (idx, n) in self.order.iter().enumerate() {
+            let j = &joints[n.joint as usize];
+            let rows = j.velocity_error(&bodies[j.a as usize], &bodies[j.b as usize], ctx, elapsed, use_bias);
+            self.x[idx] = -Vec3::from(rows).as_dvec3();
         }
         self.back_substitute();
-        for n in &self.order {
-            match n.kind {
-                NodeKind::Body(i) => {
-                    let b = &mut bodies[i as usize];
-                    b.v += Vec3::new(n.x[0] as f32, n.x[1] as f32, n.x[2] as f32);
-                    b.w += Vec3::new(n.x[3] as f32, n.x[4] as f32, n.x[5] as f32);
-                }
-                NodeKind::Joint(k) => {
-                    let lambda = Vec3::new(-n.x[0] as f32, -n.x[1] as f32, -n.x[2] as f32);
-                    joints[k as usize].add_impulse(lambda);
-                }
+        self.distribute(joints, |body, dv, dw| {
+            let b = &mut bodies[body as usize];
+            b.v += dv;
+            b.w += dw;
+        });
+        for (n, lambda) in self.order.iter().zip(&self.x) {
+            joints[n.joint as usize].add_impulse(lambda.as_vec3());
+        }
+        if std::env::var_os("RESID").is_some() {
+            let mut worst = (0.0f32, 0usize);
+            for (idx, n) in self.order.iter().enumerate() {
+                let j = &joints[n.joint as usize];
+                let r = Vec3::from(j.velocity_error(&bodies[j.a as usize], &bodies[j.b as usize], ctx, elapsed, use_bias)).length();
+                if r > worst.0 { worst = (r, idx); }
             }
+            eprintln!("resid {:.3e} at node {} of {}", worst.0, worst.1, self.order.len());
         }
         if restore {
             self.restore_energy(bodies, masses, touching);
         }
     }
 
-    /// Each tree's kinetic energy `½ vᵀ M v` into `self.energy`. A tree is a
-    /// run of the post-order ending at a root.
+    /// Each tree's kinetic energy `½ vᵀ M v` into `self.energy`.
     fn tree_energy(&mut self, bodies: &[SolverState], masses: &[SolverMass]) {
         self.energy.clear();
-        let mut e = 0.0;
-        for n in &self.order {
-            if let NodeKind::Body(i) = n.kind {
-                e += kinetic_energy(&bodies[i as usize], &masses[i as usize]);
-            }
-            if n.parent == usize::MAX {
-                self.energy.push(e);
-                e = 0.0;
-            }
+        for t in self.tree_first.windows(2) {
+            let tree = &self.tree_bodies[t[0] as usize..t[1] as usize];
+            self.energy.push(tree.iter().map(|&i| kinetic_energy(&bodies[i as usize], &masses[i as usize])).sum());
         }
     }
 
@@ -445,92 +575,27 @@ impl JointForest {
     /// loss is below 1% (larger ones are not curvature but an inconsistent
     /// velocity being made consistent, which must lose energy).
     fn restore_energy(&mut self, bodies: &mut [SolverState], masses: &[SolverMass], touching: &[bool]) {
-        let mut tree = 0;
-        let mut start = 0;
-        for end in 0..self.order.len() {
-            if self.order[end].parent != usize::MAX {
-                continue;
-            }
-            let nodes = &self.order[start..=end];
-            let before = self.energy.get(tree).copied().unwrap_or(0.0);
-            let mut after = 0.0;
-            let mut touches = false;
-            for n in nodes {
-                if let NodeKind::Body(i) = n.kind {
-                    after += kinetic_energy(&bodies[i as usize], &masses[i as usize]);
-                    touches |= touching.get(i as usize).copied().unwrap_or(true);
-                }
-            }
+        for (t, &before) in self.tree_first.windows(2).zip(&self.energy) {
+            let tree = &self.tree_bodies[t[0] as usize..t[1] as usize];
+            let after: f64 = tree.iter().map(|&i| kinetic_energy(&bodies[i as usize], &masses[i as usize])).sum();
+            let touches = tree.iter().any(|&i| touching.get(i as usize).copied().unwrap_or(true));
             if !touches && after > 0.0 && after < before && before < 1.01 * after {
                 let scale = (before / after).sqrt() as f32;
-                for n in nodes {
-                    if let NodeKind::Body(i) = n.kind {
-                        let b = &mut bodies[i as usize];
-                        b.v *= scale;
-                        b.w *= scale;
-                    }
+                for &i in tree {
+                    let b = &mut bodies[i as usize];
+                    b.v *= scale;
+                    b.w *= scale;
                 }
-            }
-            tree += 1;
-            start = end + 1;
-        }
-    }
-
-    /// Solves `H x = rhs` in place, the right-hand side given in each node's
-    /// `x`, with the factorisation from [`JointForest::factor`].
-    fn back_substitute(&mut self) {
-        // Forward: y_parent −= H(c, p)ᵀ D_c⁻¹ y_c, keeping z_c = D_c⁻¹ y_c.
-        for idx in 0..self.order.len() {
-            let parent = self.order[idx].parent;
-            let pd = if parent != usize::MAX { self.order[parent].dim } else { 0 };
-            let n = &mut self.order[idx];
-            let up = dims!(n.dim, pd, forward(n));
-            if pd > 0 {
-                let p = &mut self.order[parent];
-                for r in 0..pd {
-                    p.x[r] -= up[r];
-                }
-            }
-        }
-        // Backward: x_c = z_c − L_c x_parent, root first.
-        for idx in (0..self.order.len()).rev() {
-            let parent = self.order[idx].parent;
-            if parent != usize::MAX {
-                let px = self.order[parent].x;
-                let pd = self.order[parent].dim;
-                let n = &mut self.order[idx];
-                dims!(n.dim, pd, backward(n, &px));
             }
         }
     }
 }
 
-/// `H(node, parent)`: the Jacobian block between a joint and one of its
-/// bodies, oriented as (node dim × parent dim).
-fn coupling(node: &Node, parent: &Node, joints: &[JointConstraint], bodies: &[SolverState]) -> Block {
-    let (joint, body, joint_is_node) = match (node.kind, parent.kind) {
-        (NodeKind::Joint(k), NodeKind::Body(i)) => (k, i, true),
-        (NodeKind::Body(i), NodeKind::Joint(k)) => (k, i, false),
-        _ => unreachable!("the graph is bipartite: joints link bodies"),
-    };
-    let j = &joints[joint as usize];
-    let (ja, jb) = j.jacobian(&bodies[j.a as usize], &bodies[j.b as usize]);
-    let block = if body == j.a { ja } else { jb };
-    if joint_is_node {
-        block
-    } else {
-        transpose(&block, parent.dim, 6)
-    }
-}
-
-fn transpose(a: &Block, r: usize, c: usize) -> Block {
-    let mut out = [0.0; 36];
-    for i in 0..r {
-        for j in 0..c {
-            out[j * r + i] = a[i * c + j];
-        }
-    }
-    out
+/// `J_j W_k` for one shared body: `(lin_j, ang_j)ᵀ · (lin_k, ang_k)`, the
+/// 3×3 block of `S`.
+#[inline]
+fn block(jt: &(DMat3, DMat3), w: &(DMat3, DMat3)) -> DMat3 {
+    jt.0.transpose() * w.0 + jt.1.transpose() * w.1
 }
 
 /// `½ (m v² + ωᵀ I ω)` of one body.
@@ -540,133 +605,49 @@ fn kinetic_energy(b: &SolverState, m: &SolverMass) -> f64 {
     0.5 * (lin + ang)
 }
 
-/// Calls a kernel with the node's and the parent's block sizes as
-/// constants (0 for a root's missing parent), so each size pair gets its own
-/// unrolled code: bodies are 6, ball joints 3, distance joints 1.
-macro_rules! dims {
-    ($n:expr, $p:expr, $f:ident($($arg:expr),*)) => {
-        match ($n, $p) {
-            (6, 1) => $f::<6, 1>($($arg),*),
-            (6, 3) => $f::<6, 3>($($arg),*),
-            (1, 6) => $f::<1, 6>($($arg),*),
-            (3, 6) => $f::<3, 6>($($arg),*),
-            (6, 0) => $f::<6, 0>($($arg),*),
-            (3, 0) => $f::<3, 0>($($arg),*),
-            (1, 0) => $f::<1, 0>($($arg),*),
-            _ => unreachable!("node sizes are 1, 3 or 6 and alternate body/joint"),
-        }
-    };
-}
-use dims;
-
-/// Eliminates one node: factors its diagonal block (times its sign, so the
-/// factor is of a positive definite block), forms `L = D⁻¹ H(node, parent)`
-/// and subtracts `H(node, parent)ᵀ L` from the parent's diagonal block.
-fn eliminate<const N: usize, const P: usize>(n: &mut Node, diag: &Block, parent_diag: Option<&mut Block>) {
-    let mut a = [0.0; 36];
-    for k in 0..N * N {
-        a[k] = n.sign * diag[k];
-    }
-    n.chol = cholesky::<N>(&a);
-    let Some(pdiag) = parent_diag else { return };
-    for c in 0..P {
-        let mut col = [0.0; 6];
-        for r in 0..N {
-            col[r] = n.h_up[r * P + c];
-        }
-        chol_solve::<N>(&n.chol, &mut col);
-        for r in 0..N {
-            n.l[r * P + c] = n.sign * col[r];
-        }
-    }
-    for i in 0..P {
-        for j in 0..P {
-            let mut v = 0.0;
-            for r in 0..N {
-                v += n.h_up[r * P + i] * n.l[r * P + j];
-            }
-            pdiag[i * P + j] -= v;
-        }
-    }
-}
-
-/// Forward substitution at one node: `z = D⁻¹ y` stored in `x`; returns the
-/// parent's share `H(node, parent)ᵀ z`.
-fn forward<const N: usize, const P: usize>(n: &mut Node) -> [f64; 6] {
-    chol_solve::<N>(&n.chol, &mut n.x);
-    for r in 0..N {
-        n.x[r] *= n.sign;
-    }
-    let mut up = [0.0; 6];
-    for c in 0..P {
-        for r in 0..N {
-            up[c] += n.h_up[r * P + c] * n.x[r];
-        }
-    }
-    up
-}
-
-/// Back substitution at one node: `x −= L x_parent`.
-fn backward<const N: usize, const P: usize>(n: &mut Node, px: &[f64; 6]) {
-    for r in 0..N {
-        let mut v = 0.0;
-        for c in 0..P {
-            v += n.l[r * P + c] * px[c];
-        }
-        n.x[r] -= v;
-    }
-}
-
-/// Cholesky factor `L` (lower triangular, row-major, with `1/L_jj` stored on
-/// the diagonal) with `A = L Lᵀ` of a
-/// symmetric positive definite `N×N` block. A pivot that is not positive
-/// (a degenerate joint, e.g. a distance joint whose anchors met) is replaced
-/// by a tiny positive one relative to the block's scale, so the solve stays
-/// finite and that row simply gets no impulse to speak of.
-fn cholesky<const N: usize>(a: &Block) -> Block {
-    let mut scale = 1e-300f64;
-    for i in 0..N {
-        scale = scale.max(a[i * N + i].abs());
-    }
+/// The lower Cholesky factor `L` of a symmetric positive definite 3×3 `A`
+/// (`A = L Lᵀ`). A pivot that is not positive (a degenerate joint, e.g. a
+/// distance joint whose anchors met) is replaced by a tiny positive one
+/// relative to the block's scale, so the solve stays finite and that row
+/// simply gets no impulse to speak of.
+fn cholesky(a: &DMat3) -> DMat3 {
+    let at = |r: usize, c: usize| a.col(c)[r];
+    let scale = at(0, 0).abs().max(at(1, 1).abs()).max(at(2, 2).abs()).max(1e-300);
     let floor = 1e-12 * scale;
-    let mut l = [0.0f64; 36];
-    for j in 0..N {
-        let mut d = a[j * N + j];
-        for k in 0..j {
-            d -= l[j * N + k] * l[j * N + k];
-        }
-        let d = if d > floor { d.sqrt() } else { floor.sqrt() };
-        let inv = 1.0 / d;
-        // The diagonal holds 1/L_jj: the solves then multiply, not divide.
-        l[j * N + j] = inv;
-        for i in j + 1..N {
-            let mut v = a[i * N + j];
-            for k in 0..j {
-                v -= l[i * N + k] * l[j * N + k];
-            }
-            l[i * N + j] = v * inv;
-        }
-    }
-    l
+    let pivot = |d: f64| if d > floor { d.sqrt() } else { floor.sqrt() };
+    let l00 = pivot(at(0, 0));
+    let l10 = at(1, 0) / l00;
+    let l20 = at(2, 0) / l00;
+    let l11 = pivot(at(1, 1) - l10 * l10);
+    let l21 = (at(2, 1) - l20 * l10) / l11;
+    let l22 = pivot(at(2, 2) - l20 * l20 - l21 * l21);
+    DMat3::from_cols(DVec3::new(l00, l10, l20), DVec3::new(0.0, l11, l21), DVec3::new(0.0, 0.0, l22))
 }
 
-/// Solves `L Lᵀ x = b` in place (the first `N` entries of `b`), `l` as
-/// [`cholesky`] returns it (reciprocals on the diagonal).
-fn chol_solve<const N: usize>(l: &Block, b: &mut [f64; 6]) {
-    for i in 0..N {
-        let mut v = b[i];
-        for k in 0..i {
-            v -= l[i * N + k] * b[k];
-        }
-        b[i] = v * l[i * N + i];
-    }
-    for i in (0..N).rev() {
-        let mut v = b[i];
-        for k in i + 1..N {
-            v -= l[k * N + i] * b[k];
-        }
-        b[i] = v * l[i * N + i];
-    }
+/// `L⁻¹ b` for lower triangular `L`.
+#[inline]
+fn forward(l: &DMat3, b: DVec3) -> DVec3 {
+    let (c0, c1, c2) = (l.x_axis, l.y_axis, l.z_axis);
+    let x = b.x / c0.x;
+    let y = (b.y - c0.y * x) / c1.y;
+    let z = (b.z - c0.z * x - c1.z * y) / c2.z;
+    DVec3::new(x, y, z)
+}
+
+/// `L⁻ᵀ y` for lower triangular `L`.
+#[inline]
+fn backward(l: &DMat3, y: DVec3) -> DVec3 {
+    let (c0, c1, c2) = (l.x_axis, l.y_axis, l.z_axis);
+    let z = y.z / c2.z;
+    let yy = (y.y - c1.z * z) / c1.y;
+    let x = (y.x - c0.y * yy - c0.z * z) / c0.x;
+    DVec3::new(x, yy, z)
+}
+
+/// `L⁻¹ A`, column by column.
+#[inline]
+fn forward_cols(l: &DMat3, a: &DMat3) -> DMat3 {
+    DMat3::from_cols(forward(l, a.x_axis), forward(l, a.y_axis), forward(l, a.z_axis))
 }
 
 #[cfg(test)]
@@ -675,17 +656,11 @@ mod tests {
 
     #[test]
     fn cholesky_solves_a_known_system() {
-        let mut a = [0.0; 36];
-        a[..9].copy_from_slice(&[4.0, 1.0, 0.5, 1.0, 3.0, 1.0, 0.5, 1.0, 2.0]);
-        let l = cholesky::<3>(&a);
-        let x = [1.0, -2.0, 0.5];
-        let mut b = [0.0; 6];
-        for i in 0..3 {
-            b[i] = (0..3).map(|j| a[i * 3 + j] * x[j]).sum();
-        }
-        chol_solve::<3>(&l, &mut b);
-        for i in 0..3 {
-            assert!((b[i] - x[i]).abs() < 1e-12, "{b:?}");
-        }
+        let a = DMat3::from_cols(DVec3::new(4.0, 1.0, 0.5), DVec3::new(1.0, 3.0, 1.0), DVec3::new(0.5, 1.0, 2.0));
+        let x = DVec3::new(1.0, -2.0, 0.5);
+        let l = cholesky(&a);
+        assert!((l * l.transpose() - a).to_cols_array().iter().all(|e| e.abs() < 1e-12));
+        let solved = backward(&l, forward(&l, a * x));
+        assert!((solved - x).length() < 1e-12, "{solved:?}");
     }
 }

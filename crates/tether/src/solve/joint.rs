@@ -36,6 +36,7 @@ use crate::body::Body;
 use crate::joint::{Joint, JointKind, Softness};
 use crate::math::skew;
 use crate::{BodyHandle, Mat3, Vec3};
+use glam::{DMat3, DVec3};
 
 #[derive(Copy, Clone, Debug)]
 pub(super) enum Row {
@@ -129,34 +130,33 @@ impl JointConstraint {
         }
     }
 
-    /// The Jacobian blocks `(J_a, J_b)`, rows × 6 (linear, then angular),
-    /// row-major.
-    pub(super) fn jacobian(&self, a: &SolverState, b: &SolverState) -> ([f64; 36], [f64; 36]) {
+    /// The Jacobian, transposed: for each body its linear and angular
+    /// blocks `Jᵀ` (3×3, column `k` = row `k` of `J`; a distance joint has one
+    /// row, and zero columns 1 and 2), as `[(lin_a, ang_a), (lin_b, ang_b)]`.
+    pub(super) fn jacobian_t(&self, a: &SolverState, b: &SolverState) -> [(DMat3, DMat3); 2] {
         let (r_a, r_b, d) = self.geometry(a, b);
-        let (mut ja, mut jb) = ([0.0f64; 36], [0.0f64; 36]);
-        let put = |m: &mut [f64; 36], row: usize, lin: Vec3, ang: Vec3| {
-            for k in 0..3 {
-                m[row * 6 + k] = f64::from(lin[k]);
-                m[row * 6 + 3 + k] = f64::from(ang[k]);
-            }
-        };
+        let (r_a, r_b) = (r_a.as_dvec3(), r_b.as_dvec3());
         match self.row {
             Row::Distance { .. } => {
-                let n = d.normalize_or_zero();
-                put(&mut ja, 0, -n, -r_a.cross(n));
-                put(&mut jb, 0, n, r_b.cross(n));
+                let n = d.normalize_or_zero().as_dvec3();
+                let col0 = |v: DVec3| DMat3::from_cols(v, DVec3::ZERO, DVec3::ZERO);
+                [(col0(-n), col0(-r_a.cross(n))), (col0(n), col0(r_b.cross(n)))]
             }
             Row::Ball { .. } => {
                 // Row k: e_k·(v_b + ω_b × r_b − v_a − ω_a × r_a), and
-                // e_k·(ω × r) = (r × e_k)·ω.
-                for k in 0..3 {
-                    let e = Vec3::AXES[k];
-                    put(&mut ja, k, -e, -r_a.cross(e));
-                    put(&mut jb, k, e, r_b.cross(e));
-                }
+                // e_k·(ω × r) = (r × e_k)·ω: the angular block of Jᵀ is [r]×.
+                let skew = |r: DVec3| DMat3::from_cols(r.cross(DVec3::X), r.cross(DVec3::Y), r.cross(DVec3::Z));
+                [(-DMat3::IDENTITY, -skew(r_a)), (DMat3::IDENTITY, skew(r_b))]
             }
         }
-        (ja, jb)
+    }
+
+    /// The number of rows: 1 for distance, 3 for ball.
+    pub(super) fn rows(&self) -> usize {
+        match self.row {
+            Row::Distance { .. } => 1,
+            Row::Ball { .. } => 3,
+        }
     }
 
     /// Adds to the accumulated impulse (first component only for distance).

@@ -270,8 +270,11 @@ impl Solver {
             lap(&mut t, &mut times.integrate);
             let last = substep + 1 == ctx.substeps;
             for pass in 0..ctx.relax_iterations {
-                let errors = self.solve_pass(ctx, elapsed, false, direct, has_contacts);
-                if last && pass + 1 == ctx.relax_iterations {
+                // The exact tree solve takes the last word once, after the
+                // contacts' last relax pass.
+                let final_pass = pass + 1 == ctx.relax_iterations;
+                let errors = self.solve_pass(ctx, elapsed, false, direct && final_pass, has_contacts);
+                if last && final_pass {
                     times.errors = errors;
                 }
             }
