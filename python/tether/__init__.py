@@ -7,9 +7,12 @@
     w.step(steps=120)
     print(ball.position, w.positions())
 
-See help(tether.World) for the whole API.
+See help(tether.World) for the whole API, help(tether.step_many) for
+stepping many Worlds in parallel. Submodules, imported on first use:
+tether.viz (record a simulation, replay it in a browser, plot it) and
+tether.envs (Gymnasium environments; needs the `gym` extra).
 """
 
-from ._tether import Body, Constraint, Contact, World, __version__
+from ._tether import Body, Constraint, Contact, World, __version__, step_many
 
-__all__ = ["Body", "Constraint", "Contact", "World", "__version__"]
+__all__ = ["Body", "Constraint", "Contact", "World", "__version__", "step_many"]

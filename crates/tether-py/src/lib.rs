@@ -5,9 +5,14 @@
 //! World identities, and releases the GIL while stepping.
 //!
 //! Layout: `convert` (arguments and errors), `world` (`tether.World`),
-//! `objects` (`Body`, `Constraint`, `Contact`), `snapshot` (the pickle format).
+//! `bodies` (its `add_*` methods and their shared options), `batch` (its
+//! array setters and flat state), `many` (`tether.step_many`), `objects`
+//! (`Body`, `Constraint`, `Contact`), `snapshot` (the pickle format).
 
+mod batch;
+mod bodies;
 mod convert;
+mod many;
 mod objects;
 mod snapshot;
 mod world;
@@ -21,6 +26,7 @@ fn _tether(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<objects::PyBody>()?;
     m.add_class::<objects::PyConstraint>()?;
     m.add_class::<objects::PyContact>()?;
+    m.add_function(wrap_pyfunction!(many::step_many, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -4,7 +4,7 @@
 //! a foreign or stale one is refused.
 
 use crate::convert::{
-    self, core_err, floats, integer, opt_real, opt_vec3, quat, real, tuple3, value_error, vec3, BODY_RENAMES,
+    self, core_err, floats, integer, opt_real, opt_vec3, real, tuple3, value_error, vec3, BODY_RENAMES,
 };
 use crate::objects::{PyBody, PyConstraint, PyContact};
 use crate::snapshot::{self, ConstraintIds, Header};
@@ -84,70 +84,6 @@ pub struct PyWorld {
     pub(crate) next_joint_id: u64,
 }
 
-/// The body options every `add_*` takes, keyword-only.
-pub(crate) struct BodyOptions<'py> {
-    pub(crate) position: Option<Bound<'py, PyAny>>,
-    pub(crate) rotation: Option<Bound<'py, PyAny>>,
-    pub(crate) velocity: Option<Bound<'py, PyAny>>,
-    pub(crate) angular_velocity: Option<Bound<'py, PyAny>>,
-    pub(crate) mass: Option<Bound<'py, PyAny>>,
-    pub(crate) density: Option<Bound<'py, PyAny>>,
-    pub(crate) fixed: bool,
-    pub(crate) kinematic: bool,
-    pub(crate) friction: Option<Bound<'py, PyAny>>,
-    pub(crate) restitution: Option<Bound<'py, PyAny>>,
-    pub(crate) linear_damping: Option<Bound<'py, PyAny>>,
-    pub(crate) angular_damping: Option<Bound<'py, PyAny>>,
-    pub(crate) gravity_scale: Option<Bound<'py, PyAny>>,
-}
-
-impl BodyOptions<'_> {
-    /// The core description of a body with this shape and these options.
-    fn desc(self, shape: Shape) -> PyResult<BodyDesc> {
-        if self.fixed && self.kinematic {
-            return Err(value_error("kinematic", "a body cannot be both fixed and kinematic"));
-        }
-        let mut desc = if self.fixed {
-            BodyDesc::fixed(shape)
-        } else if self.kinematic {
-            BodyDesc::kinematic(shape)
-        } else {
-            BodyDesc::dynamic(shape)
-        };
-        if let Some(p) = opt_vec3(self.position.as_ref(), "position")? {
-            desc.position = p;
-        }
-        if let Some(q) = self.rotation.as_ref().filter(|q| !q.is_none()) {
-            desc.rotation = quat(q, "rotation")?;
-        }
-        if let Some(v) = opt_vec3(self.velocity.as_ref(), "velocity")? {
-            desc.linear_velocity = v;
-        }
-        if let Some(w) = opt_vec3(self.angular_velocity.as_ref(), "angular_velocity")? {
-            desc.angular_velocity = w;
-        }
-        let real = |v: &Option<Bound<'_, PyAny>>, name: &str| opt_real(v.as_ref(), name);
-        match (real(&self.mass, "mass")?, real(&self.density, "density")?) {
-            (Some(_), Some(_)) => return Err(value_error("density", "give mass or density, not both")),
-            (Some(m), None) => desc.mass = tether::MassSpec::Mass(m as f32),
-            (None, Some(d)) => desc.mass = tether::MassSpec::Density(d as f32),
-            (None, None) => {}
-        }
-        for (field, value, name) in [
-            (&mut desc.friction, &self.friction, "friction"),
-            (&mut desc.restitution, &self.restitution, "restitution"),
-            (&mut desc.linear_damping, &self.linear_damping, "linear_damping"),
-            (&mut desc.angular_damping, &self.angular_damping, "angular_damping"),
-            (&mut desc.gravity_scale, &self.gravity_scale, "gravity_scale"),
-        ] {
-            if let Some(v) = real(value, name)? {
-                *field = v as f32;
-            }
-        }
-        Ok(desc)
-    }
-}
-
 impl PyWorld {
     fn from_core(core: tether::World, dt: f32) -> PyWorld {
         PyWorld {
@@ -196,7 +132,7 @@ impl PyWorld {
         PyBody { world: slf.clone().unbind(), uid: w.uid, handle, id: w.body_ids[&handle] }
     }
 
-    fn add_body(slf: &Bound<'_, Self>, desc: PyResult<BodyDesc>) -> PyResult<PyBody> {
+    pub(crate) fn add_body(slf: &Bound<'_, Self>, desc: PyResult<BodyDesc>) -> PyResult<PyBody> {
         let desc = desc?;
         let mut w = slf.try_borrow_mut()?;
         let handle = w.core.add_body(&desc).map_err(|e| core_err(e, BODY_RENAMES))?;
@@ -297,7 +233,7 @@ impl PyWorld {
     }
 }
 
-fn check_dt(dt: f64) -> PyResult<f32> {
+pub(crate) fn check_dt(dt: f64) -> PyResult<f32> {
     let dt32 = dt as f32;
     if dt.is_finite() && dt32.is_finite() && dt32 > 0.0 {
         Ok(dt32)
@@ -509,200 +445,6 @@ impl PyWorld {
             desc.restitution = e as f32;
         }
         PyWorld::add_body(slf, Ok(desc))
-    }
-
-    /// Adds a sphere of the given radius (m). Returns its Body.
-    ///
-    /// Keyword-only options, shared by every add_*: position (x, y, z) and
-    /// rotation (x, y, z, w) of the body, velocity and angular_velocity
-    /// (rad/s, world frame), mass (kg) or density (kg/m³, default 1000) but
-    /// not both, fixed=False (never moves), kinematic=False (moves only at
-    /// its set velocity), friction (default 0.6), restitution (0 to 1,
-    /// default 0), linear_damping and angular_damping (1/s, default 0),
-    /// gravity_scale (default 1). The rotation is normalised.
-    #[pyo3(signature = (
-        radius, *, position = None, rotation = None, velocity = None, angular_velocity = None,
-        mass = None, density = None, fixed = false, kinematic = false, friction = None,
-        restitution = None, linear_damping = None, angular_damping = None, gravity_scale = None,
-    ))]
-    #[allow(clippy::too_many_arguments)]
-    fn add_sphere<'py>(
-        slf: &Bound<'py, Self>,
-        radius: Bound<'_, PyAny>,
-        position: Option<Bound<'py, PyAny>>,
-        rotation: Option<Bound<'py, PyAny>>,
-        velocity: Option<Bound<'py, PyAny>>,
-        angular_velocity: Option<Bound<'py, PyAny>>,
-        mass: Option<Bound<'_, PyAny>>,
-        density: Option<Bound<'_, PyAny>>,
-        fixed: bool,
-        kinematic: bool,
-        friction: Option<Bound<'_, PyAny>>,
-        restitution: Option<Bound<'_, PyAny>>,
-        linear_damping: Option<Bound<'_, PyAny>>,
-        angular_damping: Option<Bound<'_, PyAny>>,
-        gravity_scale: Option<Bound<'_, PyAny>>,
-    ) -> PyResult<PyBody> {
-        let options = BodyOptions {
-            position,
-            rotation,
-            velocity,
-            angular_velocity,
-            mass,
-            density,
-            fixed,
-            kinematic,
-            friction,
-            restitution,
-            linear_damping,
-            angular_damping,
-            gravity_scale,
-        };
-        let radius = real(&radius, "radius")? as f32;
-        PyWorld::add_body(slf, options.desc(Shape::Sphere { radius }))
-    }
-
-    /// Adds a box with the given half side lengths (x, y, z) in m. Returns its
-    /// Body. Takes the keyword-only options of add_sphere.
-    #[pyo3(signature = (
-        half_extents, *, position = None, rotation = None, velocity = None, angular_velocity = None,
-        mass = None, density = None, fixed = false, kinematic = false, friction = None,
-        restitution = None, linear_damping = None, angular_damping = None, gravity_scale = None,
-    ))]
-    #[allow(clippy::too_many_arguments)]
-    fn add_box<'py>(
-        slf: &Bound<'py, Self>,
-        half_extents: Bound<'py, PyAny>,
-        position: Option<Bound<'py, PyAny>>,
-        rotation: Option<Bound<'py, PyAny>>,
-        velocity: Option<Bound<'py, PyAny>>,
-        angular_velocity: Option<Bound<'py, PyAny>>,
-        mass: Option<Bound<'_, PyAny>>,
-        density: Option<Bound<'_, PyAny>>,
-        fixed: bool,
-        kinematic: bool,
-        friction: Option<Bound<'_, PyAny>>,
-        restitution: Option<Bound<'_, PyAny>>,
-        linear_damping: Option<Bound<'_, PyAny>>,
-        angular_damping: Option<Bound<'_, PyAny>>,
-        gravity_scale: Option<Bound<'_, PyAny>>,
-    ) -> PyResult<PyBody> {
-        let half_extents = vec3(&half_extents, "half_extents")?;
-        let options = BodyOptions {
-            position,
-            rotation,
-            velocity,
-            angular_velocity,
-            mass,
-            density,
-            fixed,
-            kinematic,
-            friction,
-            restitution,
-            linear_damping,
-            angular_damping,
-            gravity_scale,
-        };
-        PyWorld::add_body(slf, options.desc(Shape::Cuboid { half_extents }))
-    }
-
-    /// Adds a capsule: a cylinder of half length half_height along the body's
-    /// local y axis, capped by hemispheres of the given radius (m). Returns
-    /// its Body. Takes the keyword-only options of add_sphere.
-    #[pyo3(signature = (
-        radius, half_height, *, position = None, rotation = None, velocity = None, angular_velocity = None,
-        mass = None, density = None, fixed = false, kinematic = false, friction = None,
-        restitution = None, linear_damping = None, angular_damping = None, gravity_scale = None,
-    ))]
-    #[allow(clippy::too_many_arguments)]
-    fn add_capsule<'py>(
-        slf: &Bound<'py, Self>,
-        radius: Bound<'_, PyAny>,
-        half_height: Bound<'_, PyAny>,
-        position: Option<Bound<'py, PyAny>>,
-        rotation: Option<Bound<'py, PyAny>>,
-        velocity: Option<Bound<'py, PyAny>>,
-        angular_velocity: Option<Bound<'py, PyAny>>,
-        mass: Option<Bound<'_, PyAny>>,
-        density: Option<Bound<'_, PyAny>>,
-        fixed: bool,
-        kinematic: bool,
-        friction: Option<Bound<'_, PyAny>>,
-        restitution: Option<Bound<'_, PyAny>>,
-        linear_damping: Option<Bound<'_, PyAny>>,
-        angular_damping: Option<Bound<'_, PyAny>>,
-        gravity_scale: Option<Bound<'_, PyAny>>,
-    ) -> PyResult<PyBody> {
-        let options = BodyOptions {
-            position,
-            rotation,
-            velocity,
-            angular_velocity,
-            mass,
-            density,
-            fixed,
-            kinematic,
-            friction,
-            restitution,
-            linear_damping,
-            angular_damping,
-            gravity_scale,
-        };
-        let radius = real(&radius, "radius")? as f32;
-        let half_height = real(&half_height, "half_height")? as f32;
-        PyWorld::add_body(slf, options.desc(Shape::Capsule { radius, half_height }))
-    }
-
-    /// Adds the convex hull of points ((N, 3) sequence or array, body frame,
-    /// at least four not in one plane). Returns its Body. Takes the
-    /// keyword-only options of add_sphere.
-    #[pyo3(signature = (
-        points, *, position = None, rotation = None, velocity = None, angular_velocity = None,
-        mass = None, density = None, fixed = false, kinematic = false, friction = None,
-        restitution = None, linear_damping = None, angular_damping = None, gravity_scale = None,
-    ))]
-    #[allow(clippy::too_many_arguments)]
-    fn add_convex_hull<'py>(
-        slf: &Bound<'py, Self>,
-        points: Bound<'py, PyAny>,
-        position: Option<Bound<'py, PyAny>>,
-        rotation: Option<Bound<'py, PyAny>>,
-        velocity: Option<Bound<'py, PyAny>>,
-        angular_velocity: Option<Bound<'py, PyAny>>,
-        mass: Option<Bound<'_, PyAny>>,
-        density: Option<Bound<'_, PyAny>>,
-        fixed: bool,
-        kinematic: bool,
-        friction: Option<Bound<'_, PyAny>>,
-        restitution: Option<Bound<'_, PyAny>>,
-        linear_damping: Option<Bound<'_, PyAny>>,
-        angular_damping: Option<Bound<'_, PyAny>>,
-        gravity_scale: Option<Bound<'_, PyAny>>,
-    ) -> PyResult<PyBody> {
-        let n = points
-            .len()
-            .map_err(|_| pyo3::exceptions::PyTypeError::new_err("points: expected a sequence of (x, y, z) points"))?;
-        let mut pts = Vec::with_capacity(n);
-        for i in 0..n {
-            let [x, y, z] = floats::<3>(&points.get_item(i)?, &format!("points[{i}]"))?;
-            pts.push(Vec3::new(x as f32, y as f32, z as f32));
-        }
-        let options = BodyOptions {
-            position,
-            rotation,
-            velocity,
-            angular_velocity,
-            mass,
-            density,
-            fixed,
-            kinematic,
-            friction,
-            restitution,
-            linear_damping,
-            angular_damping,
-            gravity_scale,
-        };
-        PyWorld::add_body(slf, options.desc(Shape::ConvexHull { points: pts }))
     }
 
     /// Keeps the distance between anchor_a on body a and anchor_b on body b
