@@ -2,10 +2,11 @@
 # python/tests/test_api.py checks that each class here lists exactly the
 # public members the module has.
 
-from typing import Any, Optional, Sequence, Union, final
+from typing import Any, Iterable, Optional, Sequence, TypedDict, Union, final
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import Unpack
 
 # A vector argument: any sequence of numbers, or a numpy array.
 _Vec3 = Union[Sequence[float], npt.NDArray[Any]]
@@ -13,8 +14,32 @@ _Quat = Union[Sequence[float], npt.NDArray[Any]]
 _Tuple3 = tuple[float, float, float]
 _Tuple4 = tuple[float, float, float, float]
 _Array = npt.NDArray[np.float64]
+# Rows of numbers: an (N, 3) or (N, 4) array, or a sequence of rows.
+_Rows = Union[Sequence[Sequence[float]], npt.NDArray[Any]]
 
 __version__: str
+
+class _BodyOptions(TypedDict, total=False):
+    """The keyword-only options every add_* but add_plane takes."""
+
+    position: Optional[_Vec3]
+    rotation: Optional[_Quat]
+    velocity: Optional[_Vec3]
+    angular_velocity: Optional[_Vec3]
+    mass: Optional[float]
+    density: Optional[float]
+    fixed: bool
+    kinematic: bool
+    friction: Optional[float]
+    restitution: Optional[float]
+    linear_damping: Optional[float]
+    angular_damping: Optional[float]
+    gravity_scale: Optional[float]
+
+def step_many(
+    worlds: Iterable[World], *, steps: int = 1, dt: Optional[float] = None, threads: Optional[int] = None
+) -> None:
+    """Steps independent Worlds in parallel threads, with the GIL released."""
 
 @final
 class World:
@@ -60,81 +85,16 @@ class World:
         self, normal: _Vec3, offset: float = 0.0, *, friction: Optional[float] = None, restitution: Optional[float] = None
     ) -> Body:
         """Adds a fixed half-space bounded by the plane n·x = offset."""
-    def add_sphere(
-        self,
-        radius: float,
-        *,
-        position: Optional[_Vec3] = None,
-        rotation: Optional[_Quat] = None,
-        velocity: Optional[_Vec3] = None,
-        angular_velocity: Optional[_Vec3] = None,
-        mass: Optional[float] = None,
-        density: Optional[float] = None,
-        fixed: bool = False,
-        kinematic: bool = False,
-        friction: Optional[float] = None,
-        restitution: Optional[float] = None,
-        linear_damping: Optional[float] = None,
-        angular_damping: Optional[float] = None,
-        gravity_scale: Optional[float] = None,
-    ) -> Body:
+    def add_sphere(self, radius: float, **options: Unpack[_BodyOptions]) -> Body:
         """Adds a sphere."""
-    def add_box(
-        self,
-        half_extents: _Vec3,
-        *,
-        position: Optional[_Vec3] = None,
-        rotation: Optional[_Quat] = None,
-        velocity: Optional[_Vec3] = None,
-        angular_velocity: Optional[_Vec3] = None,
-        mass: Optional[float] = None,
-        density: Optional[float] = None,
-        fixed: bool = False,
-        kinematic: bool = False,
-        friction: Optional[float] = None,
-        restitution: Optional[float] = None,
-        linear_damping: Optional[float] = None,
-        angular_damping: Optional[float] = None,
-        gravity_scale: Optional[float] = None,
-    ) -> Body:
+    def add_box(self, half_extents: _Vec3, **options: Unpack[_BodyOptions]) -> Body:
         """Adds a box with the given half side lengths."""
-    def add_capsule(
-        self,
-        radius: float,
-        half_height: float,
-        *,
-        position: Optional[_Vec3] = None,
-        rotation: Optional[_Quat] = None,
-        velocity: Optional[_Vec3] = None,
-        angular_velocity: Optional[_Vec3] = None,
-        mass: Optional[float] = None,
-        density: Optional[float] = None,
-        fixed: bool = False,
-        kinematic: bool = False,
-        friction: Optional[float] = None,
-        restitution: Optional[float] = None,
-        linear_damping: Optional[float] = None,
-        angular_damping: Optional[float] = None,
-        gravity_scale: Optional[float] = None,
-    ) -> Body:
+    def add_capsule(self, radius: float, half_height: float, **options: Unpack[_BodyOptions]) -> Body:
         """Adds a capsule along the body's local y axis."""
     def add_convex_hull(
         self,
         points: Union[Sequence[_Vec3], npt.NDArray[Any]],
-        *,
-        position: Optional[_Vec3] = None,
-        rotation: Optional[_Quat] = None,
-        velocity: Optional[_Vec3] = None,
-        angular_velocity: Optional[_Vec3] = None,
-        mass: Optional[float] = None,
-        density: Optional[float] = None,
-        fixed: bool = False,
-        kinematic: bool = False,
-        friction: Optional[float] = None,
-        restitution: Optional[float] = None,
-        linear_damping: Optional[float] = None,
-        angular_damping: Optional[float] = None,
-        gravity_scale: Optional[float] = None,
+        **options: Unpack[_BodyOptions],
     ) -> Body:
         """Adds the convex hull of points."""
     def add_distance_constraint(
@@ -178,6 +138,18 @@ class World:
         """Linear velocities, float64 array (N, 3), in add order."""
     def angular_velocities(self) -> _Array:
         """Angular velocities, float64 array (N, 3), in add order."""
+    def set_positions(self, positions: _Rows, *, bodies: Optional[Sequence[Body]] = None) -> None:
+        """Sets positions from an (N, 3) array, in bodies() order or that of bodies."""
+    def set_rotations(self, rotations: _Rows, *, bodies: Optional[Sequence[Body]] = None) -> None:
+        """Sets rotations (x, y, z, w) from an (N, 4) array."""
+    def set_velocities(self, velocities: _Rows, *, bodies: Optional[Sequence[Body]] = None) -> None:
+        """Sets linear velocities from an (N, 3) array."""
+    def set_angular_velocities(self, angular_velocities: _Rows, *, bodies: Optional[Sequence[Body]] = None) -> None:
+        """Sets angular velocities from an (N, 3) array."""
+    def get_state(self) -> _Array:
+        """Positions, rotations, velocities, angular velocities: one flat array of 13·N."""
+    def set_state(self, state: Union[Sequence[float], npt.NDArray[Any]]) -> None:
+        """Writes a get_state() array back."""
     def contacts(self) -> list[Contact]:
         """Contact points of the last step."""
     def stats(self) -> dict[str, Any]:
