@@ -14,6 +14,11 @@
 #
 # PYTHON=python3.9 bash python/test.sh picks another interpreter (it is then
 # also the one pyo3 links the Rust tests against).
+#
+# TETHER_EXTRAS=all bash python/test.sh also installs the wheel's optional
+# extras (ray, gym, plot: see python/pyproject.toml) into the venv and sets
+# TETHER_REQUIRE_EXTRAS=1, so their tests (and the headless-Chromium replay
+# test) fail instead of skipping when something is missing. .ci/run does so.
 set -euo pipefail
 
 cd "$(dirname "$0")/.."
@@ -46,7 +51,14 @@ step "maturin build --release, pip install the wheel"
 wheels=$(mktemp -d)
 trap 'rm -rf "$wheels"' EXIT
 (cd python && "$PY" -m maturin build --release --interpreter "$PY" --out "$wheels")
-"$PY" -m pip install --quiet --disable-pip-version-check "$wheels"/tether_physics-*.whl
+wheel=$(echo "$wheels"/tether_physics-*.whl)
+if [[ -n ${TETHER_EXTRAS:-} ]]; then
+    step "pip install the wheel with extras [$TETHER_EXTRAS]"
+    "$PY" -m pip install --quiet --disable-pip-version-check "tether-physics[$TETHER_EXTRAS] @ file://$wheel"
+    export TETHER_REQUIRE_EXTRAS=1
+else
+    "$PY" -m pip install --quiet --disable-pip-version-check "$wheel"
+fi
 
 step "pytest python/tests"
 "$PY" -m pytest python/tests -q
