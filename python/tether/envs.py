@@ -22,7 +22,7 @@ Gymnasium's next-step autoreset.
 from __future__ import annotations
 
 import math
-from typing import Any, Optional, SupportsFloat
+from typing import Any, Optional, SupportsFloat, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -154,7 +154,9 @@ class PendulumSwingUpEnv(gym.Env[_Obs, npt.NDArray[np.float32]]):
     def __init__(self, max_episode_steps: int = 200) -> None:
         if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int) or max_episode_steps < 1:
             raise ValueError(f"max_episode_steps: must be an integer >= 1, got {max_episode_steps!r}")
-        self.observation_space, self.action_space = _spaces()
+        observation, action = _spaces()
+        self.observation_space = cast("spaces.Space[_Obs]", observation)
+        self.action_space = cast("spaces.Space[npt.NDArray[np.float32]]", action)
         self.max_episode_steps = max_episode_steps
         self._sim = _Pendulum()
         self._steps = 0

@@ -99,9 +99,11 @@ def convex_hull_faces(points: Union[Sequence[Sequence[float]], npt.NDArray[Any]]
         faces.append((a, b, c))
 
     if h[i3] > 0:  # i3 above the plane (i0, i1, i2): wind that face the other way
-        add(i0, i2, i1), add(i0, i1, i3), add(i1, i2, i3), add(i2, i0, i3)
+        first = [(i0, i2, i1), (i0, i1, i3), (i1, i2, i3), (i2, i0, i3)]
     else:
-        add(i0, i1, i2), add(i0, i3, i1), add(i1, i3, i2), add(i2, i3, i0)
+        first = [(i0, i1, i2), (i0, i3, i1), (i1, i3, i2), (i2, i3, i0)]
+    for f in first:
+        add(*f)
     centroid = p[[i0, i1, i2, i3]].mean(axis=0)
 
     def outward(f: tuple[int, int, int]) -> tuple[npt.NDArray[np.float64], float]:
