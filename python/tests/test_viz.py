@@ -195,6 +195,9 @@ def test_energy_is_kinetic_plus_potential_and_conserved_in_free_flight() -> None
 def test_penetration_and_joint_error_follow_the_world() -> None:
     rec = Recorder(showcase())
     rec.record(steps=90, every=3)
+    assert rec.frames[-1].anchors.shape == (1, 6)  # the pendulum's rope, drawn as a line
+    a = rec.frames[-1].anchors[0]
+    assert np.linalg.norm(a[3:] - a[:3]) == pytest.approx(1.0, abs=0.01)
     pen, err = rec.series("penetration"), rec.series("joint_error")
     assert pen[0] == 0 and pen.max() > 0  # bodies land
     assert pen.max() < 0.05 and err.max() < 0.01

@@ -14,7 +14,8 @@
 `save_html` writes one self-contained file: its JavaScript (a small WebGL
 renderer written for it, no library) and the recording are inlined, and it
 loads nothing from the network. Every body is drawn with its true shape
-(sphere, box, capsule, convex hull, plane), and the page has an orbit camera
+(sphere, box, capsule, convex hull, plane), constraints as lines between
+their anchors, and the page has an orbit camera
 (drag to turn, right-drag or shift-drag to pan, wheel to zoom), play and
 pause (button or space bar), a time slider and a speed control. The address
 may end in `#frame=N` to open paused at frame N.
@@ -52,13 +53,15 @@ QUANTITIES = {
 @dataclasses.dataclass(frozen=True)
 class Frame:
     """One captured moment: the World's time, the ids of its bodies, their
-    positions (N, 3) and rotations (N, 4, x y z w), and the measures
-    `Recorder.series` reports."""
+    positions (N, 3) and rotations (N, 4, x y z w), each constraint's two
+    anchors in world coordinates (M, 6), and the measures `Recorder.series`
+    reports."""
 
     time: float
     ids: tuple[int, ...]
     positions: npt.NDArray[np.float64]
     rotations: npt.NDArray[np.float64]
+    anchors: npt.NDArray[np.float64]
     kinetic_energy: float
     potential_energy: float
     penetration: float
@@ -226,12 +229,15 @@ class Recorder:
             kinetic = float(0.5 * (masses * (vel[dyn] ** 2).sum(axis=1)).sum() + 0.5 * (moments * w_body**2).sum())
             potential = float(-(masses * (centre @ g)).sum())
         depths = [c.depth for c in w.contacts()]
-        violations = [c.violation for c in w.constraints()]
+        constraints = w.constraints()
+        violations = [c.violation for c in constraints]
+        anchors = np.array([[*a, *b] for a, b in (c.anchors for c in constraints)], dtype=np.float64).reshape(-1, 6)
         frame = Frame(
             time=w.time,
             ids=ids,
             positions=pos,
             rotations=rot,
+            anchors=anchors,
             kinetic_energy=kinetic,
             potential_energy=potential,
             penetration=max([0.0, *depths]),
@@ -324,7 +330,7 @@ class Recorder:
             shapes[str(bid)] = entry
         layouts: list[list[int]] = []
         layout_of: dict[tuple[int, ...], int] = {}
-        frame_layout, frame_times, chunks = [], [], []
+        frame_layout, frame_times, chunks, lines, line_counts = [], [], [], [], []
         for f in self.frames:
             if f.ids not in layout_of:
                 layout_of[f.ids] = len(layouts)
@@ -332,12 +338,16 @@ class Recorder:
             frame_layout.append(layout_of[f.ids])
             frame_times.append(f.time)
             chunks.append(np.hstack([f.positions, f.rotations]).astype("<f4").tobytes())
+            lines.append(f.anchors.astype("<f4").tobytes())
+            line_counts.append(len(f.anchors))
         return {
             "bodies": shapes,
             "layouts": layouts,
             "frameLayout": frame_layout,
             "times": frame_times,
             "poses": base64.b64encode(b"".join(chunks)).decode("ascii"),
+            "anchors": base64.b64encode(b"".join(lines)).decode("ascii"),
+            "anchorCounts": line_counts,
             "gravity": list(self.world.gravity),
         }
 
@@ -408,6 +418,13 @@ _SCRIPT = r"""
   const bytes = new Uint8Array(raw.length);
   for (let i = 0; i < raw.length; i++) bytes[i] = raw.charCodeAt(i);
   const poses = new Float32Array(bytes.buffer);
+  // Constraints: per frame, per constraint, its two anchors (world frame).
+  const rawA = atob(data.anchors);
+  const bytesA = new Uint8Array(rawA.length);
+  for (let i = 0; i < rawA.length; i++) bytesA[i] = rawA.charCodeAt(i);
+  const anchors = new Float32Array(bytesA.buffer);
+  const anchorStart = new Int32Array(data.times.length + 1);
+  for (let f = 0; f < data.times.length; f++) anchorStart[f + 1] = anchorStart[f] + 6 * data.anchorCounts[f];
   const frameCount = data.times.length;
   const frameStart = new Int32Array(frameCount + 1);
   for (let f = 0; f < frameCount; f++) frameStart[f + 1] = frameStart[f] + 7 * data.layouts[data.frameLayout[f]].length;
@@ -571,6 +588,9 @@ _SCRIPT = r"""
     meshes[id] = { ...upload(mesh), color, checker, shape: b.shape };
   }
 
+  const lineBuffer = gl.createBuffer();
+  const identity = new Float32Array([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
+
   // ---- camera: orbit about a target ----
   const cam = { yaw: 0.6, pitch: 0.4, dist: extent * 1.1, target: centre.slice() };
   function viewProj(aspect) {
@@ -635,6 +655,19 @@ _SCRIPT = r"""
       gl.bindBuffer(gl.ARRAY_BUFFER, mesh.pb); gl.enableVertexAttribArray(aPos); gl.vertexAttribPointer(aPos, 3, gl.FLOAT, false, 0, 0);
       gl.bindBuffer(gl.ARRAY_BUFFER, mesh.nb); gl.enableVertexAttribArray(aNrm); gl.vertexAttribPointer(aNrm, 3, gl.FLOAT, false, 0, 0);
       gl.drawArrays(gl.TRIANGLES, 0, mesh.count);
+    }
+    // Constraints as lines between their anchors.
+    const count = data.anchorCounts[frame];
+    if (count > 0) {
+      gl.uniformMatrix4fv(loc.uModel, false, identity);
+      gl.uniform3fv(loc.uColor, [0.95, 0.95, 0.92]);
+      gl.uniform1f(loc.uChecker, 0);
+      gl.bindBuffer(gl.ARRAY_BUFFER, lineBuffer);
+      gl.bufferData(gl.ARRAY_BUFFER, anchors.subarray(anchorStart[frame], anchorStart[frame + 1]), gl.DYNAMIC_DRAW);
+      gl.vertexAttribPointer(aPos, 3, gl.FLOAT, false, 0, 0);
+      gl.disableVertexAttribArray(aNrm);
+      gl.vertexAttrib3f(aNrm, 0, 1, 0);
+      gl.drawArrays(gl.LINES, 0, 2 * count);
     }
     slider.value = String(frame);
     clock.textContent = `t = ${data.times[frame].toFixed(3)} s   ${frame + 1} / ${frameCount}`;
