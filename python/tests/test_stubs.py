@@ -124,3 +124,6 @@ def test_every_public_module_function_is_in_the_stub() -> None:
     public = {n for n, v in vars(_tether).items() if callable(v) and not isinstance(v, type) and not n.startswith("_")}
     assert public == {name for name, _, _, method in DECLARED if "." not in name}
     assert set(tether.__all__) >= public
+    for name in public:
+        doc = getattr(_tether, name).__doc__ or ""
+        assert len(doc) > 200 and "Raises ValueError" in doc, f"{name} is not documented"
