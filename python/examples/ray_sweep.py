@@ -32,19 +32,23 @@ FIELDS = ["friction", "restitution", "spread_m", "settle_time_s", "max_rebound_s
 
 
 def pile(friction: float, restitution: float, *, bodies: int = 24, seed: int = 0) -> tether.World:
-    """Boxes dropped in a loose column onto a plane, every surface with this friction and restitution."""
+    """Boxes dropped in four loose columns onto a plane, every surface with this friction and restitution."""
     rng = np.random.default_rng(seed)
     w = tether.World(dt=1 / 60)
     w.add_plane(normal=(0, 1, 0), friction=friction, restitution=restitution)
     for i in range(bodies):
-        position = (rng.uniform(-0.15, 0.15), 0.4 + 0.75 * i, rng.uniform(-0.15, 0.15))
+        x, z = 0.3 * (1 if i % 2 else -1), 0.3 * (1 if i % 4 >= 2 else -1)
+        position = (x + rng.uniform(-0.1, 0.1), 0.4 + 0.75 * (i // 4), z + rng.uniform(-0.1, 0.1))
         rotation = tuple(rng.normal(size=4))
         w.add_box(half_extents=(0.2, 0.2, 0.2), position=position, rotation=rotation, friction=friction, restitution=restitution)
     return w
 
 
 def simulate(world: tether.World, seconds: float) -> dict[str, float]:
-    """Steps the pile for `seconds` and measures it."""
+    """Steps the pile for `seconds` and measures it: how far the boxes spread from
+    their starting centre (RMS, m), when the kinetic energy last exceeded 1% of its
+    peak (s; the full duration means still moving), the fastest upward speed
+    (m/s) and the deepest contact (m)."""
     steps = max(1, round(seconds / world.dt))
     start = world.positions()[1:]
     centre = start[:, [0, 2]].mean(axis=0)
