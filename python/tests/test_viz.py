@@ -214,6 +214,17 @@ def test_convex_hull_faces_wind_outwards_and_skip_inner_points() -> None:
         assert n @ (pts[a] - centre) > 0
     with pytest.raises(ValueError, match="points"):
         convex_hull_faces([(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0)])
+    # Random clouds: a closed surface (V - E + F = 2) with every point inside or on it.
+    rng = np.random.default_rng(7)
+    for n in (5, 20, 80):
+        cloud = rng.normal(size=(n, 3))
+        faces = convex_hull_faces(cloud)
+        edges = {tuple(sorted((f[k], f[(k + 1) % 3]))) for f in faces for k in range(3)}
+        vertices = {v for f in faces for v in f}
+        assert len(vertices) - len(edges) + len(faces) == 2
+        for a, b, c in faces:
+            nrm = np.cross(cloud[b] - cloud[a], cloud[c] - cloud[a])
+            assert ((cloud - cloud[a]) @ nrm <= 1e-9 * np.linalg.norm(nrm)).all()
 
 
 def test_the_html_is_one_self_contained_file(tmp_path: pathlib.Path) -> None:

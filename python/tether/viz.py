@@ -107,7 +107,6 @@ def convex_hull_faces(points: Union[Sequence[Sequence[float]], npt.NDArray[Any]]
         first = [(i0, i1, i2), (i0, i3, i1), (i1, i3, i2), (i2, i3, i0)]
     for f in first:
         add(*f)
-    centroid = p[[i0, i1, i2, i3]].mean(axis=0)
 
     def outward(f: tuple[int, int, int]) -> tuple[npt.NDArray[np.float64], float]:
         a, b, c = p[f[0]], p[f[1]], p[f[2]]
@@ -130,10 +129,8 @@ def convex_hull_faces(points: Union[Sequence[Sequence[float]], npt.NDArray[Any]]
         faces = [f for f in faces if f not in gone]
         for a, b in horizon:
             add(a, b, i)
-    # Every face points away from the interior.
-    for f in faces:
-        n, off = outward(f)
-        assert n @ centroid - off < 0, "hull face wound inwards"
+    # Each new face joins a horizon edge to a point beyond it, keeping the
+    # edge's direction, so every face stays wound outwards (the test checks).
     return faces
 
 
