@@ -144,13 +144,13 @@ pub fn step_many(
             (&mut w.core, dt)
         })
         .collect();
-    // A lone World, or one thread, is stepped on this thread.
-    let pool = match threads {
-        _ if jobs.len() <= 1 || threads == Some(1) => None,
-        Some(n) => Some(pool(n)?),
-        None => None,
-    };
+    // A lone World, or one thread, is stepped on this thread; threads=None
+    // uses rayon's global pool (one thread per core, or RAYON_NUM_THREADS).
     let parallel = jobs.len() > 1 && threads != Some(1);
+    let pool = match threads {
+        Some(n) if parallel => Some(pool(n)?),
+        _ => None,
+    };
     let results: Vec<Result<(), Failure>> = py.detach(|| {
         let mut run = || -> Vec<Result<(), Failure>> {
             if parallel {
