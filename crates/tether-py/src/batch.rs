@@ -341,3 +341,27 @@ impl PyWorld {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_probe_refuses_what_the_core_refuses() {
+        let mut p = Probe::new();
+        assert!(p.check(Field::Position, Value::Vector(Vec3::splat(1.0))).is_ok());
+        let far = Value::Vector(Vec3::new(2.0 * tether::limits::MAX_COORDINATE, 0.0, 0.0));
+        assert!(p.check(Field::Position, far).unwrap_err().contains("within"));
+        assert!(p.check(Field::Velocity, Value::Vector(Vec3::new(f32::NAN, 0.0, 0.0))).is_err());
+        let fast = Value::Vector(Vec3::new(0.0, 2.0 * tether::limits::MAX_SPEED, 0.0));
+        assert!(p.check(Field::AngularVelocity, fast).is_err());
+        assert!(p.check(Field::Rotation, Value::Rotation(Quat::from_xyzw(0.0, 0.0, 0.0, 0.0))).is_err());
+        assert!(p.check(Field::Rotation, Value::Rotation(Quat::from_xyzw(0.0, 0.0, 0.0, 1.0))).is_ok());
+    }
+
+    #[test]
+    fn state_blocks_are_thirteen_numbers_per_body() {
+        assert_eq!(Field::ALL.iter().map(|f| f.width()).sum::<usize>(), 13);
+        assert_eq!(Field::ALL[0], Field::Position);
+    }
+}
