@@ -27,6 +27,39 @@ def test_it_passes_gymnasiums_env_checker() -> None:
         warnings.simplefilter("error")  # a checker warning is a failure too
         check_env(PendulumSwingUpEnv(), skip_render_check=True)
     check_env(gym.make("tether/PendulumSwingUp-v0").unwrapped, skip_render_check=True)
+    check_env(gym.make("tether/PendulumSwingUp-v0", render_mode="rgb_array").unwrapped)
+
+
+def test_rgb_array_shows_the_pole_where_it_is() -> None:
+    env = PendulumSwingUpEnv(render_mode="rgb_array")
+    env.reset(options={"theta": 0.0, "theta_dot": 0.0})  # upright
+    up = env.render()
+    assert up is not None and up.shape == (256, 256, 3) and up.dtype == np.uint8
+    red = (up[..., 0] > 150) & (up[..., 1] < 120)
+    rows = np.nonzero(red.any(axis=1))[0]
+    assert rows.max() < 140 and rows.min() < 40  # above the hinge at the centre
+    env.reset(options={"theta": math.pi / 2, "theta_dot": 0.0})  # pointing to -x
+    left = env.render()
+    assert left is not None
+    cols = np.nonzero(((left[..., 0] > 150) & (left[..., 1] < 120)).any(axis=0))[0]
+    assert cols.max() < 140 and cols.min() < 40
+    assert PendulumSwingUpEnv().render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        PendulumSwingUpEnv(render_mode="human")
+
+
+def test_the_world_stays_the_same_object_across_resets() -> None:
+    from tether.viz import Recorder
+
+    env = PendulumSwingUpEnv()
+    env.reset(seed=0)
+    rec = Recorder(env.world)
+    rec.record(steps=3)
+    env.reset(seed=1)
+    assert rec.world is env.world and env.world.time == 0
+    env.step(np.zeros(1, dtype=np.float32))
+    rec.capture()
+    assert len(rec) == 5
 
 
 def test_spaces_and_episode_length_are_pendulum_v1s() -> None:
@@ -99,7 +132,7 @@ def test_the_vector_env_steps_every_world_with_step_many_as_one_env_would() -> N
     for world in venv.worlds:
         env = PendulumSwingUpEnv(max_episode_steps=5)
         env.reset(seed=0)
-        env._sim.world = tether.World.restore(world.snapshot())
+        env.world.__setstate__(world.snapshot())
         singles.append(env)
     rng = np.random.default_rng(1)
     for t in range(5):

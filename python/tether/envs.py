@@ -16,7 +16,9 @@ reward and limits; the action normalised) played by a rigid body: a 1 m capsule 
 hinged at its end to the world by two ball constraints, under gravity
 10 m/s². The action is the torque about the hinge, normalised to [-1, 1]. `PendulumSwingUpVectorEnv`
 runs `num_envs` of them in parallel threads with `tether.step_many`, with
-Gymnasium's next-step autoreset.
+Gymnasium's next-step autoreset. `render_mode="rgb_array"` draws the pole
+with numpy alone; for a 3D replay, record `env.unwrapped.world` (the same
+World object across resets) with `tether.viz.Recorder`.
 """
 
 from __future__ import annotations
@@ -104,7 +106,9 @@ class _Pendulum:
     def reset(self, theta: float, theta_dot: float) -> None:
         # From the clean snapshot, so no constraint impulse of the last
         # episode warm-starts this one: the same seed gives the same episode.
-        self.world = tether.World.restore(self.blank)
+        # In place (as unpickling does), so the World object stays the same
+        # one, e.g. for a tether.viz.Recorder.
+        self.world.__setstate__(self.blank)
         self.world.set_state(_pose_state(theta, theta_dot))
 
     def push(self, torque: float) -> None:
@@ -124,6 +128,21 @@ class _Pendulum:
     def observe(self) -> tuple[_Obs, float, float]:
         theta, theta_dot = _angle(self.world.get_state())
         return np.array([math.cos(theta), math.sin(theta), theta_dot], dtype=np.float32), theta, theta_dot
+
+
+def _draw(state: npt.NDArray[np.float64], size: int = 256) -> npt.NDArray[np.uint8]:
+    """The pole as a capsule in the x-y plane, the hinge as a dot."""
+    scale = size / (2.4 * LENGTH)
+    ys, xs = np.mgrid[0:size, 0:size]
+    px, py = (xs - size / 2) / scale, (size / 2 - ys) / scale
+    theta, _ = _angle(state)
+    tip = LENGTH * np.array([-math.sin(theta), math.cos(theta)])
+    t = np.clip((px * tip[0] + py * tip[1]) / (LENGTH * LENGTH), 0.0, 1.0)
+    dist = np.hypot(px - t * tip[0], py - t * tip[1])
+    image = np.full((size, size, 3), 255, dtype=np.uint8)
+    image[dist <= 2 * RADIUS] = (204, 77, 77)
+    image[np.hypot(px, py) <= RADIUS] = (40, 40, 40)
+    return image
 
 
 def _spaces() -> tuple[spaces.Box, spaces.Box]:
@@ -149,11 +168,14 @@ class PendulumSwingUpEnv(gym.Env[_Obs, npt.NDArray[np.float32]]):
     `world` is the tether.World being simulated (replaced at each reset).
     """
 
-    metadata: dict[str, Any] = {"render_modes": [], "render_fps": int(1 / DT)}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": int(1 / DT)}
 
-    def __init__(self, max_episode_steps: int = 200) -> None:
+    def __init__(self, render_mode: Optional[str] = None, max_episode_steps: int = 200) -> None:
         if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int) or max_episode_steps < 1:
             raise ValueError(f"max_episode_steps: must be an integer >= 1, got {max_episode_steps!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
         observation, action = _spaces()
         self.observation_space = cast("spaces.Space[_Obs]", observation)
         self.action_space = cast("spaces.Space[npt.NDArray[np.float32]]", action)
@@ -163,8 +185,15 @@ class PendulumSwingUpEnv(gym.Env[_Obs, npt.NDArray[np.float32]]):
 
     @property
     def world(self) -> tether.World:
-        """The tether.World of the current episode."""
+        """The tether.World being simulated (the same object across resets)."""
         return self._sim.world
+
+    def render(self) -> Optional[npt.NDArray[np.uint8]]:
+        """With render_mode="rgb_array": the pendulum seen along the hinge, a
+        (256, 256, 3) uint8 image drawn from the World's state."""
+        if self.render_mode != "rgb_array":
+            return None
+        return _draw(self._sim.world.get_state())
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict[str, Any]] = None) -> tuple[_Obs, dict[str, Any]]:
         """Starts an episode; options may give "theta" and "theta_dot" to start from."""
