@@ -19,7 +19,7 @@ if os.environ.get("TETHER_REQUIRE_EXTRAS") != "1":
 import gymnasium as gym
 from gymnasium.utils.env_checker import check_env
 
-from tether.envs import PendulumSwingUpEnv, PendulumSwingUpVectorEnv
+from tether.envs import BoxPushEnv, PendulumSwingUpEnv, TetherVectorEnv
 
 
 def test_it_passes_gymnasiums_env_checker() -> None:
@@ -125,15 +125,12 @@ def test_it_is_a_pendulum() -> None:
 
 def test_the_vector_env_steps_every_world_with_step_many_as_one_env_would() -> None:
     n = 8
-    venv = PendulumSwingUpVectorEnv(n, max_episode_steps=5, threads=2)
-    obs, _ = venv.reset(seed=0)
+    venv = TetherVectorEnv(PendulumSwingUpEnv, n, max_episode_steps=5, threads=2)
+    obs, _ = venv.reset(seed=10)
     assert obs.shape == (n, 3) and venv.observation_space.contains(obs)
-    singles = []
-    for world in venv.worlds:
-        env = PendulumSwingUpEnv(max_episode_steps=5)
-        env.reset(seed=0)
-        env.world.__setstate__(world.snapshot())
-        singles.append(env)
+    singles = [PendulumSwingUpEnv(max_episode_steps=5) for _ in range(n)]
+    for i, env in enumerate(singles):
+        np.testing.assert_array_equal(env.reset(seed=10 + i)[0], obs[i])  # sub-env i is seeded 10 + i
     rng = np.random.default_rng(1)
     for t in range(5):
         actions = rng.uniform(-1, 1, size=(n, 1)).astype(np.float32)
@@ -142,19 +139,54 @@ def test_the_vector_env_steps_every_world_with_step_many_as_one_env_would() -> N
             o, r, te, tr, _ = env.step(actions[i])
             np.testing.assert_array_equal(obs[i], o)
             assert rewards[i] == r and terminated[i] == te and truncated[i] == tr
+        for a, b in zip(venv.worlds, singles):
+            assert a.snapshot() == b.world.snapshot()
     assert truncated.all()
     # Next-step autoreset: the step after an episode ends starts a new one, with reward 0.
     obs, rewards, terminated, truncated, _ = venv.step(np.zeros((n, 1), dtype=np.float32))
     assert (rewards == 0).all() and not truncated.any()
     assert all(w.time == 0 for w in venv.worlds)
+    for i, env in enumerate(singles):
+        np.testing.assert_array_equal(env.reset()[0], obs[i])  # each continues its own seeded stream
     obs, rewards, *_ = venv.step(np.zeros((n, 1), dtype=np.float32))
     assert (rewards < 0).all()
+    with pytest.raises(TypeError, match="env_class"):
+        TetherVectorEnv(dict, 2)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="num_envs"):
+        TetherVectorEnv(PendulumSwingUpEnv, 0)
+
+
+def test_box_push_passes_the_checker_and_the_box_goes_where_it_is_pushed() -> None:
+    check_env(gym.make("tether/BoxPush-v0", render_mode="rgb_array").unwrapped)
+    env = BoxPushEnv(render_mode="rgb_array")
+    obs, _ = env.reset(seed=0, options={"box": (0, 0), "ball": (-0.6, 0), "goal": (1.2, 0), "yaw": 0.0})
+    np.testing.assert_allclose(obs[[0, 1, 2, 3, 8, 9]], [-0.6, 0, 0, 0, 1.2, 0], atol=1e-6)
+    total = 0.0
+    for t in range(100):
+        obs, reward, terminated, truncated, _ = env.step(np.array([1.0, 0.0], dtype=np.float32))
+        total += float(reward)
+        if terminated:
+            break
+    assert terminated, f"the box stopped at {obs[2:4]}"
+    assert 20 < t < 60  # about 1.2 m at 1 m/s, less the gap and the box's lag
+    assert abs(obs[3]) < 0.05  # pushed square on, it goes straight
+    image = env.render()
+    assert image is not None and image.shape == (256, 256, 3)
+    # Without a push it stays put: friction holds it, nothing drifts.
+    env.reset(seed=1, options={"box": (0, 0), "ball": (1, 1), "goal": (-1, -1), "yaw": 0.3})
+    for _ in range(40):
+        obs, *_ = env.step(np.zeros(2, dtype=np.float32))
+    np.testing.assert_allclose(obs[2:4], [0, 0], atol=1e-3)
 
 
 def test_make_vec_uses_the_step_many_env() -> None:
     envs = gym.make_vec("tether/PendulumSwingUp-v0", num_envs=4, vectorization_mode="vector_entry_point")
-    assert isinstance(envs.unwrapped, PendulumSwingUpVectorEnv)
+    assert isinstance(envs.unwrapped, TetherVectorEnv) and len(envs.unwrapped.worlds) == 4
     obs, _ = envs.reset(seed=2)
     obs, rewards, *_ = envs.step(envs.action_space.sample())
     assert obs.shape == (4, 3) and rewards.shape == (4,)
     envs.close()
+    boxes = gym.make_vec("tether/BoxPush-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    obs, _ = boxes.reset(seed=0)
+    obs, *_ = boxes.step(boxes.action_space.sample())
+    assert obs.shape == (3, 10)
