@@ -3,7 +3,7 @@ bodies each (a pile of boxes and spheres falling onto a plane), stepped for
 one simulated second, both ways, with the runs interleaved so a busy machine
 slows both alike.
 
-    python python/benchmarks/step_many.py [--worlds 64] [--bodies 100] [--steps 60] [--repeats 5]
+    python python/benchmarks/step_many.py [--worlds 64] [--bodies 100] [--steps 60] [--repeats 7]
 
 Prints the times, the speedup and the machine's load. Not a timed test: the
 number belongs in the README, with the machine it was measured on.
@@ -43,7 +43,7 @@ def main() -> None:
     ap.add_argument("--worlds", type=int, default=64)
     ap.add_argument("--bodies", type=int, default=100)
     ap.add_argument("--steps", type=int, default=60)
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--threads", type=int, default=None)
     args = ap.parse_args()
 
@@ -66,11 +66,14 @@ def main() -> None:
     load_after = os.getloadavg()[0]
 
     loop, many = statistics.median(loop_times), statistics.median(many_times)
+    # Each run of step_many right after its loop run: their ratio cancels slow changes in load.
+    paired = statistics.median(a / b for a, b in zip(loop_times, many_times))
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     print(f"{args.worlds} worlds x {args.bodies} bodies, {args.steps} steps each, median of {args.repeats} runs")
     print(f"  Python loop of w.step(): {loop * 1e3:8.1f} ms  (best {min(loop_times) * 1e3:.1f})")
     print(f"  tether.step_many:        {many * 1e3:8.1f} ms  (best {min(many_times) * 1e3:.1f})")
-    print(f"  speedup {loop / many:.2f}x on {cores} cores ({platform.processor() or platform.machine()}),")
+    print(f"  speedup {loop / many:.2f}x (median of paired runs {paired:.2f}x, best against best {min(loop_times) / min(many_times):.2f}x)")
+    print(f"  on {cores} cores ({platform.processor() or platform.machine()}),")
     print(f"  load average {load_before:.2f} before, {load_after:.2f} after (above {cores}: other work shared the machine)")
     print("  every World ended bit for bit as when stepped alone")
 
