@@ -127,11 +127,11 @@ pub fn step_many(
             let ty = item.get_type().name().map(|n| n.to_string()).unwrap_or_default();
             PyTypeError::new_err(format!("worlds[{i}]: expected a tether.World, got {ty}"))
         })?;
-        if let Some(j) = items[..i].iter().position(|earlier| earlier.is(item)) {
-            return Err(value_error(&format!("worlds[{i}]"), format!("the same World as worlds[{j}]")));
-        }
-        let w = world.try_borrow_mut().map_err(|_| {
-            PyRuntimeError::new_err(format!("worlds[{i}]: World is busy: another thread is stepping it"))
+        // A World listed twice is already borrowed here: only then look for
+        // the earlier entry (a search per World would be quadratic).
+        let w = world.try_borrow_mut().map_err(|_| match items[..i].iter().position(|earlier| earlier.is(item)) {
+            Some(j) => value_error(&format!("worlds[{i}]"), format!("the same World as worlds[{j}]")),
+            None => PyRuntimeError::new_err(format!("worlds[{i}]: World is busy: another thread is stepping it")),
         })?;
         borrowed.push(w);
     }
