@@ -15,6 +15,7 @@ use numpy::{PyArray1, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::collections::HashMap;
 use tether::{BodyDesc, BodyHandle, BodyKind, BodyState, Quat, Shape, Vec3, WorldConfig};
 
 /// One per-body quantity that can be written in bulk.
@@ -156,6 +157,7 @@ impl PyWorld {
             .map_err(|_| PyTypeError::new_err("bodies: expected a sequence of Body"))?
             .collect::<PyResult<Vec<_>>>()?;
         let mut handles: Vec<BodyHandle> = Vec::with_capacity(items.len());
+        let mut seen: HashMap<BodyHandle, usize> = HashMap::with_capacity(items.len());
         for (i, item) in items.iter().enumerate() {
             let body = item.cast::<PyBody>().map_err(|_| {
                 let ty = item.get_type().name().map(|n| n.to_string()).unwrap_or_default();
@@ -165,7 +167,7 @@ impl PyWorld {
                 let why = e.value(item.py()).to_string();
                 PyValueError::new_err(format!("bodies[{i}]: {}", why.strip_prefix("body: ").unwrap_or(&why)))
             })?;
-            if let Some(j) = handles.iter().position(|&k| k == h) {
+            if let Some(j) = seen.insert(h, i) {
                 return Err(value_error(&format!("bodies[{i}]"), format!("Body {} is also bodies[{j}]", body.get().id)));
             }
             handles.push(h);
