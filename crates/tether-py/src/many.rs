@@ -70,9 +70,9 @@ fn step_one(core: &mut tether::World, dt: f32, steps: u32) -> Result<(), Failure
 /// the same calls World.step makes, so it ends bit for bit as if stepped
 /// alone; Worlds share nothing, so any mix of sizes and settings is fine.
 ///
-/// Raises ValueError naming the argument for a bad steps, dt or threads, a
-/// World listed twice, or an item that is not a World, before anything is
-/// stepped. If a World refuses a step (its own dt above the core's limit),
+/// Raises ValueError naming the argument for a bad steps, dt or threads or
+/// a World listed twice (TypeError for an item that is not a World), before
+/// anything is stepped. If a World refuses a step (its own dt above the core's limit),
 /// the others are still stepped to the end; the ValueError then names that
 /// World's index (`worlds[i]`) and the step, and that World keeps the steps
 /// it made before. While step_many runs, another Python thread touching one
