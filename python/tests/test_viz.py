@@ -130,6 +130,11 @@ def coloured(img: np.ndarray) -> np.ndarray:
     return (f.max(axis=2) - f.min(axis=2)) > 0.2
 
 
+def test_tether_viz_loads_on_first_use() -> None:
+    code = "import sys, tether; assert 'tether.viz' not in sys.modules; tether.viz.Recorder; print('ok')"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout == "ok\n"
+
+
 def test_capture_and_record_take_frames_at_the_steps_asked() -> None:
     w = showcase()
     rec = Recorder(w)

@@ -16,3 +16,13 @@ tether.envs (Gymnasium environments; needs the `gym` extra).
 from ._tether import Body, Constraint, Contact, World, __version__, step_many
 
 __all__ = ["Body", "Constraint", "Contact", "World", "__version__", "step_many"]
+
+
+def __getattr__(name: str) -> object:
+    # tether.viz and tether.envs load on first use, so `import tether` stays
+    # light and needs no optional package.
+    if name in ("viz", "envs"):
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'tether' has no attribute {name!r}")
