@@ -13,16 +13,20 @@ tether.viz (record a simulation, replay it in a browser, plot it) and
 tether.envs (Gymnasium environments; needs the `gym` extra).
 """
 
+from typing import TYPE_CHECKING
+
 from ._tether import Body, Constraint, Contact, World, __version__, step_many
 
 __all__ = ["Body", "Constraint", "Contact", "World", "__version__", "step_many"]
 
 
-def __getattr__(name: str) -> object:
-    # tether.viz and tether.envs load on first use, so `import tether` stays
-    # light and needs no optional package.
-    if name in ("viz", "envs"):
-        import importlib
+if not TYPE_CHECKING:  # type checkers see the submodules themselves
 
-        return importlib.import_module(f".{name}", __name__)
-    raise AttributeError(f"module 'tether' has no attribute {name!r}")
+    def __getattr__(name: str) -> object:
+        # tether.viz and tether.envs load on first use, so `import tether`
+        # stays light and needs no optional package.
+        if name in ("viz", "envs"):
+            import importlib
+
+            return importlib.import_module(f".{name}", __name__)
+        raise AttributeError(f"module 'tether' has no attribute {name!r}")
