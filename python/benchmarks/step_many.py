@@ -69,11 +69,17 @@ def main() -> None:
     # Each run of step_many right after its loop run: their ratio cancels slow changes in load.
     paired = statistics.median(a / b for a, b in zip(loop_times, many_times))
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
     print(f"{args.worlds} worlds x {args.bodies} bodies, {args.steps} steps each, median of {args.repeats} runs")
     print(f"  Python loop of w.step(): {loop * 1e3:8.1f} ms  (best {min(loop_times) * 1e3:.1f})")
     print(f"  tether.step_many:        {many * 1e3:8.1f} ms  (best {min(many_times) * 1e3:.1f})")
     print(f"  speedup {loop / many:.2f}x (median of paired runs {paired:.2f}x, best against best {min(loop_times) / min(many_times):.2f}x)")
-    print(f"  on {cores} cores ({platform.processor() or platform.machine()}),")
+    print(f"  on {cores} cores ({cpu}),")
     print(f"  load average {load_before:.2f} before, {load_after:.2f} after (above {cores}: other work shared the machine)")
     print("  every World ended bit for bit as when stepped alone")
 
