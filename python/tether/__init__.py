@@ -7,9 +7,26 @@
     w.step(steps=120)
     print(ball.position, w.positions())
 
-See help(tether.World) for the whole API.
+See help(tether.World) for the whole API, help(tether.step_many) for
+stepping many Worlds in parallel. Submodules, imported on first use:
+tether.viz (record a simulation, replay it in a browser, plot it) and
+tether.envs (Gymnasium environments; needs the `gym` extra).
 """
 
-from ._tether import Body, Constraint, Contact, World, __version__
+from typing import TYPE_CHECKING
 
-__all__ = ["Body", "Constraint", "Contact", "World", "__version__"]
+from ._tether import Body, Constraint, Contact, World, __version__, step_many
+
+__all__ = ["Body", "Constraint", "Contact", "World", "__version__", "step_many"]
+
+
+if not TYPE_CHECKING:  # type checkers see the submodules themselves
+
+    def __getattr__(name: str) -> object:
+        # tether.viz and tether.envs load on first use, so `import tether`
+        # stays light and needs no optional package.
+        if name in ("viz", "envs"):
+            import importlib
+
+            return importlib.import_module(f".{name}", __name__)
+        raise AttributeError(f"module 'tether' has no attribute {name!r}")
