@@ -36,5 +36,7 @@ fn main() {
             per(sum.total), per(sum.broad_phase), per(sum.narrow_phase), per(sum.prepare), per(sum.integrate),
             per(sum.warm_start), per(sum.solve), per(sum.relax), per(sum.restitution), per(sum.store), s.contacts, s.joints
         );
+        println!("  pairs tested {}, pairs {}, manifolds {}", s.pairs_tested, s.pairs, s.manifolds
+        );
     }
 }

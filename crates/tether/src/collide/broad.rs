@@ -73,7 +73,7 @@ impl BroadPhase {
         } else {
             let mid = self.sizes.len() / 2;
             let (_, median, _) = self.sizes.select_nth_unstable_by(mid, f32::total_cmp);
-            median.max(1e-6)
+            2.0 * median.max(1e-6)
         };
         let inv = 1.0 / cell;
         for (i, p) in proxies.iter().enumerate() {

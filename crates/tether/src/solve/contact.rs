@@ -34,7 +34,7 @@
 //! or an empty row (mass zero, so no impulse) where that manifold has fewer.
 
 use super::graph::{Colouring, OVERFLOW};
-use super::lane::{BodyIndex, Real, Velocity, FIXED, M3, READ_ONLY, V3};
+use super::lane::{BodyIndex, Real, Velocity, M3, READ_ONLY, V3};
 use super::row::Row;
 use super::state::{SolverMass, SolverState};
 use super::{Soft, StepContext};
@@ -86,6 +86,8 @@ struct Block<S: Real> {
     twist_impulse: S,
     /// Mean distance of the points from their centroid (m).
     twist_radius: S,
+    /// Whether any lane has a twist radius.
+    twists: bool,
     first: u32,
     count: u32,
 }
@@ -127,11 +129,11 @@ pub(crate) fn rotation_vector(q: Quat) -> Vec3 {
     s * (2.0 * sin_half.atan2(q.w) / sin_half)
 }
 
-/// The solver's index for a body: fixed bodies are the [`FIXED`] sentinel,
-/// kinematic bodies are read but never written.
-fn solver_index(b: &Body, dense: u32) -> BodyIndex {
+/// The solver's index for a body: fixed bodies name the static state
+/// `fixed`, kinematic bodies are read but never written.
+fn solver_index(b: &Body, dense: u32, fixed: BodyIndex) -> BodyIndex {
     match b.kind {
-        BodyKind::Fixed => FIXED,
+        BodyKind::Fixed => fixed,
         BodyKind::Kinematic => dense | READ_ONLY,
         BodyKind::Dynamic => dense,
     }
@@ -240,8 +242,10 @@ impl<S: Real> Blocks<S> {
         let manifold = |i: usize| lanes.get(i).map(|&m| &set.manifolds[m as usize]);
         let body = |i: usize, b: bool| manifold(i).map(|m| &bodies[(if b { m.b } else { m.a }) as usize]);
         let mass = |i: usize, b: bool| manifold(i).map_or(&SolverMass::IMMOVABLE, |m| &masses[(if b { m.b } else { m.a }) as usize]);
-        let a = S::index_from_fn(|i| manifold(i).map_or(FIXED, |m| solver_index(&bodies[m.a as usize], m.a)));
-        let b = S::index_from_fn(|i| manifold(i).map_or(FIXED, |m| solver_index(&bodies[m.b as usize], m.b)));
+        // The static state after the bodies': fixed bodies and empty lanes.
+        let fixed = bodies.len() as u32 | READ_ONLY;
+        let a = S::index_from_fn(|i| manifold(i).map_or(fixed, |m| solver_index(&bodies[m.a as usize], m.a, fixed)));
+        let b = S::index_from_fn(|i| manifold(i).map_or(fixed, |m| solver_index(&bodies[m.b as usize], m.b, fixed)));
         let (va, vb) = (S::gather(states, a), S::gather(states, b));
         let inv_ma = S::from_fn(|i| mass(i, false).inv_mass);
         let inv_mb = S::from_fn(|i| mass(i, true).inv_mass);
@@ -331,8 +335,10 @@ impl<S: Real> Blocks<S> {
                 S::from_fn(|i| friction_impulse[i].dot(bases[i].0)),
                 S::from_fn(|i| friction_impulse[i].dot(bases[i].1)),
             ],
-            twist_impulse: S::from_fn(|i| twist_impulse[i]),
+            // No twist to warm start where the points have no spread.
+            twist_impulse: S::from_fn(|i| if radius[i] > 0.0 { twist_impulse[i] } else { 0.0 }),
             twist_radius: S::from_fn(|i| radius[i]),
+            twists: radius.iter().any(|&r| r > 0.0),
             first,
             count,
         });
@@ -364,12 +370,8 @@ impl<S: Real> Blocks<S> {
 
     fn update_separations(&mut self, states: &[SolverState], theta: &[Vec3]) {
         let motion = |i: BodyIndex| {
-            if i == FIXED {
-                (Vec3::ZERO, Vec3::ZERO)
-            } else {
-                let i = (i & !READ_ONLY) as usize;
-                (states[i].dp, theta[i])
-            }
+            let i = (i & !READ_ONLY) as usize;
+            (states[i].dp, theta[i])
         };
         for blk in &self.blocks {
             let (a, b) = (S::index_lanes(blk.a), S::index_lanes(blk.b));
@@ -448,6 +450,10 @@ impl<S: Real> Blocks<S> {
         blk.tangent_impulse = new;
         for k in 0..2 {
             blk.tangent[k].apply(t[k], blk.inv_mass_a, blk.inv_mass_b, va, vb, new[k] - old[k]);
+        }
+        // One-point manifolds (a ball on anything) have no twist to resist.
+        if !blk.twists {
+            return;
         }
         let none = V3::default();
         let twist_limit = limit * blk.twist_radius;

@@ -12,13 +12,12 @@ use crate::{Mat3, Vec3};
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 use wide::f32x4;
 
-/// Index of a body in the solver's state array, with two reserved forms: a
-/// fixed body (velocity zero, never written) and a read-only body (a
-/// kinematic body: its velocity is read, never written).
+/// Index of a body in the solver's state array. A body that is read but
+/// never written has [`READ_ONLY`] set: a kinematic body, or a fixed one,
+/// which names the one static state at the end of the array (always at
+/// rest), so reading never branches.
 pub(crate) type BodyIndex = u32;
-/// A body that does not move.
-pub(crate) const FIXED: BodyIndex = u32::MAX;
-/// Set on the index of a body that moves but is never pushed.
+/// Set on the index of a body that is never pushed.
 pub(crate) const READ_ONLY: BodyIndex = 1 << 31;
 
 /// A number, or a lane of numbers, the constraint rows compute with.
@@ -59,9 +58,9 @@ pub(crate) trait Real:
 
     /// An index per lane from `f(i)`.
     fn index_from_fn(f: impl FnMut(usize) -> BodyIndex) -> Self::Index;
-    /// The indices as four lanes (empty lanes [`FIXED`]).
+    /// The indices as four lanes (a scalar's lanes 1 to 3 repeat lane 0).
     fn index_lanes(index: Self::Index) -> [BodyIndex; 4];
-    /// The velocities of the bodies `index` names (zero for [`FIXED`]).
+    /// The velocities of the bodies `index` names.
     fn gather(states: &[SolverState], index: Self::Index) -> Velocity<Self>;
     /// Writes velocities back, skipping fixed and read-only bodies.
     fn scatter(states: &mut [SolverState], index: Self::Index, vel: &Velocity<Self>);
@@ -69,12 +68,8 @@ pub(crate) trait Real:
 
 #[inline(always)]
 fn read(states: &[SolverState], index: BodyIndex) -> (Vec3, Vec3) {
-    if index == FIXED {
-        (Vec3::ZERO, Vec3::ZERO)
-    } else {
-        let s = &states[(index & !READ_ONLY) as usize];
-        (s.v, s.w)
-    }
+    let s = &states[(index & !READ_ONLY) as usize];
+    (s.v, s.w)
 }
 
 #[inline(always)]
@@ -132,7 +127,7 @@ impl Real for f32 {
     }
     #[inline]
     fn index_lanes(index: BodyIndex) -> [BodyIndex; 4] {
-        [index, FIXED, FIXED, FIXED]
+        [index; 4]
     }
     #[inline]
     fn gather(states: &[SolverState], index: BodyIndex) -> Velocity<f32> {
