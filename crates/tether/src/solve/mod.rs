@@ -143,6 +143,9 @@ struct Frame {
     isotropic: bool,
 }
 
+/// Turn per substep (rad) below which the gyroscopic term is skipped.
+const GYRO_NEGLIGIBLE: f32 = 1e-6;
+
 /// The gyroscopic torque `−ω × Iω` of a spinning body, integrated with the
 /// implicit midpoint rule: `I(ω₂ − ω₁) + h ω̄ × Iω̄ = 0`, `ω̄ = (ω₁ + ω₂)/2`,
 /// solved by Newton's method. The midpoint rule keeps both `|Iω|` and
@@ -366,7 +369,11 @@ impl Solver {
             let mut v = s.v + ctx.gravity * (b.gravity_scale * h);
             // Implicit damping: v' = v / (1 + h c), stable for any rate.
             v *= 1.0 / (1.0 + h * b.linear_damping);
-            let mut w = if f.isotropic { s.w } else { gyroscopic(s.w, world_inv_inertia(f.inertia, s.dq * f.rotation), h) };
+            // The gyroscopic change is of relative size h|ω|: nothing for
+            // bodies about the same about every axis, and below f32's
+            // resolution of a slow turn (a resting brick), so skipped there.
+            let slow = s.w.length_squared() * h * h < GYRO_NEGLIGIBLE * GYRO_NEGLIGIBLE;
+            let mut w = if f.isotropic || slow { s.w } else { gyroscopic(s.w, world_inv_inertia(f.inertia, s.dq * f.rotation), h) };
             w *= 1.0 / (1.0 + h * b.angular_damping);
             let speed = v.length();
             if speed > ctx.max_linear_speed {
