@@ -15,10 +15,14 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
-    /// The body was removed (or never belonged to this world).
+    /// The body was removed from this world.
     StaleBody(BodyHandle),
     /// The joint was removed, or its body was.
     StaleJoint(JointHandle),
+    /// The body handle was made by another world.
+    ForeignBody(BodyHandle),
+    /// The joint handle was made by another world.
+    ForeignJoint(JointHandle),
     /// A snapshot could not be decoded.
     BadSnapshot(String),
 }
@@ -41,8 +45,10 @@ impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Error::InvalidArgument { argument, reason } => write!(f, "invalid `{argument}`: {reason}"),
-            Error::StaleBody(h) => write!(f, "body {h:?} was removed or belongs to another world"),
-            Error::StaleJoint(h) => write!(f, "joint {h:?} was removed or belongs to another world"),
+            Error::StaleBody(h) => write!(f, "body {h:?} was removed from this world"),
+            Error::StaleJoint(h) => write!(f, "joint {h:?} was removed from this world (or one of its bodies was)"),
+            Error::ForeignBody(h) => write!(f, "body {h:?} belongs to another world"),
+            Error::ForeignJoint(h) => write!(f, "joint {h:?} belongs to another world"),
             Error::BadSnapshot(why) => write!(f, "bad snapshot: {why}"),
         }
     }

@@ -1,8 +1,23 @@
 //! Generational handles: an index into a slot table plus the generation the
 //! slot had when the handle was made, so a handle of a removed object is
-//! detected instead of silently naming whatever reuses its slot.
+//! detected instead of silently naming whatever reuses its slot. Each handle
+//! also carries its world's identity, so a handle of another world is refused
+//! instead of naming one of this world's bodies.
 
 use std::fmt;
+use std::hash::BuildHasher;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::OnceLock;
+
+/// A fresh world identity: a process-wide counter that starts at a random
+/// value, so identities are unique among the worlds of one process (until
+/// 2³² of them were made) and unlikely to match a restored snapshot's from
+/// another process.
+pub(crate) fn fresh_world_id() -> u32 {
+    static NEXT: OnceLock<AtomicU32> = OnceLock::new();
+    let next = NEXT.get_or_init(|| AtomicU32::new(std::collections::hash_map::RandomState::new().hash_one(0u8) as u32));
+    next.fetch_add(1, Ordering::Relaxed)
+}
 
 macro_rules! handle_type {
     ($(#[$doc:meta])* $name:ident, $tag:literal) => {
@@ -11,6 +26,7 @@ macro_rules! handle_type {
         pub struct $name {
             pub(crate) index: u32,
             pub(crate) generation: u32,
+            pub(crate) world: u32,
         }
 
         impl $name {
@@ -24,11 +40,18 @@ macro_rules! handle_type {
             pub fn generation(self) -> u32 {
                 self.generation
             }
+
+            /// The identity of the world that made this handle. Copies of a
+            /// world ([`Clone`], [`World::restore`](crate::World::restore) of
+            /// its snapshot) keep it, since they hold the same objects.
+            pub fn world(self) -> u32 {
+                self.world
+            }
         }
 
         impl fmt::Debug for $name {
             fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-                write!(f, concat!($tag, "({}v{})"), self.index, self.generation)
+                write!(f, concat!($tag, "({}v{} of world {:08x})"), self.index, self.generation, self.world)
             }
         }
     };

@@ -52,7 +52,7 @@ pub use handle::{BodyHandle, JointHandle};
 pub use joint::{BallJointDesc, DistanceJointDesc, JointDesc, Softness};
 pub use math::{limits, Mat3, Quat, Vec3};
 pub use shape::Shape;
-pub use world::{Contact, StepStats, StageTimes, World, WorldConfig};
+pub use world::{Contact, Quarantine, QuarantineReason, StepStats, StageTimes, World, WorldConfig};
 
 /// The README's Rust example, compiled and run as a doctest so it stays true.
 #[cfg(doctest)]

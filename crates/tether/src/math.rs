@@ -26,6 +26,18 @@ pub mod limits {
     pub const MAX_DT: f32 = 10.0;
     /// Largest gravitational acceleration, m/s².
     pub const MAX_GRAVITY: f32 = 1e4;
+    /// How far a joint anchor on a dynamic or kinematic body may lie from the
+    /// body's origin, in multiples of the radius of a sphere bounding the
+    /// body (a capsule link's end is 1, a pendulum bob's pivot given in its
+    /// own frame is 10–50). Beyond it a small rotation swings the anchor so
+    /// far that the joint's correction overflows (measured: an anchor 1e7 m
+    /// from a 1 m ball sent it to 2.1e5 m/s in one step).
+    pub const MAX_ANCHOR_REACH: f32 = 100.0;
+    /// Largest accumulated impulse, N·s, of a contact or joint (the largest
+    /// mass times twice the largest speed is 2e17; this leaves room). A
+    /// warm-start impulse beyond it can only come from a blow-up or a
+    /// corrupt snapshot.
+    pub const MAX_IMPULSE: f32 = 1e20;
 }
 
 use limits::*;

@@ -4,16 +4,47 @@
 //! patterns), and everything derived (colliders, masses, inertia) is rebuilt
 //! by the same code from the same inputs.
 //!
-//! Format (little endian): magic `TETHERS1`, config, time, body slot table,
-//! bodies, joint slot table, joints, contact manifolds and points.
+//! Format (little endian): a 28-byte header, magic `TETHERSN`, format
+//! version (u32), payload length (u64), FNV-1a 64 checksum of the payload
+//! (u64); then the payload: world identity, config, time, body slot table
+//! (generation and dense index per slot, then the free list), bodies, joint
+//! slot table, joints, contact manifolds and points.
+//!
+//! [`World::restore`] checks the header, then every value and index: a blob
+//! is either a world that [`World::step`] could have produced, or refused
+//! with [`Error::BadSnapshot`] naming what is wrong. Version 1 (magic
+//! `TETHERS1`, no checksum) is refused with that reason.
 
 use crate::body::Body;
 use crate::collide::narrow::{Manifold, ManifoldPoint};
 use crate::handle::{Slot, Slots};
 use crate::joint::{Joint, JointKind, Softness};
+use crate::math::limits::{MAX_COORDINATE, MAX_IMPULSE, MAX_SPEED};
+use crate::world::{anchor_reach, body_out_of_bounds};
 use crate::{BodyDesc, BodyHandle, BodyKind, Error, MassSpec, Quat, Shape, Vec3, World, WorldConfig};
 
-const MAGIC: &[u8; 8] = b"TETHERS1";
+const MAGIC: &[u8; 8] = b"TETHERSN";
+/// The first format's magic, which had no version field.
+const MAGIC_V1: &[u8; 8] = b"TETHERS1";
+/// The format this tether writes and reads. Bump it with every change of the
+/// payload's layout or meaning.
+pub(crate) const FORMAT_VERSION: u32 = 2;
+const HEADER_LEN: usize = 8 + 4 + 8 + 8;
+
+/// FNV-1a, 64 bits: catches every single-byte change and almost every other
+/// corruption. Not a defence against deliberate forgery.
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        hash ^= u64::from(b);
+        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    hash
+}
+
+fn bad(why: impl Into<String>) -> Error {
+    Error::BadSnapshot(why.into())
+}
 
 struct Writer(Vec<u8>);
 
@@ -84,8 +115,8 @@ impl Reader<'_> {
     fn quat(&mut self) -> Result<Quat, Error> {
         Ok(Quat::from_xyzw(self.f32()?, self.f32()?, self.f32()?, self.f32()?))
     }
-    fn handle(&mut self) -> Result<BodyHandle, Error> {
-        Ok(BodyHandle { index: self.u32()?, generation: self.u32()? })
+    fn handle(&mut self, world: u32) -> Result<BodyHandle, Error> {
+        Ok(BodyHandle { index: self.u32()?, generation: self.u32()?, world })
     }
     /// A length prefix, refused when it cannot fit in what is left (each
     /// element takes at least `min_size` bytes).
@@ -243,14 +274,14 @@ fn read_body(r: &mut Reader) -> Result<Body, Error> {
     desc.gravity_scale = r.f32()?;
     // Rebuild derived data with the same code that made it, then restore
     // the exact state bits.
-    let mut body = Body::from_desc(&desc, slot).map_err(|e| Error::BadSnapshot(format!("body: {e}")))?;
-    if !center.is_finite() || !rotation.is_finite() || (rotation.length() - 1.0).abs() > 1e-3 {
-        return Err(Error::BadSnapshot("body pose is not finite and unit".into()));
-    }
+    let mut body = Body::from_desc(&desc, slot).map_err(|e| bad(format!("body in slot {slot}: {e}")))?;
     body.center = center;
     body.rotation = rotation;
     body.linear_velocity = linear_velocity;
     body.angular_velocity = angular_velocity;
+    if let Some(reason) = body_out_of_bounds(&body) {
+        return Err(bad(format!("body in slot {slot}: its pose or velocity is out of bounds ({reason:?})")));
+    }
     Ok(body)
 }
 
@@ -289,13 +320,14 @@ fn write_joint(w: &mut Writer, j: &Joint) {
     }
 }
 
-fn read_joint(r: &mut Reader) -> Result<Joint, Error> {
+fn read_joint(r: &mut Reader, world: u32) -> Result<Joint, Error> {
     let slot = r.u32()?;
     let body_a = match r.u8()? {
         0 => None,
-        _ => Some(r.handle()?),
+        1 => Some(r.handle(world)?),
+        k => return Err(bad(format!("joint body A tag {k} is neither 0 (world) nor 1 (body)"))),
     };
-    let body_b = r.handle()?;
+    let body_b = r.handle(world)?;
     let local_anchor_a = r.vec3()?;
     let local_anchor_b = r.vec3()?;
     let collide_connected = r.u8()? != 0;
@@ -304,7 +336,8 @@ fn read_joint(r: &mut Reader) -> Result<Joint, Error> {
             let length = r.f32()?;
             let softness = match r.u8()? {
                 0 => Softness::Rigid,
-                _ => Softness::Spring { hertz: r.f32()?, damping_ratio: r.f32()? },
+                1 => Softness::Spring { hertz: r.f32()?, damping_ratio: r.f32()? },
+                k => return Err(bad(format!("unknown joint softness {k}"))),
             };
             JointKind::Distance { length, softness, drive_rate: r.f32()?, impulse: r.f32()? }
         }
@@ -315,10 +348,21 @@ fn read_joint(r: &mut Reader) -> Result<Joint, Error> {
 }
 
 impl World {
-    /// The world's complete state as bytes (see [`World::restore`]).
+    /// The world's complete state as bytes (see [`World::restore`]). Equal
+    /// worlds give equal bytes: bodies and joints removed since the last step
+    /// are left out exactly as the next step would drop them.
     pub fn snapshot(&self) -> Vec<u8> {
-        let mut w = Writer(Vec::with_capacity(64 + self.bodies.len() * 96));
+        if self.needs_compaction() {
+            let mut compact = self.clone();
+            compact.compact();
+            return compact.snapshot();
+        }
+        let mut w = Writer(Vec::with_capacity(HEADER_LEN + 64 + self.bodies.len() * 96));
         w.0.extend_from_slice(MAGIC);
+        w.u32(FORMAT_VERSION);
+        w.u64(0); // payload length, filled in below
+        w.u64(0); // checksum, filled in below
+        w.u32(self.id);
         write_config(&mut w, &self.config);
         w.u64(self.time.to_bits());
         w.slots(&self.body_slots);
@@ -349,26 +393,40 @@ impl World {
             w.f32(p.normal_impulse);
             w.vec3(p.tangent_impulse);
         }
-        w.0
+        let mut bytes = w.0;
+        let payload_len = (bytes.len() - HEADER_LEN) as u64;
+        let checksum = fnv1a(&bytes[HEADER_LEN..]);
+        bytes[12..20].copy_from_slice(&payload_len.to_le_bytes());
+        bytes[20..28].copy_from_slice(&checksum.to_le_bytes());
+        bytes
     }
 
     /// Rebuilds a world from [`World::snapshot`] bytes. Stepping it gives
-    /// bit-identical results to stepping the original.
+    /// bit-identical results to stepping the original, and it keeps the
+    /// original's identity, so the original's handles name its bodies.
+    ///
+    /// Refused with [`Error::BadSnapshot`] naming the problem: a blob that is
+    /// not a snapshot, of another format version, cut short or extended,
+    /// whose checksum does not match, or whose values or indices are not a
+    /// state a world can be in (out-of-range poses, velocities or impulses,
+    /// slot tables, free lists or contact indices that disagree).
     pub fn restore(bytes: &[u8]) -> Result<World, Error> {
-        let mut r = Reader(bytes);
-        if r.take(MAGIC.len())? != MAGIC {
-            return Err(Error::BadSnapshot("not a tether snapshot".into()));
-        }
+        let payload = check_header(bytes)?;
+        let mut r = Reader(payload);
+        let id = r.u32()?;
         let config = read_config(&mut r)?;
-        config.validate().map_err(|e| Error::BadSnapshot(format!("config: {e}")))?;
+        config.validate().map_err(|e| bad(format!("config: {e}")))?;
         let time = f64::from_bits(r.u64()?);
-        let mut world = World::from_parts(config, time);
+        if !(time.is_finite() && time >= 0.0) {
+            return Err(bad(format!("time {time} is not a finite number >= 0")));
+        }
+        let mut world = World::from_parts(id, config, time);
         world.body_slots = r.slots()?;
         let n = r.len(8)?;
         world.bodies = (0..n).map(|_| read_body(&mut r)).collect::<Result<_, _>>()?;
         world.joint_slots = r.slots()?;
         let n = r.len(8)?;
-        world.joints = (0..n).map(|_| read_joint(&mut r)).collect::<Result<_, _>>()?;
+        world.joints = (0..n).map(|_| read_joint(&mut r, id)).collect::<Result<_, _>>()?;
         let n = r.len(68)?;
         for _ in 0..n {
             world.contacts.manifolds.push(Manifold {
@@ -395,74 +453,227 @@ impl World {
                 tangent_impulse: r.vec3()?,
             });
         }
-        let finite = world.contacts.points.iter().all(|p| {
-            p.point_a.is_finite() && p.point_b.is_finite() && p.separation.is_finite() && p.local_a.is_finite() && p.local_b.is_finite()
-                && p.normal_impulse.is_finite() && p.tangent_impulse.is_finite()
-        }) && world.contacts.manifolds.iter().all(|m| {
-            m.normal.is_normalized() && m.local_normal.is_normalized() && m.rel_position.is_finite()
-                && m.rel_rotation.is_normalized()
-        })
-            && world.joints.iter().all(|j| match j.kind {
-                JointKind::Distance { length, drive_rate, impulse, .. } => {
-                    length.is_finite() && length >= 0.0 && drive_rate.is_finite() && impulse.is_finite()
-                }
-                JointKind::Ball { impulse } => impulse.is_finite(),
-            } && j.local_anchor_a.is_finite() && j.local_anchor_b.is_finite());
-        if !finite || !time.is_finite() {
-            return Err(Error::BadSnapshot("non-finite or malformed state".into()));
-        }
         if !r.0.is_empty() {
-            return Err(Error::BadSnapshot("trailing bytes".into()));
+            return Err(bad(format!("{} bytes after the last contact point", r.0.len())));
         }
-        world.check_consistency()?;
-        for j in &world.joints {
-            if let (Some(a), false) = (j.body_a, j.collide_connected) {
-                *world.no_collide.entry((a.index.min(j.body_b.index), a.index.max(j.body_b.index))).or_insert(0) += 1;
+        check_slots("body", &world.body_slots, world.bodies.iter().map(|b| b.slot))?;
+        check_slots("joint", &world.joint_slots, world.joints.iter().map(|j| j.slot))?;
+        world.check_joints()?;
+        world.check_contacts()?;
+        let links: Vec<_> = world.joints.iter().map(|j| (j.slot, j.body_a, j.body_b, j.collide_connected)).collect();
+        for (slot, body_a, body_b, collide_connected) in links {
+            if let (Some(a), false) = (body_a, collide_connected) {
+                *world.no_collide.entry((a.index.min(body_b.index), a.index.max(body_b.index))).or_insert(0) += 1;
             }
+            let handle = world.joint_handle(slot);
+            world.link_joint(handle, body_a, body_b);
         }
         Ok(world)
     }
 
-    /// Refuses a decoded snapshot whose tables disagree, so a corrupt blob
-    /// can never make a later call index out of bounds.
-    fn check_consistency(&self) -> Result<(), Error> {
-        let bad = |what: &str| Err(Error::BadSnapshot(format!("inconsistent {what}")));
-        for (i, b) in self.bodies.iter().enumerate() {
-            match self.body_slots.slots.get(b.slot as usize) {
-                Some(s) if s.dense == Some(i as u32) => {}
-                _ => return bad("body slots"),
-            }
-        }
-        if self.body_slots.slots.iter().filter(|s| s.dense.is_some()).count() != self.bodies.len() {
-            return bad("body slots");
-        }
+    /// Refuses joints whose bodies are not in the snapshot or whose values
+    /// [`World::add_joint`] or a step could not have produced.
+    fn check_joints(&self) -> Result<(), Error> {
         for (i, j) in self.joints.iter().enumerate() {
-            match self.joint_slots.slots.get(j.slot as usize) {
-                Some(s) if s.dense == Some(i as u32) => {}
-                _ => return bad("joint slots"),
+            let fail = |what: String| Err(bad(format!("joint {i} (slot {}): {what}", j.slot)));
+            let b = match self.dense(j.body_b) {
+                Ok(b) => b,
+                Err(_) => return fail(format!("body_b {:?} is not in the snapshot", j.body_b)),
+            };
+            let a = match j.body_a.map(|h| self.dense(h)).transpose() {
+                Ok(a) => a,
+                Err(_) => return fail(format!("body_a {:?} is not in the snapshot", j.body_a)),
+            };
+            if a == Some(b) {
+                return fail("joins a body to itself".into());
             }
-            if !self.contains_body(j.body_b) || j.body_a.is_some_and(|a| !self.contains_body(a)) {
-                return bad("joint bodies");
+            if !self.bodies[b].is_dynamic() && a.is_none_or(|a| !self.bodies[a].is_dynamic()) {
+                return fail("neither body is dynamic".into());
             }
-            let dynamic = |h: BodyHandle| self.dense(h).is_ok_and(|i| self.bodies[i].is_dynamic());
-            if !dynamic(j.body_b) && !j.body_a.is_some_and(dynamic) {
-                return bad("joint bodies");
-            }
-            if let JointKind::Distance { softness: Softness::Spring { hertz, damping_ratio }, .. } = j.kind {
-                if !(hertz.is_finite() && hertz > 0.0 && damping_ratio.is_finite() && damping_ratio >= 0.0) {
-                    return bad("joint spring");
+            for (anchor, name) in [(j.local_anchor_a, "local_anchor_a"), (j.local_anchor_b, "local_anchor_b")] {
+                if !(anchor.is_finite() && anchor.abs().max_element() <= MAX_COORDINATE) {
+                    return fail(format!("{name} {anchor} is not a coordinate within ±{MAX_COORDINATE:e}"));
                 }
             }
-        }
-        if self.joint_slots.slots.iter().filter(|s| s.dense.is_some()).count() != self.joints.len() {
-            return bad("joint slots");
-        }
-        let (nb, np) = (self.bodies.len() as u32, self.contacts.points.len() as u64);
-        for m in &self.contacts.manifolds {
-            if m.a >= nb || m.b >= nb || u64::from(m.first) + u64::from(m.count) > np {
-                return bad("contacts");
+            let reach = a
+                .map_or(Ok(()), |a| anchor_reach("local_anchor_a", &self.bodies[a], j.local_anchor_a))
+                .and_then(|_| anchor_reach("local_anchor_b", &self.bodies[b], j.local_anchor_b));
+            if let Err(e) = reach {
+                return fail(e.to_string());
+            }
+            let impulse_ok = |x: f32| x.is_finite() && x.abs() <= MAX_IMPULSE;
+            match j.kind {
+                JointKind::Distance { length, softness, drive_rate, impulse } => {
+                    if !(length.is_finite() && length >= 0.0) {
+                        return fail(format!("length {length} is not a finite number >= 0"));
+                    }
+                    if !(drive_rate.is_finite() && drive_rate.abs() <= MAX_SPEED) {
+                        return fail(format!("drive rate {drive_rate} is beyond ±{MAX_SPEED:e} m/s"));
+                    }
+                    if !impulse_ok(impulse) {
+                        return fail(format!("impulse {impulse} is beyond ±{MAX_IMPULSE:e} N·s"));
+                    }
+                    if let Softness::Spring { hertz, damping_ratio } = softness {
+                        if !(hertz.is_finite() && hertz > 0.0 && hertz <= 1e6) {
+                            return fail(format!("spring frequency {hertz} is not in (0, 1e6] Hz"));
+                        }
+                        if !(damping_ratio.is_finite() && damping_ratio >= 0.0) {
+                            return fail(format!("damping ratio {damping_ratio} is not a finite number >= 0"));
+                        }
+                    }
+                }
+                JointKind::Ball { impulse } => {
+                    if !impulse.to_array().into_iter().all(impulse_ok) {
+                        return fail(format!("impulse {impulse} is beyond ±{MAX_IMPULSE:e} N·s"));
+                    }
+                }
             }
         }
         Ok(())
     }
+
+    /// Refuses a contact cache whose indices or values the narrow phase
+    /// could not have produced: manifolds between bodies that exist, in
+    /// order by body pair, whose points tile the point list exactly.
+    fn check_contacts(&self) -> Result<(), Error> {
+        let nb = self.bodies.len() as u32;
+        let mut next_point = 0u64;
+        let mut last_pair = None;
+        for (i, m) in self.contacts.manifolds.iter().enumerate() {
+            let fail = |what: String| Err(bad(format!("contact manifold {i}: {what}")));
+            if m.a >= nb || m.b >= nb || m.a == m.b {
+                return fail(format!("bodies {} and {} are not two of the {nb} bodies", m.a, m.b));
+            }
+            let pair = (m.a.min(m.b), m.a.max(m.b));
+            if last_pair.is_some_and(|last| last >= pair) {
+                return fail("manifolds are not in order by body pair".into());
+            }
+            last_pair = Some(pair);
+            if u64::from(m.first) != next_point || m.count == 0 {
+                return fail(format!("points {}..+{} do not follow the previous manifold's", m.first, m.count));
+            }
+            next_point += u64::from(m.count);
+            if next_point > self.contacts.points.len() as u64 {
+                return fail("points beyond the point list".into());
+            }
+            let unit = |v: Vec3| v.is_finite() && (v.length() - 1.0).abs() <= 1e-3;
+            if !unit(m.normal) || !unit(m.local_normal) {
+                return fail("normal is not a unit vector".into());
+            }
+            if !(m.rel_position.is_finite() && m.rel_position.abs().max_element() <= 4.0 * MAX_COORDINATE) {
+                return fail("relative position is not finite and within range".into());
+            }
+            if !(m.rel_rotation.is_finite() && (m.rel_rotation.length() - 1.0).abs() <= 1e-3) {
+                return fail("relative rotation is not a unit quaternion".into());
+            }
+        }
+        if next_point != self.contacts.points.len() as u64 {
+            return Err(bad(format!(
+                "{} contact points belong to no manifold",
+                self.contacts.points.len() as u64 - next_point
+            )));
+        }
+        let impulse_ok = |x: f32| x.is_finite() && x.abs() <= MAX_IMPULSE;
+        let range = 4.0 * MAX_COORDINATE;
+        let near = |v: Vec3| v.is_finite() && v.abs().max_element() <= range;
+        for (i, p) in self.contacts.points.iter().enumerate() {
+            let ok = near(p.point_a)
+                && near(p.point_b)
+                && near(p.local_a)
+                && near(p.local_b)
+                && p.separation.is_finite()
+                && p.separation.abs() <= range;
+            if !ok {
+                return Err(bad(format!("contact point {i}: a point or separation is not finite and within range")));
+            }
+            if !impulse_ok(p.normal_impulse) || !p.tangent_impulse.to_array().into_iter().all(impulse_ok) {
+                return Err(bad(format!("contact point {i}: impulse is not finite and within ±{MAX_IMPULSE:e} N·s")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Checks the header and returns the payload.
+fn check_header(bytes: &[u8]) -> Result<&[u8], Error> {
+    if bytes.len() < 8 {
+        return Err(bad(format!("{} bytes are too short for a snapshot header", bytes.len())));
+    }
+    if &bytes[..8] == MAGIC_V1 {
+        return Err(bad(format!(
+            "format version 1 (an early tether without a checksum); this tether reads version {FORMAT_VERSION}"
+        )));
+    }
+    if &bytes[..8] != MAGIC {
+        return Err(bad("not a tether snapshot (its first 8 bytes are not the magic \"TETHERSN\")"));
+    }
+    if bytes.len() < HEADER_LEN {
+        return Err(bad(format!("{} bytes are too short for a snapshot header", bytes.len())));
+    }
+    let u32_at = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes"));
+    let u64_at = |at: usize| u64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"));
+    let version = u32_at(8);
+    if version > FORMAT_VERSION {
+        return Err(bad(format!(
+            "format version {version} was written by a newer tether; this one reads version {FORMAT_VERSION}"
+        )));
+    }
+    if version != FORMAT_VERSION {
+        return Err(bad(format!("format version {version} is not readable; this tether reads version {FORMAT_VERSION}")));
+    }
+    let payload = &bytes[HEADER_LEN..];
+    let length = u64_at(12);
+    if length != payload.len() as u64 {
+        return Err(bad(format!("the header says {length} payload bytes, {} follow (cut short or extended)", payload.len())));
+    }
+    let checksum = u64_at(20);
+    if fnv1a(payload) != checksum {
+        return Err(bad("checksum mismatch: the bytes were changed after the snapshot was taken"));
+    }
+    Ok(payload)
+}
+
+/// Checks a slot table against the slots its objects claim, in dense order:
+/// each object's slot points back at it, no other slot is occupied, and the
+/// free list names each vacant slot exactly once.
+fn check_slots(what: &str, slots: &Slots, owners: impl Iterator<Item = u32>) -> Result<(), Error> {
+    let mut claimed = 0usize;
+    for (i, slot) in owners.enumerate() {
+        match slots.slots.get(slot as usize) {
+            Some(s) if s.dense == Some(i as u32) => claimed += 1,
+            Some(_) => return Err(bad(format!("{what} {i} claims slot {slot}, which does not point back at it"))),
+            None => {
+                return Err(bad(format!("{what} {i} claims slot {slot} of a table of {}", slots.slots.len())));
+            }
+        }
+    }
+    let occupied = slots.slots.iter().filter(|s| s.dense.is_some()).count();
+    if occupied != claimed {
+        return Err(bad(format!("{} {what} slots are occupied by no {what}", occupied - claimed)));
+    }
+    let mut listed = vec![false; slots.slots.len()];
+    for (k, &f) in slots.free.iter().enumerate() {
+        match slots.slots.get(f as usize) {
+            None => {
+                return Err(bad(format!(
+                    "{what} free list entry {k} names slot {f} of a table of {}",
+                    slots.slots.len()
+                )))
+            }
+            Some(s) if s.dense.is_some() => {
+                return Err(bad(format!("{what} free list entry {k} names slot {f}, which is occupied")))
+            }
+            Some(_) if listed[f as usize] => {
+                return Err(bad(format!("{what} free list entry {k} names slot {f} a second time")))
+            }
+            Some(_) => listed[f as usize] = true,
+        }
+    }
+    if slots.free.len() != slots.slots.len() - occupied {
+        return Err(bad(format!(
+            "{} vacant {what} slots are missing from the free list",
+            slots.slots.len() - occupied - slots.free.len()
+        )));
+    }
+    Ok(())
 }

@@ -1,12 +1,20 @@
 //! The [`World`]: owns every body, joint and contact, and runs the step:
-//! broad phase, narrow phase, solver. Users hold small `Copy` handles.
+//! broad phase, narrow phase, solver, then the quarantine check that keeps
+//! every body finite and within [`limits`](crate::limits). Users hold small
+//! `Copy` handles.
+//!
+//! Removal is lazy: a removed body's or joint's slot is freed at once (its
+//! handle is refused from then on), but its dense entry stays until the next
+//! step, snapshot or until half the entries are dead, when one O(n) pass
+//! compacts the arrays in order. Removing k of n bodies one by one is O(n + k),
+//! and the survivors keep the order they were added in.
 
 use crate::body::Body;
 use crate::collide::broad::{BroadPhase, Proxy};
-use crate::collide::narrow::{ContactSet, NarrowPhase};
-use crate::handle::Slots;
+use crate::collide::narrow::{ContactSet, Manifold, NarrowPhase};
+use crate::handle::{fresh_world_id, Slots};
 use crate::joint::{Joint, JointKind};
-use crate::math::limits::{MAX_DT, MAX_GRAVITY, MAX_SPEED};
+use crate::math::limits::{MAX_ANCHOR_REACH, MAX_COORDINATE, MAX_DT, MAX_GRAVITY, MAX_IMPULSE, MAX_SPEED};
 use crate::math::{bounded_vec, coordinate, non_negative, positive_at_most, unit_quat};
 use crate::solve::{Soft, Solver, StepContext};
 use crate::{BodyDesc, BodyHandle, BodyKind, BodyState, Error, JointDesc, JointHandle, Quat, Shape, Vec3};
@@ -203,13 +211,52 @@ pub struct StepStats {
     pub contacts: usize,
     /// Joints.
     pub joints: usize,
+    /// Bodies the quarantine put back to where they were at the step's start
+    /// (see [`World::quarantined`]); 0 in a healthy step.
+    pub quarantined: usize,
     /// Where the time went.
     pub times: StageTimes,
 }
 
+/// What a step left out of bounds, making the quarantine step in.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+pub enum QuarantineReason {
+    /// A pose or velocity was NaN or infinite.
+    NonFinite,
+    /// The body's origin left ±[`limits::MAX_COORDINATE`](crate::limits::MAX_COORDINATE).
+    PositionOutOfRange,
+    /// A linear or angular speed exceeded [`limits::MAX_SPEED`](crate::limits::MAX_SPEED).
+    SpeedOutOfRange,
+    /// A contact's or joint's impulse was not finite or exceeded
+    /// [`limits::MAX_IMPULSE`](crate::limits::MAX_IMPULSE).
+    ImpulseOutOfRange,
+}
+
+/// One island a step put back: a step left `cause` non-finite or beyond
+/// [`limits`](crate::limits), so every body linked to it by contacts and
+/// joints (its island; fixed and kinematic bodies do not link islands) was
+/// returned to its pose at the step's start with zero velocities, and the
+/// island's contact and joint impulses were zeroed. Other islands keep the
+/// step's result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Quarantine {
+    /// The first body of the island found out of bounds.
+    pub cause: BodyHandle,
+    /// What was wrong with it.
+    pub reason: QuarantineReason,
+    /// Every body of the island, `cause` included, in dense order.
+    pub bodies: Vec<BodyHandle>,
+}
+
 /// A physics world. See the [crate docs](crate) for an example.
+///
+/// A world has an identity that its handles carry: a handle of another world
+/// is refused ([`Error::ForeignBody`], [`Error::ForeignJoint`]). A clone, and
+/// a world restored from a snapshot, keep the identity (they hold the same
+/// bodies under the same handles).
 #[derive(Clone)]
 pub struct World {
+    pub(crate) id: u32,
     pub(crate) config: WorldConfig,
     pub(crate) time: f64,
     pub(crate) bodies: Vec<Body>,
@@ -222,6 +269,17 @@ pub struct World {
     /// Body slot pairs that joints keep from colliding, with how many joints
     /// do so.
     pub(crate) no_collide: HashMap<(u32, u32), u32>,
+    /// Per body slot: the joints attached to the body.
+    pub(crate) body_joints: HashMap<u32, Vec<JointHandle>>,
+    /// Dead entries in `bodies` and `joints` waiting for [`World::compact`].
+    removed_bodies: usize,
+    removed_joints: usize,
+    /// The quarantine events of the last step.
+    quarantined: Vec<Quarantine>,
+    /// Test-only: runs on the bodies after the solver, before the
+    /// quarantine check, to force a failure.
+    #[cfg(test)]
+    pub(crate) fault: Option<fn(&mut [Body])>,
     /// Bumped whenever bodies, joints or the settings change, so cached
     /// structure (the direct solver's forest) is rebuilt.
     topology: u64,
@@ -239,6 +297,10 @@ struct Scratch {
     pairs: Vec<(u32, u32)>,
     sweeps: Vec<f32>,
     next_contacts: ContactSet,
+    /// Poses at the step's start, for the quarantine.
+    start_poses: Vec<(Vec3, Quat)>,
+    /// Joint states at the step's start, for the quarantine.
+    start_joints: Vec<JointKind>,
 }
 
 fn pair_key(a: u32, b: u32) -> (u32, u32) {
@@ -250,6 +312,7 @@ impl World {
     pub fn new(config: WorldConfig) -> Result<World, Error> {
         config.validate()?;
         Ok(World {
+            id: fresh_world_id(),
             config,
             time: 0.0,
             bodies: Vec::new(),
@@ -258,6 +321,12 @@ impl World {
             joint_slots: Slots::default(),
             contacts: ContactSet::default(),
             no_collide: HashMap::new(),
+            body_joints: HashMap::new(),
+            removed_bodies: 0,
+            removed_joints: 0,
+            quarantined: Vec::new(),
+            #[cfg(test)]
+            fault: None,
             topology: 0,
             scratch: Scratch::default(),
             stats: StepStats::default(),
@@ -287,6 +356,19 @@ impl World {
         &self.stats
     }
 
+    /// The islands the last step put back because it left a body non-finite
+    /// or beyond [`limits`](crate::limits) (see [`Quarantine`]); empty after
+    /// a healthy step. [`StepStats::quarantined`] counts their bodies.
+    pub fn quarantined(&self) -> &[Quarantine] {
+        &self.quarantined
+    }
+
+    /// This world's identity, carried by its handles
+    /// ([`BodyHandle::world`]).
+    pub fn id(&self) -> u32 {
+        self.id
+    }
+
     /// Adds a body. Every field of `desc` is checked first; on error nothing
     /// changes.
     pub fn add_body(&mut self, desc: &BodyDesc) -> Result<BodyHandle, Error> {
@@ -296,29 +378,86 @@ impl World {
         debug_assert_eq!(index, slot_hint);
         self.bodies.push(body);
         self.topology += 1;
-        Ok(BodyHandle { index, generation })
+        Ok(BodyHandle { index, generation, world: self.id })
     }
 
-    /// Removes a body and every joint attached to it.
+    /// Removes a body and every joint attached to it. O(1) plus the body's
+    /// joints (amortised: see the module docs on lazy removal).
     pub fn remove_body(&mut self, handle: BodyHandle) -> Result<(), Error> {
-        let dense = self.dense(handle)?;
-        let attached: Vec<JointHandle> = self
-            .joints
-            .iter()
-            .filter(|j| j.body_b == handle || j.body_a == Some(handle))
-            .map(|j| self.joint_handle(j.slot))
-            .collect();
-        for j in attached {
+        self.dense(handle)?;
+        for j in self.body_joints.remove(&handle.index).unwrap_or_default() {
             self.remove_joint(j)?;
         }
-        self.bodies.remove(dense);
         self.body_slots.remove(handle.index);
-        for (i, b) in self.bodies.iter().enumerate().skip(dense) {
-            self.body_slots.relocate(b.slot, i as u32);
-        }
-        self.contacts.forget_body(dense as u32);
+        self.removed_bodies += 1;
         self.topology += 1;
+        if self.removed_bodies > self.bodies.len() / 2 {
+            self.compact();
+        }
         Ok(())
+    }
+
+    /// Whether dense entry `i` of `bodies` is live (not removed and waiting
+    /// for compaction).
+    fn body_alive(&self, i: usize) -> bool {
+        self.body_slots.slots[self.bodies[i].slot as usize].dense == Some(i as u32)
+    }
+
+    fn joint_alive(&self, i: usize) -> bool {
+        self.joint_slots.slots[self.joints[i].slot as usize].dense == Some(i as u32)
+    }
+
+    /// Drops the dense entries of removed bodies and joints, keeping the
+    /// survivors' order, and renumbers the contact cache: O(bodies + joints
+    /// + contact points).
+    pub(crate) fn compact(&mut self) {
+        if self.removed_bodies > 0 {
+            let slots = &mut self.body_slots;
+            let mut map = vec![u32::MAX; self.bodies.len()];
+            let mut i = 0;
+            let mut kept = 0u32;
+            self.bodies.retain(|b| {
+                let alive = slots.slots[b.slot as usize].dense == Some(i as u32);
+                if alive {
+                    map[i] = kept;
+                    slots.relocate(b.slot, kept);
+                    kept += 1;
+                }
+                i += 1;
+                alive
+            });
+            let old = std::mem::take(&mut self.contacts);
+            for m in &old.manifolds {
+                let (a, b) = (map[m.a as usize], map[m.b as usize]);
+                if a == u32::MAX || b == u32::MAX {
+                    continue;
+                }
+                let first = self.contacts.points.len() as u32;
+                self.contacts.points.extend_from_slice(old.points_of(m));
+                self.contacts.manifolds.push(Manifold { a, b, first, ..*m });
+            }
+            self.removed_bodies = 0;
+        }
+        if self.removed_joints > 0 {
+            let slots = &mut self.joint_slots;
+            let mut i = 0;
+            let mut kept = 0u32;
+            self.joints.retain(|j| {
+                let alive = slots.slots[j.slot as usize].dense == Some(i as u32);
+                if alive {
+                    slots.relocate(j.slot, kept);
+                    kept += 1;
+                }
+                i += 1;
+                alive
+            });
+            self.removed_joints = 0;
+        }
+    }
+
+    /// Whether removed entries wait for [`World::compact`].
+    pub(crate) fn needs_compaction(&self) -> bool {
+        self.removed_bodies > 0 || self.removed_joints > 0
     }
 
     /// Whether the handle names a body of this world.
@@ -328,12 +467,18 @@ impl World {
 
     /// Number of bodies.
     pub fn body_count(&self) -> usize {
-        self.bodies.len()
+        self.bodies.len() - self.removed_bodies
     }
 
     /// Handles of all bodies, in the order they were added.
     pub fn body_handles(&self) -> impl Iterator<Item = BodyHandle> + '_ {
-        self.bodies.iter().map(|b| self.body_handle(b.slot))
+        (0..self.bodies.len()).filter(|&i| self.body_alive(i)).map(|i| self.body_handle(self.bodies[i].slot))
+    }
+
+    /// The joints attached to a body, in no particular order.
+    pub fn body_joints(&self, handle: BodyHandle) -> Result<impl Iterator<Item = JointHandle> + '_, Error> {
+        self.dense(handle)?;
+        Ok(self.body_joints.get(&handle.index).into_iter().flatten().copied())
     }
 
     /// A copy of the body's state.
@@ -398,7 +543,9 @@ impl World {
     }
 
     /// Adds a joint. Its bodies must exist, differ, and at least one must be
-    /// dynamic.
+    /// dynamic. An anchor on a dynamic or kinematic body must lie within
+    /// [`limits::MAX_ANCHOR_REACH`](crate::limits::MAX_ANCHOR_REACH) times the
+    /// body's bounding radius of its origin.
     pub fn add_joint(&mut self, desc: impl Into<JointDesc>) -> Result<JointHandle, Error> {
         let desc = desc.into();
         let (body_a, body_b) = desc.bodies();
@@ -419,19 +566,40 @@ impl World {
         }
         let slot_hint = self.joint_slots.free.last().copied().unwrap_or(self.joint_slots.slots.len() as u32);
         let joint = Joint::from_desc(&desc, slot_hint, (world_a, world_b))?;
+        if let Some(a) = a {
+            anchor_reach("local_anchor_a", &self.bodies[a], la)?;
+        }
+        anchor_reach("local_anchor_b", &self.bodies[b], lb)?;
         let (index, generation) = self.joint_slots.insert(self.joints.len() as u32);
         if let (Some(ha), false) = (body_a, joint.collide_connected) {
             *self.no_collide.entry(pair_key(ha.index, body_b.index)).or_insert(0) += 1;
         }
         self.joints.push(joint);
         self.topology += 1;
-        Ok(JointHandle { index, generation })
+        let handle = JointHandle { index, generation, world: self.id };
+        self.link_joint(handle, body_a, body_b);
+        Ok(handle)
     }
 
-    /// Removes a joint.
+    /// Records a joint in its bodies' joint lists.
+    pub(crate) fn link_joint(&mut self, handle: JointHandle, body_a: Option<BodyHandle>, body_b: BodyHandle) {
+        for body in body_a.into_iter().chain([body_b]) {
+            self.body_joints.entry(body.index).or_default().push(handle);
+        }
+    }
+
+    /// Removes a joint. O(1) plus its bodies' joint counts (amortised).
     pub fn remove_joint(&mut self, handle: JointHandle) -> Result<(), Error> {
         let dense = self.joint_dense(handle)?;
-        let joint = self.joints.remove(dense);
+        let joint = self.joints[dense];
+        for body in joint.body_a.into_iter().chain([joint.body_b]) {
+            if let Some(list) = self.body_joints.get_mut(&body.index) {
+                list.retain(|&j| j != handle);
+                if list.is_empty() {
+                    self.body_joints.remove(&body.index);
+                }
+            }
+        }
         if let (Some(a), false) = (joint.body_a, joint.collide_connected) {
             let key = pair_key(a.index, joint.body_b.index);
             if let Some(n) = self.no_collide.get_mut(&key) {
@@ -442,26 +610,27 @@ impl World {
             }
         }
         self.joint_slots.remove(handle.index);
-        for (i, j) in self.joints.iter().enumerate().skip(dense) {
-            self.joint_slots.relocate(j.slot, i as u32);
-        }
+        self.removed_joints += 1;
         self.topology += 1;
+        if self.removed_joints > self.joints.len() / 2 {
+            self.compact();
+        }
         Ok(())
     }
 
     /// Whether the handle names a joint of this world.
     pub fn contains_joint(&self, handle: JointHandle) -> bool {
-        self.joint_slots.get(handle.index, handle.generation).is_some()
+        self.joint_dense(handle).is_ok()
     }
 
     /// Number of joints.
     pub fn joint_count(&self) -> usize {
-        self.joints.len()
+        self.joints.len() - self.removed_joints
     }
 
     /// Handles of all joints, in the order they were added.
     pub fn joint_handles(&self) -> impl Iterator<Item = JointHandle> + '_ {
-        self.joints.iter().map(|j| self.joint_handle(j.slot))
+        (0..self.joints.len()).filter(|&i| self.joint_alive(i)).map(|i| self.joint_handle(self.joints[i].slot))
     }
 
     /// The bodies a joint connects: `(body_a, body_b)`, `body_a` being
@@ -509,6 +678,9 @@ impl World {
     pub fn contacts(&self) -> Vec<Contact> {
         let mut out = Vec::with_capacity(self.contacts.points.len());
         for m in &self.contacts.manifolds {
+            if !self.body_alive(m.a as usize) || !self.body_alive(m.b as usize) {
+                continue;
+            }
             let body_a = self.body_handle(self.bodies[m.a as usize].slot);
             let body_b = self.body_handle(self.bodies[m.b as usize].slot);
             for p in self.contacts.points_of(m) {
@@ -529,9 +701,15 @@ impl World {
     }
 
     /// Advances the world by `dt` seconds.
+    ///
+    /// Afterwards every body is finite and within [`limits`](crate::limits):
+    /// an island the step left otherwise is put back to where it was at the
+    /// step's start, at rest, and reported by [`World::quarantined`].
     pub fn step(&mut self, dt: f32) -> Result<(), Error> {
         positive_at_most("dt", dt, MAX_DT)?;
         let start = Instant::now();
+        self.compact();
+        self.quarantined.clear();
         let mut stats = StepStats {
             bodies: self.bodies.len(),
             dynamic_bodies: self.bodies.iter().filter(|b| b.is_dynamic()).count(),
@@ -541,6 +719,10 @@ impl World {
         let ctx = self.context(dt);
         self.detect_contacts(&ctx, &mut stats);
         if stats.dynamic_bodies > 0 {
+            self.scratch.start_poses.clear();
+            self.scratch.start_poses.extend(self.bodies.iter().map(|b| (b.center, b.rotation)));
+            self.scratch.start_joints.clear();
+            self.scratch.start_joints.extend(self.joints.iter().map(|j| j.kind));
             let slots = &self.body_slots;
             let topology = self.topology;
             let times = self.scratch.solver.step(&ctx, &mut self.bodies, &mut self.contacts, &mut self.joints, topology, |h| {
@@ -554,11 +736,129 @@ impl World {
             t.relax = times.relax;
             t.restitution = times.restitution;
             t.store = times.store;
+            #[cfg(test)]
+            if let Some(fault) = self.fault {
+                fault(&mut self.bodies);
+            }
+            stats.quarantined = self.quarantine();
         }
         self.time += f64::from(dt);
         stats.times.total = start.elapsed();
         self.stats = stats;
         Ok(())
+    }
+
+    /// Finds the bodies, contacts and joints the step left non-finite or
+    /// beyond the limits, and puts their islands back to the step's start at
+    /// rest (see [`Quarantine`]). Returns how many bodies it put back. The
+    /// check is O(bodies + contact points + joints); the rest runs only when
+    /// something is wrong.
+    fn quarantine(&mut self) -> usize {
+        let mut bad: Vec<(usize, QuarantineReason)> = Vec::new();
+        for (i, b) in self.bodies.iter().enumerate() {
+            if let Some(reason) = body_out_of_bounds(b) {
+                bad.push((i, reason));
+            }
+        }
+        let impulse_ok = |x: f32| x.is_finite() && x.abs() <= MAX_IMPULSE;
+        let vec_ok = |v: Vec3| v.is_finite() && v.abs().max_element() <= MAX_IMPULSE;
+        for m in &self.contacts.manifolds {
+            if self.contacts.points_of(m).iter().any(|p| !impulse_ok(p.normal_impulse) || !vec_ok(p.tangent_impulse)) {
+                for i in [m.a, m.b] {
+                    if self.bodies[i as usize].is_dynamic() {
+                        bad.push((i as usize, QuarantineReason::ImpulseOutOfRange));
+                    }
+                }
+            }
+        }
+        for j in &self.joints {
+            let ok = match j.kind {
+                JointKind::Distance { length, impulse, .. } => length.is_finite() && impulse_ok(impulse),
+                JointKind::Ball { impulse } => vec_ok(impulse),
+            };
+            if !ok {
+                for h in j.body_a.into_iter().chain([j.body_b]) {
+                    let i = self.dense(h).expect("joints of removed bodies are removed with them");
+                    if self.bodies[i].is_dynamic() {
+                        bad.push((i, QuarantineReason::ImpulseOutOfRange));
+                    }
+                }
+            }
+        }
+        if bad.is_empty() {
+            return 0;
+        }
+        // Islands: dynamic bodies linked by this step's contacts and joints.
+        let n = self.bodies.len();
+        let mut parent: Vec<u32> = (0..n as u32).collect();
+        fn root(parent: &mut [u32], mut i: u32) -> u32 {
+            while parent[i as usize] != i {
+                parent[i as usize] = parent[parent[i as usize] as usize];
+                i = parent[i as usize];
+            }
+            i
+        }
+        let link = |parent: &mut Vec<u32>, a: usize, b: usize| {
+            if self.bodies[a].is_dynamic() && self.bodies[b].is_dynamic() {
+                let (ra, rb) = (root(parent, a as u32), root(parent, b as u32));
+                parent[ra.max(rb) as usize] = ra.min(rb);
+            }
+        };
+        for m in &self.contacts.manifolds {
+            link(&mut parent, m.a as usize, m.b as usize);
+        }
+        for j in &self.joints {
+            if let Some(a) = j.body_a {
+                let (a, b) = (self.dense(a).expect("live"), self.dense(j.body_b).expect("live"));
+                link(&mut parent, a, b);
+            }
+        }
+        // One event per island, in the order its first bad body was found.
+        let mut cause_of_root: HashMap<u32, usize> = HashMap::new();
+        let mut events: Vec<Quarantine> = Vec::new();
+        for &(i, reason) in &bad {
+            let r = root(&mut parent, i as u32);
+            cause_of_root.entry(r).or_insert_with(|| {
+                events.push(Quarantine { cause: self.body_handle(self.bodies[i].slot), reason, bodies: Vec::new() });
+                events.len() - 1
+            });
+        }
+        let mut in_quarantine = vec![false; n];
+        for i in 0..n {
+            let r = root(&mut parent, i as u32);
+            if let Some(&e) = cause_of_root.get(&r) {
+                in_quarantine[i] = true;
+                events[e].bodies.push(self.body_handle(self.bodies[i].slot));
+                let b = &mut self.bodies[i];
+                (b.center, b.rotation) = self.scratch.start_poses[i];
+                b.linear_velocity = Vec3::ZERO;
+                b.angular_velocity = Vec3::ZERO;
+            }
+        }
+        for m in &self.contacts.manifolds {
+            if in_quarantine[m.a as usize] || in_quarantine[m.b as usize] {
+                for p in &mut self.contacts.points[m.first as usize..(m.first + m.count) as usize] {
+                    p.normal_impulse = 0.0;
+                    p.tangent_impulse = Vec3::ZERO;
+                }
+            }
+        }
+        for (k, j) in self.joints.iter_mut().enumerate() {
+            let touches = j.body_a.into_iter().chain([j.body_b]).any(|h| {
+                self.body_slots.get(h.index, h.generation).is_some_and(|i| in_quarantine[i])
+            });
+            if touches {
+                j.kind = match self.scratch.start_joints[k] {
+                    JointKind::Distance { length, softness, drive_rate, .. } => {
+                        JointKind::Distance { length, softness, drive_rate, impulse: 0.0 }
+                    }
+                    JointKind::Ball { .. } => JointKind::Ball { impulse: Vec3::ZERO },
+                };
+            }
+        }
+        let count = events.iter().map(|e| e.bodies.len()).sum();
+        self.quarantined = events;
+        count
     }
 
     fn context(&self, dt: f32) -> StepContext {
@@ -652,22 +952,166 @@ impl World {
     }
 
     pub(crate) fn dense(&self, handle: BodyHandle) -> Result<usize, Error> {
+        if handle.world != self.id {
+            return Err(Error::ForeignBody(handle));
+        }
         self.body_slots.get(handle.index, handle.generation).ok_or(Error::StaleBody(handle))
     }
 
     fn joint_dense(&self, handle: JointHandle) -> Result<usize, Error> {
+        if handle.world != self.id {
+            return Err(Error::ForeignJoint(handle));
+        }
         self.joint_slots.get(handle.index, handle.generation).ok_or(Error::StaleJoint(handle))
     }
 
     pub(crate) fn body_handle(&self, slot: u32) -> BodyHandle {
-        BodyHandle { index: slot, generation: self.body_slots.slots[slot as usize].generation }
+        BodyHandle { index: slot, generation: self.body_slots.slots[slot as usize].generation, world: self.id }
     }
 
     pub(crate) fn joint_handle(&self, slot: u32) -> JointHandle {
-        JointHandle { index: slot, generation: self.joint_slots.slots[slot as usize].generation }
+        JointHandle { index: slot, generation: self.joint_slots.slots[slot as usize].generation, world: self.id }
     }
 
-    pub(crate) fn from_parts(config: WorldConfig, time: f64) -> World {
-        World { time, ..World::new(config).expect("snapshot configs are validated") }
+    pub(crate) fn from_parts(id: u32, config: WorldConfig, time: f64) -> World {
+        World { id, time, ..World::new(config).expect("snapshot configs are validated") }
+    }
+}
+
+/// Why a body is out of bounds, if it is: the rule a step's result must meet
+/// and a snapshot's bodies are checked against.
+pub(crate) fn body_out_of_bounds(b: &Body) -> Option<QuarantineReason> {
+    let finite = b.center.is_finite()
+        && b.rotation.is_finite()
+        && (b.rotation.length() - 1.0).abs() <= 1e-3
+        && b.linear_velocity.is_finite()
+        && b.angular_velocity.is_finite();
+    if !finite {
+        Some(QuarantineReason::NonFinite)
+    } else if b.position().abs().max_element() > MAX_COORDINATE || !b.position().is_finite() {
+        Some(QuarantineReason::PositionOutOfRange)
+    } else if b.linear_velocity.length() > MAX_SPEED || b.angular_velocity.length() > MAX_SPEED {
+        Some(QuarantineReason::SpeedOutOfRange)
+    } else {
+        None
+    }
+}
+
+/// Checks that a joint anchor on a dynamic or kinematic body is within
+/// [`MAX_ANCHOR_REACH`] of its bounding radius (fixed bodies do not turn, so
+/// their anchors are only coordinates).
+pub(crate) fn anchor_reach(argument: &'static str, body: &Body, local: Vec3) -> Result<(), Error> {
+    let reach = MAX_ANCHOR_REACH * body.collider.bounding_radius;
+    if body.kind != BodyKind::Fixed && local.length() > reach {
+        return Err(Error::invalid(
+            argument,
+            format!(
+                "an anchor must lie within {MAX_ANCHOR_REACH} times the body's bounding radius ({reach:e} m) of its \
+                 origin, got {local} ({:e} m)",
+                local.length()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{BallJointDesc, Shape};
+
+    /// Two islands side by side on a floor: a chain of three balls joined by
+    /// ball joints (dense 1..=3) and a lone ball (dense 4), far apart.
+    fn two_islands() -> (World, Vec<BodyHandle>) {
+        let mut w = World::new(WorldConfig::default()).unwrap();
+        let floor = w.add_body(&BodyDesc::fixed(Shape::Plane { normal: Vec3::Y })).unwrap();
+        let ball = |x: f32| BodyDesc::dynamic(Shape::Sphere { radius: 0.5 }).position(Vec3::new(x, 0.5, 0.0));
+        let chain: Vec<BodyHandle> = (0..3).map(|i| w.add_body(&ball(i as f32)).unwrap()).collect();
+        for pair in chain.windows(2) {
+            w.add_joint(BallJointDesc::new(Some(pair[0]), pair[1], Vec3::new(0.5, 0.0, 0.0), Vec3::new(-0.5, 0.0, 0.0)))
+                .unwrap();
+        }
+        let lone = w.add_body(&ball(20.0)).unwrap();
+        w.set_linear_velocity(lone, Vec3::new(1.0, 0.0, 0.0)).unwrap();
+        for _ in 0..10 {
+            w.step(1.0 / 60.0).unwrap();
+        }
+        let mut bodies = vec![floor];
+        bodies.extend(chain);
+        bodies.push(lone);
+        (w, bodies)
+    }
+
+    #[test]
+    fn a_blown_up_island_is_put_back_and_its_neighbours_are_not() {
+        let (mut w, bodies) = two_islands();
+        let before: Vec<BodyState> = bodies.iter().map(|&h| w.body(h).unwrap()).collect();
+        let mut healthy = w.clone();
+        healthy.step(1.0 / 60.0).unwrap();
+        // The middle ball of the chain turns NaN inside the step.
+        w.fault = Some(|bodies| bodies[2].linear_velocity = Vec3::NAN);
+        w.step(1.0 / 60.0).unwrap();
+        assert_eq!(w.stats().quarantined, 3);
+        let q = w.quarantined();
+        assert_eq!(q.len(), 1);
+        assert_eq!(q[0].cause, bodies[2]);
+        assert_eq!(q[0].reason, QuarantineReason::NonFinite);
+        assert_eq!(q[0].bodies, bodies[1..4].to_vec());
+        for (i, &h) in bodies[1..4].iter().enumerate() {
+            let s = w.body(h).unwrap();
+            assert_eq!((s.position, s.rotation), (before[i + 1].position, before[i + 1].rotation));
+            assert_eq!((s.linear_velocity, s.angular_velocity), (Vec3::ZERO, Vec3::ZERO));
+        }
+        // The lone ball and the floor stepped as if nothing happened.
+        for &h in [bodies[0], bodies[4]].iter() {
+            assert_eq!(w.body(h).unwrap(), healthy.body(h).unwrap());
+        }
+        // The joints of the island lost their impulses, not their length.
+        for j in w.joint_handles().collect::<Vec<_>>() {
+            assert!(matches!(w.joints[w.joint_dense(j).unwrap()].kind, JointKind::Ball { impulse } if impulse == Vec3::ZERO));
+        }
+        // The state is one restore accepts, and the next healthy step clears the report.
+        World::restore(&w.snapshot()).unwrap();
+        w.fault = None;
+        w.step(1.0 / 60.0).unwrap();
+        assert!(w.quarantined().is_empty());
+        assert_eq!(w.stats().quarantined, 0);
+    }
+
+    #[test]
+    fn every_kind_of_bad_result_is_caught() {
+        let cases: [(fn(&mut [Body]), QuarantineReason); 4] = [
+            (|b| b[4].center.x = f32::INFINITY, QuarantineReason::NonFinite),
+            (|b| b[4].center.x = 2.0e7, QuarantineReason::PositionOutOfRange),
+            (|b| b[4].angular_velocity = Vec3::new(0.0, 2.0e5, 0.0), QuarantineReason::SpeedOutOfRange),
+            (|b| b[4].rotation = Quat::from_xyzw(0.0, 0.0, 0.0, 2.0), QuarantineReason::NonFinite),
+        ];
+        for (fault, reason) in cases {
+            let (mut w, bodies) = two_islands();
+            w.fault = Some(fault);
+            w.step(1.0 / 60.0).unwrap();
+            assert_eq!(w.quarantined().len(), 1);
+            assert_eq!(w.quarantined()[0].reason, reason);
+            assert_eq!(w.quarantined()[0].bodies, vec![bodies[4]]);
+            assert_eq!(w.stats().quarantined, 1);
+        }
+    }
+
+    #[test]
+    fn an_impulse_out_of_range_quarantines_its_island() {
+        let (mut w, bodies) = two_islands();
+        // A warm-start impulse beyond the limits (only a blow-up or a
+        // corrupt snapshot makes one; restore refuses it): the step that
+        // starts from it ends with the chain put back and the lone ball
+        // moving on.
+        w.joints[0].kind = JointKind::Ball { impulse: Vec3::splat(1e25) };
+        let mut healthy = w.clone();
+        healthy.joints[0].kind = JointKind::Ball { impulse: Vec3::ZERO };
+        healthy.step(1.0 / 60.0).unwrap();
+        w.step(1.0 / 60.0).unwrap();
+        assert_eq!(w.quarantined().len(), 1, "{:?}", w.quarantined());
+        assert_eq!(w.quarantined()[0].bodies, bodies[1..4].to_vec());
+        assert_eq!(w.body(bodies[4]).unwrap(), healthy.body(bodies[4]).unwrap());
+        World::restore(&w.snapshot()).unwrap();
     }
 }

@@ -63,21 +63,6 @@ impl ContactSet {
     pub(crate) fn points_of(&self, m: &Manifold) -> &[ManifoldPoint] {
         &self.points[m.first as usize..(m.first + m.count) as usize]
     }
-
-    /// Drops every manifold touching dense index `removed` and renumbers the
-    /// rest, after a body was removed from the dense arrays.
-    pub(crate) fn forget_body(&mut self, removed: u32) {
-        let old = std::mem::take(self);
-        for m in &old.manifolds {
-            if m.a == removed || m.b == removed {
-                continue;
-            }
-            let shift = |i: u32| if i > removed { i - 1 } else { i };
-            let first = self.points.len() as u32;
-            self.points.extend_from_slice(old.points_of(m));
-            self.manifolds.push(Manifold { a: shift(m.a), b: shift(m.b), first, ..*m });
-        }
-    }
 }
 
 /// How far (relative to the smaller body's size) a point may have moved on
