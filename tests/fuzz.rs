@@ -15,12 +15,13 @@
 //! - every snapshot restores, and snapshot, restore and continue equals
 //!   continue, bit for bit.
 //!
-//! `cargo test --test fuzz` runs a fixed seed of at least 100,000 operations
-//! (and the regressions below, each a failure the fuzzer found). A longer run
+//! `cargo test --release --test fuzz` (run by `.ci/run`) runs a fixed seed of
+//! at least 100,000 operations, and the regressions below, each a failure
+//! the fuzzer found; a debug `cargo test` runs a sixth of it. A longer run
 //! with another seed is one command (see the README's Guarantees section):
 //!
 //! ```sh
-//! TETHER_FUZZ_CASES=20000 TETHER_FUZZ_SEED=7 cargo test --release --test fuzz -- --nocapture
+//! TETHER_FUZZ_CASES=20000 TETHER_FUZZ_SEED=7 TETHER_FUZZ_MAX_BODIES=64 cargo test --release --test fuzz -- --nocapture
 //! ```
 //!
 //! A failing case is shrunk to a short operation list and printed; its seed
@@ -29,7 +30,6 @@
 //! here.
 
 use proptest::prelude::*;
-use proptest::sample::Index;
 use proptest::test_runner::{Config, FileFailurePersistence, RngAlgorithm, TestRng, TestRunner};
 use std::sync::atomic::{AtomicU64, Ordering};
 use tether::{
@@ -37,23 +37,42 @@ use tether::{
     Shape, Vec3, World, WorldConfig,
 };
 
+/// Picks one of a list: `Pick(k)` is the element at `k/65536` of the way
+/// along (shrinks toward the first).
+#[derive(Copy, Clone, Debug)]
+struct Pick(u16);
+
+impl Pick {
+    fn index(self, len: usize) -> usize {
+        (self.0 as usize * len) >> 16
+    }
+}
+
+impl Arbitrary for Pick {
+    type Parameters = ();
+    type Strategy = proptest::strategy::Map<proptest::num::u16::Any, fn(u16) -> Pick>;
+    fn arbitrary_with(_: ()) -> Self::Strategy {
+        any::<u16>().prop_map(Pick)
+    }
+}
+
 /// One call into the world.
 #[derive(Clone, Debug)]
 enum Op {
     AddBody(Box<BodyDesc>),
-    RemoveBody(Index),
-    AddJoint { ball: bool, a: Option<Index>, b: Index, la: Vec3, lb: Vec3, length: Option<f32>, spring: Option<(f32, f32)>, drive: f32, collide: bool },
-    RemoveJoint(Index),
-    SetPosition(Index, Vec3),
-    SetRotation(Index, Quat),
-    SetVelocity(Index, Vec3),
-    SetAngularVelocity(Index, Vec3),
+    RemoveBody(Pick),
+    AddJoint { ball: bool, a: Option<Pick>, b: Pick, la: Vec3, lb: Vec3, length: Option<f32>, spring: Option<(f32, f32)>, drive: f32, collide: bool },
+    RemoveJoint(Pick),
+    SetPosition(Pick, Vec3),
+    SetRotation(Pick, Quat),
+    SetVelocity(Pick, Vec3),
+    SetAngularVelocity(Pick, Vec3),
     Step(f32),
     /// Snapshot, restore, step both `steps` times, compare bytes, go on with
     /// the restored world.
     SnapshotRestore { steps: u8, dt: f32 },
     /// Use a removed body's handle: refused as stale.
-    UseStale(Index),
+    UseStale(Pick),
     /// Use a handle of another world: refused as foreign.
     UseForeign,
     SetConfig { substeps: u32, relax: u32, warm: bool, direct: bool, max_speed: f32 },
@@ -72,8 +91,8 @@ fn signed(s: impl Strategy<Value = f32>) -> impl Strategy<Value = f32> {
 /// rarely beyond it or not finite (those calls must be refused).
 fn value(scene: f32, max: f32) -> impl Strategy<Value = f32> {
     prop_oneof![
-        12 => -scene..scene,
-        3 => signed(log_uniform(-3.0, max.log10())),
+        40 => -scene..scene,
+        10 => signed(log_uniform(-3.0, max.log10())),
         1 => prop_oneof![Just(f32::NAN), Just(f32::INFINITY), signed(log_uniform(max.log10(), 30.0))],
     ]
 }
@@ -99,7 +118,7 @@ fn rotation() -> impl Strategy<Value = Quat> {
 }
 
 fn size() -> impl Strategy<Value = f32> {
-    prop_oneof![8 => log_uniform(-1.0, 0.5), 4 => log_uniform(-3.0, 3.0), 1 => Just(0.0), 1 => Just(1e9)]
+    prop_oneof![16 => log_uniform(-1.0, 0.5), 8 => log_uniform(-3.0, 3.0), 1 => Just(0.0), 1 => Just(1e9)]
 }
 
 fn shape() -> impl Strategy<Value = Shape> {
@@ -117,11 +136,12 @@ fn shape() -> impl Strategy<Value = Shape> {
 fn body_desc() -> impl Strategy<Value = BodyDesc> {
     let kind = prop_oneof![8 => Just(BodyKind::Dynamic), 2 => Just(BodyKind::Fixed), 1 => Just(BodyKind::Kinematic)];
     let mass = prop_oneof![
-        4 => log_uniform(-3.0, 6.0).prop_map(MassSpec::Mass),
-        2 => log_uniform(0.0, 4.0).prop_map(MassSpec::Density),
+        12 => log_uniform(-3.0, 6.0).prop_map(MassSpec::Mass),
+        6 => log_uniform(0.0, 4.0).prop_map(MassSpec::Density),
         1 => Just(MassSpec::Mass(-1.0)),
+        1 => Just(MassSpec::Density(0.0)),
     ];
-    (kind, shape(), position(), rotation(), velocity(), velocity(), mass, 0f32..1.5, prop_oneof![0f32..1.0, Just(2.0)])
+    (kind, shape(), position(), rotation(), velocity(), velocity(), mass, 0f32..1.5, prop_oneof![20 => 0f32..1.0, 1 => Just(2.0)])
         .prop_map(|(kind, shape, p, q, v, w, mass, friction, restitution)| {
             // Planes are fixed (a moving plane is refused; a few stay so).
             let kind = if shape.is_plane() && p.x > -12.0 { BodyKind::Fixed } else { kind };
@@ -150,8 +170,8 @@ fn dt() -> impl Strategy<Value = f32> {
 fn op() -> impl Strategy<Value = Op> {
     let joint = (
         any::<bool>(),
-        prop::option::weighted(0.8, any::<Index>()),
-        any::<Index>(),
+        prop::option::weighted(0.8, any::<Pick>()),
+        any::<Pick>(),
         prop_oneof![3 => Just(Vec3::ZERO), 2 => vec3(2.0, limits::MAX_COORDINATE)],
         prop_oneof![3 => Just(Vec3::ZERO), 2 => vec3(2.0, limits::MAX_COORDINATE)],
         prop::option::weighted(0.4, value(5.0, limits::MAX_COORDINATE)),
@@ -171,17 +191,17 @@ fn op() -> impl Strategy<Value = Op> {
             collide,
         });
     prop_oneof![
-        10 => body_desc().prop_map(|d| Op::AddBody(Box::new(d))),
-        4 => any::<Index>().prop_map(Op::RemoveBody),
+        14 => body_desc().prop_map(|d| Op::AddBody(Box::new(d))),
+        3 => any::<Pick>().prop_map(Op::RemoveBody),
         5 => joint,
-        2 => any::<Index>().prop_map(Op::RemoveJoint),
-        2 => (any::<Index>(), position()).prop_map(|(i, p)| Op::SetPosition(i, p)),
-        1 => (any::<Index>(), rotation()).prop_map(|(i, q)| Op::SetRotation(i, q)),
-        2 => (any::<Index>(), velocity()).prop_map(|(i, v)| Op::SetVelocity(i, v)),
-        1 => (any::<Index>(), velocity()).prop_map(|(i, v)| Op::SetAngularVelocity(i, v)),
+        2 => any::<Pick>().prop_map(Op::RemoveJoint),
+        2 => (any::<Pick>(), position()).prop_map(|(i, p)| Op::SetPosition(i, p)),
+        1 => (any::<Pick>(), rotation()).prop_map(|(i, q)| Op::SetRotation(i, q)),
+        2 => (any::<Pick>(), velocity()).prop_map(|(i, v)| Op::SetVelocity(i, v)),
+        1 => (any::<Pick>(), velocity()).prop_map(|(i, v)| Op::SetAngularVelocity(i, v)),
         14 => dt().prop_map(Op::Step),
         1 => (1u8..4, dt()).prop_map(|(steps, dt)| Op::SnapshotRestore { steps, dt }),
-        1 => any::<Index>().prop_map(Op::UseStale),
+        1 => any::<Pick>().prop_map(Op::UseStale),
         1 => Just(Op::UseForeign),
         1 => (1u32..6, 0u32..4, any::<bool>(), any::<bool>(), log_uniform(0.0, 5.0))
             .prop_map(|(substeps, relax, warm, direct, max_speed)| Op::SetConfig { substeps, relax, warm, direct, max_speed }),
@@ -190,6 +210,13 @@ fn op() -> impl Strategy<Value = Op> {
 
 /// Operations run by this process (all cases), to check the run's size.
 static OPS: AtomicU64 = AtomicU64::new(0);
+/// Of those: refused, steps taken, bodies quarantined, most bodies and
+/// joints at once.
+static REFUSED: AtomicU64 = AtomicU64::new(0);
+static STEPS: AtomicU64 = AtomicU64::new(0);
+static QUARANTINED: AtomicU64 = AtomicU64::new(0);
+static MOST_BODIES: AtomicU64 = AtomicU64::new(0);
+static MOST_JOINTS: AtomicU64 = AtomicU64::new(0);
 
 /// The state of one case.
 struct Harness {
@@ -202,7 +229,7 @@ struct Harness {
     removed: Vec<BodyHandle>,
 }
 
-fn pick<T: Copy>(list: &[T], i: &Index) -> Option<T> {
+fn pick<T: Copy>(list: &[T], i: &Pick) -> Option<T> {
     (!list.is_empty()).then(|| list[i.index(list.len())])
 }
 
@@ -225,21 +252,42 @@ impl Harness {
         OPS.fetch_add(1, Ordering::Relaxed);
         let before = self.world.snapshot();
         let result = self.apply(op);
+        if matches!(op, Op::Step(_)) && result.is_ok() {
+            STEPS.fetch_add(1, Ordering::Relaxed);
+            QUARANTINED.fetch_add(self.world.stats().quarantined as u64, Ordering::Relaxed);
+            if let Ok(strict) = std::env::var("TETHER_FUZZ_STRICT") {
+                // Shrinks to the smallest scene the solver blows up on, for
+                // its own regression tests: TETHER_FUZZ_STRICT=NonFinite (or
+                // SpeedOutOfRange, ...; `any` for every quarantine).
+                for q in self.world.quarantined() {
+                    assert!(strict != "any" && format!("{:?}", q.reason) != strict, "quarantined: {q:?}");
+                }
+            }
+            if std::env::var("TETHER_FUZZ_VERBOSE").is_ok() {
+                for q in self.world.quarantined() {
+                    let s = self.world.body(q.cause).unwrap();
+                    eprintln!("quarantine: {:?} of {} bodies, cause at {} moving {}", q.reason, q.bodies.len(), s.position, s.linear_velocity);
+                }
+            }
+        }
         if let Err(e) = &result {
+            REFUSED.fetch_add(1, Ordering::Relaxed);
             assert_eq!(self.world.snapshot(), before, "{op:?} was refused ({e}) but changed the world");
         }
         self.bodies = self.world.body_handles().collect();
         self.joints = self.world.joint_handles().collect();
+        MOST_BODIES.fetch_max(self.bodies.len() as u64, Ordering::Relaxed);
+        MOST_JOINTS.fetch_max(self.joints.len() as u64, Ordering::Relaxed);
         self.check();
     }
 
     fn apply(&mut self, op: &Op) -> Result<(), Error> {
         let w = &mut self.world;
-        let body = |i: &Index| pick(&self.bodies, i);
+        let body = |i: &Pick| pick(&self.bodies, i);
         match op {
             Op::AddBody(desc) => {
-                // Keep cases cheap: a world of at most 48 bodies.
-                if self.bodies.len() < 48 {
+                // Keep cases cheap: at most TETHER_FUZZ_MAX_BODIES (default 24).
+                if self.bodies.len() < max_bodies() {
                     w.add_body(desc)?;
                 }
             }
@@ -384,15 +432,23 @@ fn run_ops(ops: &[Op]) {
     }
 }
 
+fn max_bodies() -> usize {
+    static MAX: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *MAX.get_or_init(|| env_u64("TETHER_FUZZ_MAX_BODIES", 24) as usize)
+}
+
 fn env_u64(name: &str, default: u64) -> u64 {
     std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(default)
 }
 
-/// The seeded run: `TETHER_FUZZ_CASES` cases (default 500) of 1 to 499
-/// operations each, from seed `TETHER_FUZZ_SEED` (default 0).
+/// The seeded run: `TETHER_FUZZ_CASES` cases of 1 to 499 operations each,
+/// from seed `TETHER_FUZZ_SEED` (default 0). The default is 500 cases
+/// (about 127,000 operations, 12 s) in a release build, which `.ci/run`
+/// runs, and 80 in a debug build (`cargo test`), where the same work takes
+/// seven times as long.
 #[test]
 fn random_call_sequences_keep_every_invariant() {
-    let cases = env_u64("TETHER_FUZZ_CASES", 500) as u32;
+    let cases = env_u64("TETHER_FUZZ_CASES", if cfg!(debug_assertions) { 80 } else { 500 }) as u32;
     let seed = env_u64("TETHER_FUZZ_SEED", 0);
     let mut seed_bytes = [0u8; 32];
     seed_bytes[..8].copy_from_slice(&seed.to_le_bytes());
@@ -413,8 +469,131 @@ fn random_call_sequences_keep_every_invariant() {
         panic!("{e}");
     }
     let ran = OPS.load(Ordering::Relaxed) - start;
-    println!("fuzz: seed {seed}, {cases} cases, {ran} operations in {:.1} s", t0.elapsed().as_secs_f64());
+    println!(
+        "fuzz: seed {seed}, {cases} cases, {ran} operations in {:.1} s ({} refused, {} steps, {} bodies quarantined, \
+         up to {} bodies and {} joints)",
+        t0.elapsed().as_secs_f64(),
+        REFUSED.load(Ordering::Relaxed),
+        STEPS.load(Ordering::Relaxed),
+        QUARANTINED.load(Ordering::Relaxed),
+        MOST_BODIES.load(Ordering::Relaxed),
+        MOST_JOINTS.load(Ordering::Relaxed),
+    );
     if cases >= 500 {
         assert!(ran >= 100_000, "the seeded run should have at least 100,000 operations, ran {ran}");
     }
+}
+
+// Regressions: each failure the fuzzer found, shrunk, as it printed it.
+
+fn plane(normal: Vec3) -> Op {
+    Op::AddBody(Box::new(BodyDesc::fixed(Shape::Plane { normal }).friction(0.0)))
+}
+
+/// A tilted plane's normal was normalised again by restore, moving it by an
+/// ulp, so the restored world stepped differently. Fixed in `Shape::checked`:
+/// a unit normal is kept bit for bit.
+#[test]
+fn regression_tilted_plane_restores_bit_for_bit() {
+    run_ops(&[plane(Vec3::new(0.850_393_06, 0.0, 0.012_102_205)), Op::Step(1.0 / 60.0)]);
+}
+
+/// A hull of three points (parry gives it a round-off volume of 2.4e-12 m³)
+/// was accepted, and turned NaN on its first contact; the quarantine caught
+/// it. Fixed in `Shape::checked`: fewer than four points, or a volume below a
+/// millionth of the bounding box's, is refused as flat.
+#[test]
+fn regression_flat_hull_is_refused() {
+    let points = vec![Vec3::ZERO, Vec3::new(0.0, 0.103_598_18, 0.0), Vec3::new(-0.089_422_58, 0.014_902_835, -0.139_857_53)];
+    let hull = BodyDesc::dynamic(Shape::ConvexHull { points: points.clone() }).density(1.0);
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    assert_eq!(w.add_body(&hull).unwrap_err().argument(), Some("points"));
+    let mut flat = points;
+    flat.push(Vec3::new(-0.044_711_29, 0.059_250_51, -0.069_928_77)); // the midpoint of the last two
+    let hull = BodyDesc::dynamic(Shape::ConvexHull { points: flat }).density(1.0);
+    assert_eq!(w.add_body(&hull).unwrap_err().argument(), Some("points"), "four coplanar points");
+    run_ops(&[
+        Op::AddBody(Box::new(hull)),
+        Op::AddBody(Box::new(BodyDesc::fixed(Shape::Plane { normal: Vec3::new(0.0, 0.0, -0.439_239_05) }))),
+        Op::Step(1.0 / 60.0),
+    ]);
+}
+
+/// Runs `ops` and returns the quarantine events of its last step.
+fn last_quarantine(ops: &[Op]) -> Vec<tether::Quarantine> {
+    let mut h = Harness::new();
+    for op in ops {
+        h.run(op);
+    }
+    h.world.quarantined().to_vec()
+}
+
+/// A 2 mm tetrahedron of density 3.9 (5e-9 kg, inertia ~1e-15 kg·m²)
+/// spinning at 6.9 rad/s turned NaN in its first step: the gyroscopic
+/// Newton solve's Jacobian determinant (~1e-45) is a denormal, and its
+/// inverse overflows. The quarantine puts the body back, at rest.
+fn tiny_spinning_hull() -> Vec<Op> {
+    let points = vec![
+        Vec3::new(0.0, 0.0, 0.001_727_259),
+        Vec3::ZERO,
+        Vec3::new(0.0, -0.001_842_698_2, 0.0),
+        Vec3::new(0.002_384_988_1, 0.0, 0.0),
+    ];
+    let hull = BodyDesc::dynamic(Shape::ConvexHull { points }).density(3.855_471_6).angular_velocity(Vec3::new(0.0, 0.0, 6.861_720_6));
+    vec![Op::AddBody(Box::new(hull)), Op::Step(1.0 / 60.0)]
+}
+
+#[test]
+fn regression_tiny_spinning_hull_is_quarantined_not_nan() {
+    let q = last_quarantine(&tiny_spinning_hull());
+    assert!(q.iter().all(|q| q.bodies.len() == 1), "{q:?}");
+}
+
+/// The solver itself should not blow up here (see
+/// `regression_tiny_spinning_hull_is_quarantined_not_nan`): the gyroscopic
+/// solve is homogeneous in the inertia, so scaling the tensor by 1/trace
+/// before it would keep the determinant near 1. Un-ignore once solve/ does.
+#[test]
+#[ignore = "solver: gyroscopic solve underflows for inertia ~1e-15 kg·m² (solve/mod.rs, under rewrite)"]
+fn solver_keeps_a_tiny_spinning_hull_finite() {
+    assert_eq!(last_quarantine(&tiny_spinning_hull()), vec![]);
+}
+
+/// A 195 m capsule held by a distance joint to the world and another to a
+/// fixed plane; teleporting the plane (3 m) made the next step reach more than
+/// 1e5 m/s. The quarantine caught it; the state stays within limits.
+#[test]
+fn regression_teleported_fixed_body_with_joints_stays_within_limits() {
+    let plane = BodyDesc::fixed(Shape::Plane { normal: Vec3::new(-0.354_976_95, 0.0, -0.217_600_33) })
+        .position(Vec3::new(0.0, 0.0, 4.329_388))
+        .friction(0.407_943_13);
+    let capsule = BodyDesc::dynamic(Shape::Capsule { radius: 0.115_377_24, half_height: 97.368_31 })
+        .position(Vec3::new(6.023_58, -3.128_709, 0.0))
+        .rotation(Quat::from_xyzw(0.154_596_94, 0.0, 0.0, 0.590_597_45))
+        .angular_velocity(Vec3::new(0.0, 5.865_580_6, 0.0))
+        .mass(2162.144)
+        .friction(0.875_775_4);
+    let first = Pick(0);
+    let last = Pick(32768);
+    let joint = |a: Option<Pick>, b: Pick, la: Vec3, lb: Vec3, collide: bool| Op::AddJoint {
+        ball: false,
+        a,
+        b,
+        la,
+        lb,
+        length: None,
+        spring: None,
+        drive: 0.0,
+        collide,
+    };
+    run_ops(&[
+        Op::AddBody(Box::new(plane)),
+        Op::AddBody(Box::new(capsule)),
+        Op::Step(1.0 / 60.0),
+        Op::SetVelocity(last, Vec3::ZERO),
+        joint(None, first, Vec3::ZERO, Vec3::ZERO, false),
+        joint(Some(first), last, Vec3::new(0.542_861_8, 1.741_146_7, -10.034_293), Vec3::new(0.0, 0.0, -1.240_158_4), true),
+        Op::SetPosition(first, Vec3::new(0.0, -1.0, 7.235_229)),
+        Op::Step(1.0 / 60.0),
+    ]);
 }

@@ -1,7 +1,7 @@
 //! tether's shape description and its bridge to parry. parry types stay in
 //! this module and in `collide`; the rest of the crate speaks glam.
 
-use crate::math::limits::MAX_SIZE;
+use crate::math::limits::{MAX_SIZE, MIN_SIZE};
 use crate::math::{finite_vec, size, unit_vec};
 use crate::{Error, Quat, Vec3};
 use parry3d::bounding_volume::Aabb;
@@ -69,7 +69,15 @@ impl Shape {
                 (self.clone(), SharedShape::cuboid(h.x, h.y, h.z))
             }
             Shape::Plane { normal } => {
-                let n = unit_vec("normal", *normal)?;
+                // A normal that is already unit is kept bit for bit: dividing
+                // it by its f32 length again can move it by an ulp, and a
+                // restored snapshot (which rebuilds the shape from the stored
+                // normal) then stepped differently (found by tests/fuzz.rs).
+                let n = if normal.is_finite() && (normal.length_squared() - 1.0).abs() <= 4.0 * f32::EPSILON {
+                    *normal
+                } else {
+                    unit_vec("normal", *normal)?
+                };
                 (Shape::Plane { normal: n }, SharedShape::halfspace(n))
             }
             Shape::Capsule { radius, half_height } => {
@@ -82,10 +90,21 @@ impl Shape {
                     return Err(Error::invalid("points", format!("every point must be finite and within ±{MAX_SIZE:e} m")));
                 }
                 let flat = || Error::invalid("points", "need at least four points not all in one plane");
+                if points.len() < 4 {
+                    return Err(flat());
+                }
                 let hull = SharedShape::convex_hull(points).ok_or_else(flat)?;
-                // parry builds a hull of coplanar points too; it has no volume.
+                // parry builds a hull of coplanar points too, whose volume is
+                // round-off (2.4e-12 m³ for a 0.1 m triangle, found by
+                // tests/fuzz.rs; the body turned NaN on its first contact).
+                // A real solid has a volume of at least a millionth of its
+                // bounding box's (a 1 m x 1 m x 1 mm plate has 3.5e-4).
                 let volume = hull.mass_properties(1.0).mass();
-                if !(volume.is_finite() && volume > 0.0) {
+                let extent = hull.compute_local_aabb().extents();
+                if extent.max_element() < MIN_SIZE {
+                    return Err(Error::invalid("points", format!("the hull is smaller than {MIN_SIZE:e} m")));
+                }
+                if !(volume.is_finite() && volume > 1e-6 * extent.length().powi(3)) {
                     return Err(flat());
                 }
                 (self.clone(), hull)
