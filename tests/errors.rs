@@ -197,3 +197,24 @@ fn removing_touching_bodies_then_stepping() {
     let s = w.body(b).unwrap();
     assert!(s.position.is_finite() && s.linear_velocity.y < 0.0, "{s:?}");
 }
+
+/// A joint anchor far beyond its body (the 1e7 m anchor on a 1 m
+/// ball sent it to 2.1e5 m/s in one step, and then its own snapshot was
+/// refused) is refused, and so is 90 m on that 0.5 m ball; one within `MAX_ANCHOR_REACH` bounding radii is not,
+/// and anchors on fixed bodies are only coordinates.
+#[test]
+fn joint_anchors_far_beyond_their_body_are_refused() {
+    use tether::limits::MAX_ANCHOR_REACH;
+    let far = Vec3::new(0.0, 1e7, 0.0);
+    refused("local_anchor_b", |w, g, s| w.add_joint(BallJointDesc::new(Some(g), s, Vec3::ZERO, far)).map(drop));
+    refused("local_anchor_a", |w, g, s| {
+        w.add_joint(DistanceJointDesc::new(Some(s), g, Vec3::new(0.0, 0.0, 90.0), Vec3::ZERO)).map(drop)
+    });
+    let (mut w, g, s) = setup();
+    // The ball's bounding radius is that of its bounding box's corner, √3 · 0.5 m.
+    let edge = Vec3::new(0.0, 0.0, 0.866 * MAX_ANCHOR_REACH * 0.99);
+    let j = w.add_joint(BallJointDesc::new(Some(g), s, Vec3::new(0.0, 1e6, 0.0), edge)).unwrap();
+    w.step(1.0 / 60.0).unwrap();
+    World::restore(&w.snapshot()).expect("whatever a step produces, restore accepts");
+    w.remove_joint(j).unwrap();
+}
