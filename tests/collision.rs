@@ -107,8 +107,7 @@ fn aabb_test_agrees_with_brute_force() {
 /// sphere–plane configuration (before any step moves them).
 #[test]
 fn world_contacts_carry_seed_data() {
-    let mut config = WorldConfig::default();
-    config.gravity = Vec3::ZERO;
+    let config = WorldConfig { gravity: Vec3::ZERO, ..WorldConfig::default() };
     let mut world = World::new(config).unwrap();
     let plane = world.add_body(&BodyDesc::fixed(Shape::Plane { normal: Vec3::Y })).unwrap();
     let s1 = world

@@ -32,7 +32,7 @@ fn state_hash(world: &World, hash: &mut u64) {
 /// `cargo test --test determinism -- --nocapture golden`, which prints the
 /// new value, paste it here, and say in the commit message that results
 /// changed and why. Debug and release builds give the same value.
-const GOLDEN_HASH: u64 = 0x8c6c_cd5d_5332_cd02;
+const GOLDEN_HASH: u64 = 0xf44c_cdbd_70ec_4256;
 
 /// 600 steps of a scene with everything: a floor, a pyramid of boxes, balls,
 /// capsules, a convex hull, a chain of ball joints from a fixed pivot, a
@@ -74,7 +74,7 @@ fn mixed_scene_hash() -> u64 {
     let mut links = Vec::new();
     for i in 0..5 {
         let at = Vec3::new(6.0 + 0.7 * (i + 1) as f32, 6.0, 0.0);
-        let link = w.add_body(&BodyDesc::dynamic(capsule.clone()).position(at).rotation(Quat::from_rotation_z(1.5708))).unwrap();
+        let link = w.add_body(&BodyDesc::dynamic(capsule.clone()).position(at).rotation(Quat::from_rotation_z(std::f32::consts::FRAC_PI_2))).unwrap();
         let anchor_prev = if prev == pivot { Vec3::ZERO } else { Vec3::new(0.0, -0.35, 0.0) };
         links.push(w.add_joint(BallJointDesc::new(Some(prev), link, anchor_prev, Vec3::new(0.0, 0.35, 0.0))).unwrap());
         prev = link;

@@ -181,7 +181,12 @@ class World:
     def contacts(self) -> list[Contact]:
         """Contact points of the last step."""
     def stats(self) -> dict[str, Any]:
-        """Counts and timings of the last step."""
+        """Counts and timings of the last step; "quarantined" counts the bodies
+        the quarantine put back in the last step() call."""
+    def quarantined(self) -> list[dict[str, Any]]:
+        """Islands the last step() call put back because a step left a body
+        non-finite or beyond tether's limits: dicts of reason (str), cause
+        (Body) and bodies (list[Body])."""
     def snapshot(self) -> bytes:
         """The whole state as bytes."""
     @staticmethod

@@ -2,14 +2,29 @@
 //! binding knows (the default `dt`, the Python ids of bodies and constraints,
 //! and which bodies each constraint joins, by id).
 //!
-//! Layout, little endian: magic `TETHERPY`, format version (u32), dt (f32 bits),
+//! Layout, little endian: magic `TETHERPY`, format version (u32), FNV-1a 64
+//! checksum (u64) of every byte after it, dt (f32 bits),
 //! next body id (u64), next constraint id (u64), body count (u32) and one id per
 //! body in the core's body order, constraint count (u32) and per constraint in
 //! the core's joint order its id, body A's id (`u64::MAX` for the world) and
-//! body B's id, then the core snapshot's length (u64) and bytes.
+//! body B's id, then the core snapshot's length (u64) and bytes (which carry
+//! their own header and checksum). Version 1 had no checksum: a changed id
+//! went unnoticed.
 
 const MAGIC: &[u8; 8] = b"TETHERPY";
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
+/// Where the checksummed part starts: after magic, version and checksum.
+const BODY_START: usize = 8 + 4 + 8;
+
+/// FNV-1a, 64 bits (the core's snapshot checksum, too).
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        hash ^= u64::from(b);
+        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    hash
+}
 /// Body A of a constraint anchored to the world.
 pub const NO_BODY: u64 = u64::MAX;
 
@@ -38,6 +53,7 @@ pub fn encode(header: &Header, core: &[u8]) -> Vec<u8> {
     let mut out = Vec::with_capacity(48 + 8 * header.bodies.len() + 24 * header.constraints.len() + core.len());
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&VERSION.to_le_bytes());
+    out.extend_from_slice(&0u64.to_le_bytes()); // the checksum, below
     out.extend_from_slice(&header.dt.to_bits().to_le_bytes());
     out.extend_from_slice(&header.next_body_id.to_le_bytes());
     out.extend_from_slice(&header.next_constraint_id.to_le_bytes());
@@ -53,6 +69,8 @@ pub fn encode(header: &Header, core: &[u8]) -> Vec<u8> {
     }
     out.extend_from_slice(&(core.len() as u64).to_le_bytes());
     out.extend_from_slice(core);
+    let sum = fnv1a(&out[BODY_START..]);
+    out[12..BODY_START].copy_from_slice(&sum.to_le_bytes());
     out
 }
 
@@ -93,8 +111,15 @@ pub fn decode(blob: &[u8]) -> Result<(Header, &[u8]), String> {
         return Err("it does not start with the tether Python snapshot magic".into());
     }
     let version = r.u32()?;
+    if version > VERSION {
+        return Err(format!("format version {version} was written by a newer tether; this one reads version {VERSION}"));
+    }
     if version != VERSION {
-        return Err(format!("format version {version}, this tether reads version {VERSION}"));
+        return Err(format!("format version {version} is not readable; this tether reads version {VERSION}"));
+    }
+    let sum = r.u64()?;
+    if fnv1a(r.0) != sum {
+        return Err("checksum mismatch: the bytes were changed after the snapshot was taken".into());
     }
     let dt = f32::from_bits(r.u32()?);
     if !(dt.is_finite() && dt > 0.0) {
@@ -195,9 +220,24 @@ mod tests {
     #[test]
     fn a_huge_count_is_refused_without_allocating() {
         let mut blob = encode(&Header { bodies: vec![], constraints: vec![], ..header() }, b"");
-        // The body count sits after magic, version, dt and the two next ids.
-        let at = 8 + 4 + 4 + 8 + 8;
+        // The body count sits after magic, version, checksum, dt and the two next ids.
+        let at = BODY_START + 4 + 8 + 8;
         blob[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+        let sum = fnv1a(&blob[BODY_START..]);
+        blob[12..BODY_START].copy_from_slice(&sum.to_le_bytes());
         assert_eq!(decode(&blob).unwrap_err(), "truncated");
+    }
+
+    #[test]
+    fn every_byte_change_and_other_versions_are_refused() {
+        let blob = encode(&header(), b"core bytes");
+        for at in 0..blob.len() {
+            let mut bad = blob.clone();
+            bad[at] ^= 0x10;
+            assert!(decode(&bad).is_err(), "a change of byte {at} was accepted");
+        }
+        let mut future = blob.clone();
+        future[8..12].copy_from_slice(&3u32.to_le_bytes());
+        assert!(decode(&future).unwrap_err().contains("newer tether"));
     }
 }

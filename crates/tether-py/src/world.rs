@@ -79,9 +79,11 @@ pub struct PyWorld {
     pub(crate) uid: u64,
     pub(crate) body_ids: HashMap<BodyHandle, u64>,
     pub(crate) next_body_id: u64,
-    /// Constraints in add order.
-    pub(crate) joints: Vec<(JointHandle, JointRecord)>,
+    /// Every constraint's record, by handle (the core keeps their order).
+    pub(crate) joints: HashMap<JointHandle, JointRecord>,
     pub(crate) next_joint_id: u64,
+    /// The quarantine events of every step of the last `step()` call.
+    pub(crate) quarantined: Vec<tether::Quarantine>,
 }
 
 /// The body options every `add_*` takes, keyword-only.
@@ -156,8 +158,9 @@ impl PyWorld {
             uid: fresh_uid(),
             body_ids: HashMap::new(),
             next_body_id: 0,
-            joints: Vec::new(),
+            joints: HashMap::new(),
             next_joint_id: 0,
+            quarantined: Vec::new(),
         }
     }
 
@@ -223,19 +226,12 @@ impl PyWorld {
         let handle = w.core.add_joint(desc).map_err(|e| core_err(e, JOINT_RENAMES))?;
         let record = JointRecord { id: w.next_joint_id, body_a: ha, body_b: hb };
         w.next_joint_id += 1;
-        w.joints.push((handle, record));
+        w.joints.insert(handle, record);
         Ok(PyWorld::constraint_object(slf, &w, handle, record))
     }
 
     pub(crate) fn record(&self, handle: JointHandle) -> Option<&JointRecord> {
-        self.joints.iter().find(|(h, _)| *h == handle).map(|(_, r)| r)
-    }
-
-    /// Drops the records of constraints the core no longer has (removed with
-    /// a body).
-    fn prune_joints(&mut self) {
-        let core = &self.core;
-        self.joints.retain(|(h, _)| core.contains_joint(*h));
+        self.joints.get(&handle)
     }
 
     fn header(&self) -> Header {
@@ -280,7 +276,7 @@ impl PyWorld {
         for (h, c) in joint_handles.into_iter().zip(&header.constraints) {
             let body_a = c.body_a.map(|a| by_id[&a]);
             let body_b = by_id[&c.body_b];
-            w.joints.push((h, JointRecord { id: c.id, body_a, body_b }));
+            w.joints.insert(h, JointRecord { id: c.id, body_a, body_b });
         }
         Ok(w)
     }
@@ -778,9 +774,14 @@ impl PyWorld {
     /// for a Body of another World or one already removed.
     fn remove_body(&mut self, body: PyRef<'_, PyBody>) -> PyResult<()> {
         let h = self.live_body(&body)?;
+        // The core removes the body's constraints with it: drop their
+        // records too (a lookup each, not a scan of every constraint).
+        let attached: Vec<JointHandle> = self.core.body_joints(h).map_err(|e| core_err(e, &[]))?.collect();
         self.core.remove_body(h).map_err(|e| core_err(e, &[]))?;
         self.body_ids.remove(&h);
-        self.prune_joints();
+        for j in attached {
+            self.joints.remove(&j);
+        }
         Ok(())
     }
 
@@ -789,7 +790,7 @@ impl PyWorld {
     fn remove_constraint(&mut self, constraint: PyRef<'_, PyConstraint>) -> PyResult<()> {
         let h = self.live_joint(&constraint)?;
         self.core.remove_joint(h).map_err(|e| core_err(e, &[]))?;
-        self.prune_joints();
+        self.joints.remove(&h);
         Ok(())
     }
 
@@ -808,9 +809,12 @@ impl PyWorld {
             None => 1,
         };
         let core = &mut self.core;
+        let quarantined = &mut self.quarantined;
+        quarantined.clear();
         let result = py.detach(move || {
             for done in 0..steps {
                 core.step(dt).map_err(|e| (done, e))?;
+                quarantined.extend_from_slice(core.quarantined());
             }
             Ok(())
         });
@@ -826,7 +830,7 @@ impl PyWorld {
     /// The constraints, in the order they were added.
     fn constraints(slf: &Bound<'_, Self>) -> PyResult<Vec<PyConstraint>> {
         let w = slf.try_borrow()?;
-        Ok(w.joints.iter().map(|&(h, r)| PyWorld::constraint_object(slf, &w, h, r)).collect())
+        Ok(w.core.joint_handles().map(|h| PyWorld::constraint_object(slf, &w, h, w.joints[&h])).collect())
     }
 
     /// Positions of all bodies as a float64 numpy array of shape (N, 3), in
@@ -883,7 +887,9 @@ impl PyWorld {
 
     /// Counts and timings of the last step, as a dict: bodies,
     /// dynamic_bodies, pairs_tested, pairs, manifolds, contacts, constraints,
-    /// and times (seconds per stage, and total).
+    /// quarantined (bodies put back by the quarantine in all steps of the
+    /// last step() call; see quarantined()), and times (seconds per stage,
+    /// and total).
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.core.stats();
         let d = PyDict::new(py);
@@ -894,6 +900,7 @@ impl PyWorld {
         d.set_item("manifolds", s.manifolds)?;
         d.set_item("contacts", s.contacts)?;
         d.set_item("constraints", s.joints)?;
+        d.set_item("quarantined", self.quarantined.iter().map(|q| q.bodies.len()).sum::<usize>())?;
         let t = &s.times;
         let times = PyDict::new(py);
         for (name, value) in [
@@ -912,6 +919,38 @@ impl PyWorld {
         }
         d.set_item("times", times)?;
         Ok(d)
+    }
+
+    /// The islands the steps of the last step() call put back: a step that
+    /// leaves a body non-finite or beyond tether's limits (a solver blow-up)
+    /// returns every body linked to it by contacts and constraints to its
+    /// pose at that step's start, at rest; other bodies keep the step's
+    /// result. One dict per island: reason ("non_finite",
+    /// "position_out_of_range", "speed_out_of_range" or
+    /// "impulse_out_of_range"), cause (the Body found out of bounds) and
+    /// bodies (every Body of the island). Empty when nothing went wrong.
+    fn quarantined<'py>(slf: &Bound<'py, Self>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let py = slf.py();
+        let w = slf.try_borrow()?;
+        let object = |h: BodyHandle| -> PyResult<Option<PyBody>> {
+            Ok(w.body_ids.contains_key(&h).then(|| PyWorld::body_object(slf, &w, h)))
+        };
+        let mut out = Vec::new();
+        for q in &w.quarantined {
+            let d = PyDict::new(py);
+            let reason = match q.reason {
+                tether::QuarantineReason::NonFinite => "non_finite",
+                tether::QuarantineReason::PositionOutOfRange => "position_out_of_range",
+                tether::QuarantineReason::SpeedOutOfRange => "speed_out_of_range",
+                tether::QuarantineReason::ImpulseOutOfRange => "impulse_out_of_range",
+            };
+            d.set_item("reason", reason)?;
+            d.set_item("cause", object(q.cause)?)?;
+            let bodies: Vec<PyBody> = q.bodies.iter().filter_map(|&h| object(h).transpose()).collect::<PyResult<_>>()?;
+            d.set_item("bodies", bodies)?;
+            out.push(d);
+        }
+        Ok(out)
     }
 
     /// The whole state as bytes: bodies, constraints, settings, dt, time,
@@ -975,7 +1014,7 @@ mod tests {
             w.body_ids.insert(ball, 0);
             w.next_body_id = 1;
             let j = w.core.add_joint(DistanceJointDesc::new(None, ball, Vec3::new(0.0, 3.0, 0.0), Vec3::ZERO)).unwrap();
-            w.joints.push((j, JointRecord { id: 0, body_a: None, body_b: ball }));
+            w.joints.insert(j, JointRecord { id: 0, body_a: None, body_b: ball });
             w.next_joint_id = 1;
             w.core.step(0.01).unwrap();
             let blob = w.to_blob();

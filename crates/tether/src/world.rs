@@ -407,10 +407,13 @@ impl World {
         self.joint_slots.slots[self.joints[i].slot as usize].dense == Some(i as u32)
     }
 
-    /// Drops the dense entries of removed bodies and joints, keeping the
-    /// survivors' order, and renumbers the contact cache: O(bodies + joints
-    /// + contact points).
-    pub(crate) fn compact(&mut self) {
+    /// Drops the entries of removed bodies and joints now, keeping the
+    /// survivors' order, and renumbers the contact cache: O(bodies + joints +
+    /// contact points). Never needed: removal is O(1) and leaves its entry
+    /// for the next step (or snapshot, or the removal that makes half the
+    /// entries dead) to drop; this only does that work at a time of the
+    /// caller's choosing. Changes nothing observable.
+    pub fn compact(&mut self) {
         if self.removed_bodies > 0 {
             let slots = &mut self.body_slots;
             let mut map = vec![u32::MAX; self.bodies.len()];
@@ -824,10 +827,10 @@ impl World {
             });
         }
         let mut in_quarantine = vec![false; n];
-        for i in 0..n {
+        for (i, quarantined) in in_quarantine.iter_mut().enumerate() {
             let r = root(&mut parent, i as u32);
             if let Some(&e) = cause_of_root.get(&r) {
-                in_quarantine[i] = true;
+                *quarantined = true;
                 events[e].bodies.push(self.body_handle(self.bodies[i].slot));
                 let b = &mut self.bodies[i];
                 (b.center, b.rotation) = self.scratch.start_poses[i];
@@ -1080,7 +1083,8 @@ mod tests {
 
     #[test]
     fn every_kind_of_bad_result_is_caught() {
-        let cases: [(fn(&mut [Body]), QuarantineReason); 4] = [
+        type Fault = fn(&mut [Body]);
+        let cases: [(Fault, QuarantineReason); 4] = [
             (|b| b[4].center.x = f32::INFINITY, QuarantineReason::NonFinite),
             (|b| b[4].center.x = 2.0e7, QuarantineReason::PositionOutOfRange),
             (|b| b[4].angular_velocity = Vec3::new(0.0, 2.0e5, 0.0), QuarantineReason::SpeedOutOfRange),
