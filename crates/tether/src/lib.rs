@@ -16,6 +16,10 @@
 //!    removes position error (soft constraints) or adds energy (a drive).
 //!    Substepping integrates positions between solves. The joints of
 //!    tree-shaped islands are solved together, exactly, by a direct solver.
+//! 4. **Quarantine**: an island the step left non-finite or beyond
+//!    [`limits`] is put back to where it was at the step's start, at rest,
+//!    and reported ([`World::quarantined`]); the rest of the world keeps the
+//!    step's result.
 //!
 //! ```
 //! use tether::{BodyDesc, Shape, Vec3, World, WorldConfig};
