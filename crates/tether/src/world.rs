@@ -392,7 +392,7 @@ impl World {
         self.removed_bodies += 1;
         self.topology += 1;
         if self.removed_bodies > self.bodies.len() / 2 {
-            self.compact();
+            self.compact_bodies();
         }
         Ok(())
     }
@@ -414,6 +414,11 @@ impl World {
     /// entries dead) to drop; this only does that work at a time of the
     /// caller's choosing. Changes nothing observable.
     pub fn compact(&mut self) {
+        self.compact_bodies();
+        self.compact_joints();
+    }
+
+    fn compact_bodies(&mut self) {
         if self.removed_bodies > 0 {
             let slots = &mut self.body_slots;
             let mut map = vec![u32::MAX; self.bodies.len()];
@@ -441,6 +446,9 @@ impl World {
             }
             self.removed_bodies = 0;
         }
+    }
+
+    fn compact_joints(&mut self) {
         if self.removed_joints > 0 {
             let slots = &mut self.joint_slots;
             let mut i = 0;
@@ -616,7 +624,7 @@ impl World {
         self.removed_joints += 1;
         self.topology += 1;
         if self.removed_joints > self.joints.len() / 2 {
-            self.compact();
+            self.compact_joints();
         }
         Ok(())
     }
@@ -1099,6 +1107,47 @@ mod tests {
             assert_eq!(w.quarantined()[0].bodies, vec![bodies[4]]);
             assert_eq!(w.stats().quarantined, 1);
         }
+    }
+
+    /// Removal is lazy and O(1): entries stay until the next step (or until
+    /// half are dead), the survivors keep their order, and the contact cache
+    /// is renumbered to match.
+    #[test]
+    fn removal_is_lazy_and_keeps_order_and_contacts() {
+        let mut w = World::new(WorldConfig::default()).unwrap();
+        w.add_body(&BodyDesc::fixed(Shape::Plane { normal: Vec3::Y })).unwrap();
+        let balls: Vec<BodyHandle> = (0..100)
+            .map(|i| w.add_body(&BodyDesc::dynamic(Shape::Sphere { radius: 0.5 }).position(Vec3::new(2.0 * i as f32, 0.5, 0.0))).unwrap())
+            .collect();
+        for pair in balls.chunks(2).take(10) {
+            w.add_joint(BallJointDesc::new(Some(pair[0]), pair[1], Vec3::new(1.0, 0.0, 0.0), Vec3::new(-1.0, 0.0, 0.0))).unwrap();
+        }
+        w.step(1.0 / 60.0).unwrap();
+        assert_eq!(w.contacts().len(), 100);
+        let removed: Vec<BodyHandle> = balls.iter().copied().step_by(3).collect();
+        for &h in &removed {
+            w.remove_body(h).unwrap();
+        }
+        assert_eq!(w.bodies.len(), 101, "no entry moved yet");
+        assert_eq!(w.body_count(), 101 - removed.len());
+        assert_eq!(w.joint_count(), 3, "joints of removed bodies went with them");
+        let survivors: Vec<BodyHandle> = w.body_handles().skip(1).collect();
+        let expected: Vec<BodyHandle> = balls.iter().copied().filter(|h| !removed.contains(h)).collect();
+        assert_eq!(survivors, expected, "add order kept");
+        assert_eq!(w.contacts().len(), 100 - removed.len(), "no contact of a removed body is reported");
+        let before: Vec<_> = w.contacts();
+        w.compact();
+        assert_eq!(w.bodies.len(), 101 - removed.len());
+        assert_eq!(w.contacts(), before, "compaction changes nothing observable");
+        assert_eq!(w.body_handles().skip(1).collect::<Vec<_>>(), expected);
+        w.step(1.0 / 60.0).unwrap();
+        assert_eq!(w.contacts().len(), 100 - removed.len());
+        // Removing more than half compacts on the way.
+        for &h in expected.iter().take(60) {
+            w.remove_body(h).unwrap();
+        }
+        assert!(w.bodies.len() < 101 - removed.len());
+        assert_eq!(w.body_count(), 101 - removed.len() - 60);
     }
 
     #[test]
