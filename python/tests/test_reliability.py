@@ -1,7 +1,7 @@
 """Reliability: quarantine reporting, corrupt snapshots, a World shared by
 threads, and a soak of many steps and add/remove cycles.
 
-The soak is marked `long`. It runs at a hundredth of its size by default
+The soak is marked `long`. It runs at a tenth of its size by default
 (CI); the full run, 10**6 steps and 10**5 add/remove cycles, is:
 
     TETHER_SOAK_SCALE=1 python -m pytest -m long python/tests -s
@@ -11,6 +11,7 @@ import os
 import sys
 import threading
 import time
+from typing import Callable
 
 import numpy as np
 import pytest
@@ -110,21 +111,19 @@ def test_add_and_remove_after_restore() -> None:
 
 def test_a_world_used_from_two_threads_raises_and_never_corrupts() -> None:
     w, bodies = scene()
-    twin, _ = scene()
+    twin, twin_bodies = scene()
     steps = 4000
     stepper = threading.Thread(target=lambda: w.step(steps=steps))
-    calls = {
-        "add": lambda world: world.add_sphere(radius=0.1, position=(0, 9, 0)),
-        "positions": lambda world: world.positions(),
-        "read": lambda world: world.bodies()[0].position,
-        "step": lambda world: world.step(),
-        "snapshot": lambda world: world.snapshot(),
+    Call = Callable[[tether.World, list[tether.Body]], object]
+    calls: dict[str, Call] = {
+        "add": lambda world, _: world.add_sphere(radius=0.1, position=(0, 9, 0)),
+        "positions": lambda world, _: world.positions(),
+        "step": lambda world, _: world.step(),
+        "snapshot": lambda world, _: world.snapshot(),
+        "read": lambda _, bs: bs[0].position,
+        "set": lambda _, bs: setattr(bs[1], "velocity", (0, 5, 0)),
+        "remove": lambda world, bs: world.remove_body(bs[2]) if len(world.bodies()) == len(bs) else None,
     }
-    setters = (
-        lambda: bodies[0].position,
-        lambda: setattr(bodies[1], "velocity", (0, 5, 0)),
-        lambda: w.remove_body(bodies[2]),
-    )
     refused = 0
     went_through: list[str] = []
     stepper.start()
@@ -132,15 +131,10 @@ def test_a_world_used_from_two_threads_raises_and_never_corrupts() -> None:
     while stepper.is_alive() and time.monotonic() < deadline:
         for name, call in calls.items():
             try:
-                call(w)
+                call(w, bodies)
                 went_through.append(name)  # only once the other thread is done
             except RuntimeError as e:
                 assert "borrow" in str(e) or "busy" in str(e), e
-                refused += 1
-        if not went_through:
-            for setter in setters:
-                with pytest.raises(RuntimeError):
-                    setter()
                 refused += 1
     stepper.join()
     assert refused > 0
@@ -148,7 +142,7 @@ def test_a_world_used_from_two_threads_raises_and_never_corrupts() -> None:
     # steps and whatever went through after the other thread finished.
     twin.step(steps=steps)
     for name in went_through:
-        calls[name](twin)
+        calls[name](twin, twin_bodies)
     assert [b.id for b in w.bodies()] == [b.id for b in twin.bodies()]
     assert np.array_equal(w.positions(), twin.positions())
     assert np.array_equal(w.velocities(), twin.velocities())
@@ -156,7 +150,7 @@ def test_a_world_used_from_two_threads_raises_and_never_corrupts() -> None:
 
 @pytest.mark.long
 def test_soak_many_steps_and_add_remove_cycles_do_not_grow_memory() -> None:
-    scale = float(os.environ.get("TETHER_SOAK_SCALE", "0.01"))
+    scale = float(os.environ.get("TETHER_SOAK_SCALE", "0.1"))
     steps = int(1_000_000 * scale)
     cycles = int(100_000 * scale)
     w, bodies = scene()
