@@ -72,6 +72,9 @@ handle_type!(
 ///
 /// Objects live densely, in insertion order, in the owner's arrays (the solver
 /// walks them linearly); the table only translates handles to those positions.
+/// A removed object's slot is freed at once, while its dense entry may stay
+/// until the owner compacts its arrays: an entry is live exactly when its
+/// slot points back at it.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Slots {
     /// Per slot: its generation, and its dense position when occupied.

@@ -348,9 +348,11 @@ fn read_joint(r: &mut Reader, world: u32) -> Result<Joint, Error> {
 }
 
 impl World {
-    /// The world's complete state as bytes (see [`World::restore`]). Equal
-    /// worlds give equal bytes: bodies and joints removed since the last step
-    /// are left out exactly as the next step would drop them.
+    /// The world's complete state as bytes (see [`World::restore`]). A world
+    /// and its copies give equal bytes for equal states: bodies and joints
+    /// removed since the last step are left out exactly as the next step
+    /// would drop them. The bytes include the world's identity (bytes 28..32),
+    /// so two worlds built alike but separately differ there.
     pub fn snapshot(&self) -> Vec<u8> {
         if self.needs_compaction() {
             let mut compact = self.clone();
