@@ -415,6 +415,9 @@ impl Harness {
             let (a, b) = w.joint_anchors(j).expect("listed joints exist");
             assert!(a.is_finite() && b.is_finite(), "joint {j:?} anchors not finite");
             assert!(w.joint_violation(j).unwrap().is_finite());
+            assert!(w.joint_length(j).unwrap().is_none_or(f32::is_finite));
+            let (ja, jb) = w.joint_bodies(j).unwrap();
+            assert!(w.contains_body(jb) && ja.is_none_or(|a| w.contains_body(a)));
         }
         for c in w.contacts() {
             let finite = c.point.is_finite() && c.normal.is_finite() && c.depth.is_finite() && c.normal_impulse.is_finite();
@@ -596,4 +599,30 @@ fn regression_teleported_fixed_body_with_joints_stays_within_limits() {
         Op::SetPosition(first, Vec3::new(0.0, -1.0, 7.235_229)),
         Op::Step(1.0 / 60.0),
     ]);
+}
+
+/// A ball joint between a 282 m sphere of 1.35e11 kg and a 1 kg sphere, their
+/// centres coinciding: the direct joint solver (`direct_joints`, on by
+/// default) turned both NaN in one step; the iterative one does not. The
+/// quarantine puts the island back.
+fn heavy_ball_joint() -> Vec<Op> {
+    let sphere = |radius: f32| BodyDesc::dynamic(Shape::Sphere { radius });
+    vec![
+        Op::AddBody(Box::new(sphere(282.099_9).density(1438.206_3))),
+        Op::AddBody(Box::new(sphere(1.0).mass(1.0))),
+        Op::AddJoint { ball: true, a: Some(Pick(0)), b: Pick(40000), la: Vec3::ZERO, lb: Vec3::ZERO, length: None, spring: None, drive: 0.0, collide: false },
+        Op::Step(1.0 / 60.0),
+    ]
+}
+
+#[test]
+fn regression_heavy_ball_joint_is_quarantined_not_nan() {
+    let q = last_quarantine(&heavy_ball_joint());
+    assert!(q.iter().all(|q| q.bodies.len() == 2), "{q:?}");
+}
+
+#[test]
+#[ignore = "solver: the direct joint solve turns a 1.35e11:1 ball joint NaN (solve/island.rs, under rewrite)"]
+fn solver_keeps_a_heavy_ball_joint_finite() {
+    assert_eq!(last_quarantine(&heavy_ball_joint()), vec![]);
 }
