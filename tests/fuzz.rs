@@ -608,7 +608,7 @@ fn regression_teleported_fixed_body_with_joints_stays_within_limits() {
 fn heavy_ball_joint() -> Vec<Op> {
     let sphere = |radius: f32| BodyDesc::dynamic(Shape::Sphere { radius });
     vec![
-        Op::AddBody(Box::new(sphere(282.099_9).density(1438.206_3))),
+        Op::AddBody(Box::new(sphere(282.099_9).density(1_438.206_3))),
         Op::AddBody(Box::new(sphere(1.0).mass(1.0))),
         Op::AddJoint { ball: true, a: Some(Pick(0)), b: Pick(40000), la: Vec3::ZERO, lb: Vec3::ZERO, length: None, spring: None, drive: 0.0, collide: false },
         Op::Step(1.0 / 60.0),
