@@ -165,7 +165,8 @@ class World:
     def remove_constraint(self, constraint: Constraint) -> None:
         """Removes a constraint."""
     def step(self, *, dt: Optional[float] = None, steps: int = 1) -> None:
-        """Advances the world by steps steps of dt, with the GIL released."""
+        """Advances the world by steps steps of dt, with the GIL released; an
+        island a step blows up is put back (see quarantined())."""
     def bodies(self) -> list[Body]:
         """The bodies, in add order."""
     def constraints(self) -> list[Constraint]:

@@ -797,7 +797,8 @@ impl PyWorld {
     /// Advances the world by `steps` steps of `dt` seconds (default: the
     /// World's dt). All steps run in Rust with the GIL released; other Python
     /// threads run meanwhile, but one touching this World gets RuntimeError
-    /// until step returns. steps=0 does nothing.
+    /// until step returns. steps=0 does nothing. An island a step leaves
+    /// non-finite or beyond tether's limits is put back (see quarantined()).
     #[pyo3(signature = (*, dt = None, steps = None), text_signature = "($self, *, dt=None, steps=1)")]
     fn step(&mut self, py: Python<'_>, dt: Option<Bound<'_, PyAny>>, steps: Option<Bound<'_, PyAny>>) -> PyResult<()> {
         let dt = match opt_real(dt.as_ref(), "dt")? {
