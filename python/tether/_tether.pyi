@@ -125,7 +125,8 @@ class World:
     def remove_constraint(self, constraint: Constraint) -> None:
         """Removes a constraint."""
     def step(self, *, dt: Optional[float] = None, steps: int = 1) -> None:
-        """Advances the world by steps steps of dt, with the GIL released."""
+        """Advances the world by steps steps of dt, with the GIL released; an
+        island a step blows up is put back (see quarantined())."""
     def bodies(self) -> list[Body]:
         """The bodies, in add order."""
     def constraints(self) -> list[Constraint]:
@@ -153,7 +154,12 @@ class World:
     def contacts(self) -> list[Contact]:
         """Contact points of the last step."""
     def stats(self) -> dict[str, Any]:
-        """Counts and timings of the last step."""
+        """Counts and timings of the last step; "quarantined" counts the bodies
+        the quarantine put back in the last step() call."""
+    def quarantined(self) -> list[dict[str, Any]]:
+        """Islands the last step() call put back because a step left a body
+        non-finite or beyond tether's limits: dicts of reason (str), cause
+        (Body) and bodies (list[Body])."""
     def snapshot(self) -> bytes:
         """The whole state as bytes."""
     @staticmethod

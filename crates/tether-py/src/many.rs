@@ -43,10 +43,13 @@ enum Failure {
     Panicked(String),
 }
 
-fn step_one(core: &mut tether::World, dt: f32, steps: u32) -> Result<(), Failure> {
+fn step_one(core: &mut tether::World, dt: f32, steps: u32, quarantined: &mut Vec<tether::Quarantine>) -> Result<(), Failure> {
+    quarantined.clear();
     let run = std::panic::AssertUnwindSafe(|| {
         for done in 0..steps {
             core.step(dt).map_err(|error| Failure::Refused { done, error })?;
+            // As World.step does: every step's quarantines, for quarantined().
+            quarantined.extend_from_slice(core.quarantined());
         }
         Ok(())
     });
@@ -139,12 +142,12 @@ pub fn step_many(
         borrowed.push(w);
     }
 
-    let mut jobs: Vec<(&mut tether::World, f32)> = borrowed
+    let mut jobs: Vec<(&mut tether::World, f32, &mut Vec<tether::Quarantine>)> = borrowed
         .iter_mut()
         .map(|w| {
             let w = &mut **w;
             let dt = dt.unwrap_or(w.dt);
-            (&mut w.core, dt)
+            (&mut w.core, dt, &mut w.quarantined)
         })
         .collect();
     // A lone World, or one thread, is stepped on this thread; threads=None
@@ -157,9 +160,9 @@ pub fn step_many(
     let results: Vec<Result<(), Failure>> = py.detach(|| {
         let mut run = || -> Vec<Result<(), Failure>> {
             if parallel {
-                jobs.par_iter_mut().map(|(core, dt)| step_one(core, *dt, steps)).collect()
+                jobs.par_iter_mut().map(|(core, dt, q)| step_one(core, *dt, steps, q)).collect()
             } else {
-                jobs.iter_mut().map(|(core, dt)| step_one(core, *dt, steps)).collect()
+                jobs.iter_mut().map(|(core, dt, q)| step_one(core, *dt, steps, q)).collect()
             }
         };
         match &pool {

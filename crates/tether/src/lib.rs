@@ -16,6 +16,10 @@
 //!    removes position error (soft constraints) or adds energy (a drive).
 //!    Substepping integrates positions between solves. The joints of
 //!    tree-shaped islands are solved together, exactly, by a direct solver.
+//! 4. **Quarantine**: an island the step left non-finite or beyond
+//!    [`limits`] is put back to where it was at the step's start, at rest,
+//!    and reported ([`World::quarantined`]); the rest of the world keeps the
+//!    step's result.
 //!
 //! ```
 //! use tether::{BodyDesc, Shape, Vec3, World, WorldConfig};
@@ -52,7 +56,7 @@ pub use handle::{BodyHandle, JointHandle};
 pub use joint::{BallJointDesc, DistanceJointDesc, JointDesc, Softness};
 pub use math::{limits, Mat3, Quat, Vec3};
 pub use shape::Shape;
-pub use world::{Contact, StageTimes, StepErrors, StepStats, World, WorldConfig};
+pub use world::{Contact, Quarantine, QuarantineReason, StageTimes, StepErrors, StepStats, World, WorldConfig};
 
 /// The README's Rust example, compiled and run as a doctest so it stays true.
 #[cfg(doctest)]

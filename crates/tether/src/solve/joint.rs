@@ -222,8 +222,7 @@ pub(crate) fn warm_start(joints: &[JointConstraint], in_forest: &[bool], states:
         };
         apply_impulse(&mut a, &masses[j.a as usize], -impulse, r_a);
         apply_impulse(&mut b, &masses[j.b as usize], impulse, r_b);
-        states[j.a as usize] = a;
-        states[j.b as usize] = b;
+        write_back(states, masses, j, a, b);
     }
 }
 
@@ -287,10 +286,22 @@ pub(crate) fn solve(
                 apply_impulse(&mut b, mb, lambda, r_b);
             }
         }
-        states[j.a as usize] = a;
-        states[j.b as usize] = b;
+        write_back(states, masses, j, a, b);
     }
     errors
+}
+
+/// Stores a joint's two bodies after an impulse, skipping any body nothing
+/// can push (fixed, kinematic, the world anchor), which an impulse must
+/// never touch: `0 × ∞` is NaN, and a fixed body's state is shared.
+#[inline]
+fn write_back(states: &mut [SolverState], masses: &[SolverMass], j: &JointConstraint, a: SolverState, b: SolverState) {
+    if masses[j.a as usize].inv_mass > 0.0 {
+        states[j.a as usize] = a;
+    }
+    if masses[j.b as usize].inv_mass > 0.0 {
+        states[j.b as usize] = b;
+    }
 }
 
 /// The largest errors a pass over joints met: position (m), position
