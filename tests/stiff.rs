@@ -112,7 +112,6 @@ fn heavy_pair_overlap() {
 
 /// Newton's cradle at restitution 1 keeps at least 90% of its energy.
 #[test]
-#[ignore = "keeps 48% (rapier: 70%): restitution uses each point's approach speed at the step start, and the impact reaches the resting balls within the step"]
 fn cradle_keeps_its_energy() {
     let m = run("cradle");
     let kept = 1.0 + m.energy_final.expect("cradle has an energy scale");

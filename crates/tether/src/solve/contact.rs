@@ -44,9 +44,14 @@ use crate::math::tangent_basis;
 use crate::{BodyKind, Quat, Vec3};
 use wide::f32x4;
 
+/// Most passes of the collision stage.
+const COLLISION_PASSES: usize = 16;
+
 /// The contact manifolds of one lane type, and the points they share.
 #[derive(Clone, Debug)]
 struct Blocks<S: Real> {
+    /// Whether any block has restitution.
+    bouncy: bool,
     blocks: Vec<Block<S>>,
     points: Vec<Point<S>>,
     /// Per block and lane: the manifold's index in the step's contact set
@@ -56,7 +61,7 @@ struct Blocks<S: Real> {
 
 impl<S: Real> Default for Blocks<S> {
     fn default() -> Self {
-        Blocks { blocks: Vec::new(), points: Vec::new(), source: Vec::new() }
+        Blocks { bouncy: false, blocks: Vec::new(), points: Vec::new(), source: Vec::new() }
     }
 }
 
@@ -199,6 +204,33 @@ impl ContactConstraints {
         a.max(self.overflow.solve(states, ctx, use_bias, friction))
     }
 
+    /// Collisions, before the step's solve: every point that closes within
+    /// the step faster than the restitution threshold gets the impulse that
+    /// reverses its normal velocity times `e`, point after point, pass after
+    /// pass, until none is left approaching (at most [`COLLISION_PASSES`]).
+    ///
+    /// Resolving impacts one contact at a time, with each contact's velocity
+    /// as the impacts before it left it, is how a collision travels through
+    /// touching bodies (Guendelman, Bridson and Fedkiw 2003 separate
+    /// collisions from contacts the same way). Measured on a cradle of five
+    /// balls at `e = 1`: restitution applied after the solve, from each
+    /// point's approach speed at the step start, kept 48% of the energy (the
+    /// resting balls never "approached", so they took the impact
+    /// inelastically; rapier keeps 70%); resolved here, first.
+    /// Bodies closing over the step bounce at its start, up to one step
+    /// before they touch.
+    pub(crate) fn collide(&mut self, states: &mut [SolverState], ctx: &StepContext) {
+        if !self.wide.bouncy && !self.overflow.bouncy {
+            return;
+        }
+        for _ in 0..COLLISION_PASSES {
+            let hit = self.wide.collide(states, ctx) | self.overflow.collide(states, ctx);
+            if !hit {
+                break;
+            }
+        }
+    }
+
     /// Where a point approached faster than the threshold and was pushed
     /// apart, set its normal velocity to `−e` times the approach velocity.
     pub(crate) fn restitution(&mut self, states: &mut [SolverState], ctx: &StepContext) {
@@ -230,6 +262,7 @@ struct Input<'a> {
 
 impl<S: Real> Blocks<S> {
     fn clear(&mut self) {
+        self.bouncy = false;
         self.blocks.clear();
         self.points.clear();
         self.source.clear();
@@ -345,6 +378,8 @@ impl<S: Real> Blocks<S> {
         let mut source = [u32::MAX; 4];
         source[..lanes.len()].copy_from_slice(lanes);
         self.source.push(source);
+        let blk = self.blocks.last().expect("just pushed");
+        self.bouncy |= (0..S::LANES).any(|i| blk.restitution.lane(i) > 0.0);
     }
 
     fn points_of(&self, b: &Block<S>) -> std::ops::Range<usize> {
@@ -461,6 +496,44 @@ impl<S: Real> Blocks<S> {
         let new = (old - blk.twist.mass * blk.twist.velocity(none, va, vb)).min(twist_limit).max(-twist_limit);
         blk.twist_impulse = new;
         blk.twist.apply(none, zero, zero, va, vb, new - old);
+    }
+
+    /// One collision pass (see [`ContactConstraints::collide`]); whether it
+    /// applied any impulse.
+    fn collide(&mut self, states: &mut [SolverState], ctx: &StepContext) -> bool {
+        let zero = S::splat(0.0);
+        let one = S::splat(1.0);
+        let threshold = S::splat(-ctx.restitution_threshold);
+        let dt = S::splat(ctx.dt);
+        let mut hit = false;
+        for blk in &self.blocks {
+            if (0..S::LANES).all(|i| blk.restitution.lane(i) == 0.0) {
+                continue;
+            }
+            let (mut va, mut vb) = (S::gather(states, blk.a), S::gather(states, blk.b));
+            let mut moved = false;
+            for p in &mut self.points[blk.first as usize..(blk.first + blk.count) as usize] {
+                let vn = p.normal.velocity(blk.normal, &va, &vb);
+                // Closing within the step, fast, on a bouncy pair.
+                let closes = zero.gt_select(p.separation + vn * dt, one, zero);
+                let fast = threshold.gt_select(vn, closes, zero);
+                let bouncy = blk.restitution.gt_select(zero, fast, zero);
+                let lambda = -(p.normal.mass * (one + blk.restitution) * vn) * bouncy;
+                if (0..S::LANES).all(|i| lambda.lane(i) <= 0.0) {
+                    continue;
+                }
+                moved = true;
+                p.normal.apply(blk.normal, blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, lambda);
+                // It separates now: no restitution again at the step's end.
+                p.relative_velocity = bouncy.gt_select(zero, -(blk.restitution * vn), p.relative_velocity);
+            }
+            if moved {
+                hit = true;
+                S::scatter(states, blk.a, &va);
+                S::scatter(states, blk.b, &vb);
+            }
+        }
+        hit
     }
 
     fn restitution(&mut self, states: &mut [SolverState], ctx: &StepContext) {

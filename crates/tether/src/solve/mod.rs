@@ -233,6 +233,9 @@ impl Solver {
             self.forest.factor(&self.joints, &self.states, &self.masses);
         }
         self.contacts.prepare(ctx, contact_set, bodies, &self.states, &self.masses);
+        if has_contacts {
+            self.contacts.collide(&mut self.states, ctx);
+        }
         if direct {
             self.touching.clear();
             self.touching.resize(self.states.len(), false);
