@@ -557,7 +557,6 @@ fn regression_tiny_spinning_hull_is_quarantined_not_nan() {
 /// solve is homogeneous in the inertia, so scaling the tensor by 1/trace
 /// before it would keep the determinant near 1. Un-ignore once solve/ does.
 #[test]
-#[ignore = "solver: gyroscopic solve underflows for inertia ~1e-15 kg·m² (solve/mod.rs, under rewrite)"]
 fn solver_keeps_a_tiny_spinning_hull_finite() {
     assert_eq!(last_quarantine(&tiny_spinning_hull()), vec![]);
 }
@@ -622,7 +621,6 @@ fn regression_heavy_ball_joint_is_quarantined_not_nan() {
 }
 
 #[test]
-#[ignore = "solver: the direct joint solve turns a 1.35e11:1 ball joint NaN (solve/island.rs, under rewrite)"]
 fn solver_keeps_a_heavy_ball_joint_finite() {
     assert_eq!(last_quarantine(&heavy_ball_joint()), vec![]);
 }

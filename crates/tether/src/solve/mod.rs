@@ -154,6 +154,14 @@ const GYRO_NEGLIGIBLE: f32 = 1e-6;
 /// is stable but lost 6.6% of the energy over one and a half tumbles.
 /// `inertia` is the world-frame tensor.
 fn gyroscopic(w1: Vec3, inertia: Mat3, h: f32) -> Vec3 {
+    // The equation is homogeneous in the inertia: scaled to unit trace, the
+    // Newton matrix stays near 1 for a 2 mm hull of 5e-9 kg (its
+    // determinant was a denormal, and its inverse overflowed).
+    let trace = inertia.x_axis.x + inertia.y_axis.y + inertia.z_axis.z;
+    if !(trace.is_finite() && trace > 0.0) {
+        return w1;
+    }
+    let inertia = inertia * (1.0 / trace);
     let iw = inertia * w1;
     // Isotropic bodies (spheres, cubes) have no gyroscopic torque.
     if w1.cross(iw).length_squared() <= 1e-12 * iw.length_squared() * w1.length_squared() {
