@@ -47,12 +47,11 @@ pub struct WorldConfig {
     pub substeps: u32,
     /// Solver passes with bias per substep (≥ 1). Default 1.
     pub iterations: u32,
-    /// Passes without bias per substep, after positions move. Default 3:
-    /// they converge the contact velocities of loaded piles. With 1, the
-    /// boxes of a 210-box pyramid kept bobbing at 0.24 m/s and a 1000 kg
-    /// slab on 1 kg cubes sank 3.9 cm; with 3, 1.2 mm/s and 2.2 cm, for
-    /// about 35% more time per step in contact-heavy scenes (the direct
-    /// joint solve runs only in the first).
+    /// Passes without bias per substep, after positions move (friction is
+    /// solved in these only; the exact tree solve of joints runs after the
+    /// last). Default 2, chosen by measurement with the lane-wide contact
+    /// solver: with 1, a 210-box pyramid drifted 3.7 cm (rapier: 3.1 cm),
+    /// with 2, 2.8 cm, for about 30% more time in contact-heavy scenes.
     pub relax_iterations: u32,
     /// Stiffness of contact position correction, Hz (capped at a quarter of
     /// the substep rate). Default 60, the cap at 4 substeps of 1/60 s: a soft
