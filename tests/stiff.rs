@@ -117,3 +117,52 @@ fn cradle_keeps_its_energy() {
     let kept = 1.0 + m.energy_final.expect("cradle has an energy scale");
     assert!(kept >= 0.9, "kept {kept:.3}");
 }
+
+/// `World::stats().errors` agrees with the catalog's own metrics, step by step: the largest
+/// joint violation the step reports is the largest one measured on the poses it leaves (the
+/// chain's ball joints, in metres, up to the rounding of f32 world coordinates), and the reported overlap of a resting pyramid matches the
+/// metrics' exact penetration to within the slop and the first-order motion of a step.
+#[test]
+fn step_errors_agree_with_the_metrics() {
+    use support::tether_engine::{default_settings, TetherEngine};
+    use support::{BodyState, Engine};
+    let mut states: Vec<BodyState> = Vec::new();
+
+    let chain = support::scene("chain", Size::Full);
+    let mut engine = TetherEngine::new(&chain, &default_settings()).expect("builds");
+    for step in 0..120 {
+        engine.step().expect("steps");
+        engine.read_states(&mut states);
+        let measured = support::metrics::joint_violations(&chain, &states)
+            .zip(&chain.joints)
+            .map(|(rel, j)| rel * j.ref_length)
+            .fold(0.0f32, f32::max);
+        let reported = engine.world().stats().errors.max_joint_violation;
+        // The solver measures in each step's frame; the metrics see poses
+        // rounded to f32 world coordinates (the chain reaches 50 m, where
+        // one ulp is 3.8e-6 m).
+        let far = states.iter().map(|s| s.position.abs().max_element()).fold(0.0f32, f32::max);
+        let rounding = 4.0 * f32::EPSILON * far;
+        assert!(
+            (reported - measured).abs() <= rounding + 0.05 * measured,
+            "step {step}: reported {reported:.3e} m, measured {measured:.3e} m"
+        );
+    }
+
+    let pyramid = support::scene("pyramid", Size::Full);
+    let geo = Geometry::new(&pyramid);
+    let mut engine = TetherEngine::new(&pyramid, &default_settings()).expect("builds");
+    for step in 0..pyramid.steps {
+        engine.step().expect("steps");
+        if step % 50 != 49 {
+            continue;
+        }
+        engine.read_states(&mut states);
+        let measured = support::metrics::penetration(&pyramid, &geo, &states).max;
+        let reported = engine.world().stats().errors.max_penetration;
+        assert!(
+            (reported - measured).abs() <= 1.5e-3,
+            "step {step}: reported overlap {reported:.3e} m, measured {measured:.3e} m"
+        );
+    }
+}

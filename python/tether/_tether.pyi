@@ -154,8 +154,10 @@ class World:
     def contacts(self) -> list[Contact]:
         """Contact points of the last step."""
     def stats(self) -> dict[str, Any]:
-        """Counts and timings of the last step; "quarantined" counts the bodies
-        the quarantine put back in the last step() call."""
+        """Counts and timings of the last step, the substeps it took, its own
+        error figures (max_penetration, max_joint_violation,
+        max_joint_violation_relative, max_velocity_residual); "quarantined"
+        counts the bodies the quarantine put back in the last step() call."""
     def quarantined(self) -> list[dict[str, Any]]:
         """Islands the last step() call put back because a step left a body
         non-finite or beyond tether's limits: dicts of reason (str), cause

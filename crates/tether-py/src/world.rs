@@ -630,9 +630,13 @@ impl PyWorld {
 
     /// Counts and timings of the last step, as a dict: bodies,
     /// dynamic_bodies, pairs_tested, pairs, manifolds, contacts, constraints,
-    /// quarantined (bodies put back by the quarantine in all steps of the
-    /// last step() call; see quarantined()), and times (seconds per stage,
-    /// and total).
+    /// substeps (taken; more than configured while jointed bodies spin
+    /// fast), the step's own error figures (max_penetration in m,
+    /// max_joint_violation in m, max_joint_violation_relative to the joint's
+    /// size, max_velocity_residual in m/s: the largest velocity error an
+    /// iterative row had before the last pass), quarantined (bodies put back
+    /// by the quarantine in all steps of the last step() call; see
+    /// quarantined()), and times (seconds per stage, and total).
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.core.stats();
         let d = PyDict::new(py);

@@ -1,0 +1,24 @@
+"""stats() reports each step's own error figures."""
+
+import math
+
+import tether
+
+
+def test_stats_report_the_steps_errors() -> None:
+    w = tether.World(gravity=(0.0, -9.81, 0.0), dt=1 / 60)
+    w.add_plane(normal=(0, 1, 0), offset=0.0)
+    w.add_box(half_extents=(0.5, 0.5, 0.5), position=(3, 0.5, 0), mass=1.0)
+    pivot = w.add_sphere(radius=0.05, position=(0, 4, 0), fixed=True)
+    bob = w.add_sphere(radius=0.2, position=(1.5, 4, 0), mass=2.0)
+    rope = w.add_distance_constraint(pivot, bob, anchor_a=(0, 0, 0), anchor_b=(0, 0, 0))
+    w.step(steps=60)
+    s = w.stats()
+    for key in ("max_penetration", "max_joint_violation", "max_joint_violation_relative", "max_velocity_residual"):
+        assert math.isfinite(s[key]) and s[key] >= 0.0, key
+    assert s["substeps"] >= 4
+    # The resting box overlaps the plane by about the slop, not more.
+    assert s["max_penetration"] < 5e-3
+    # The rope's violation as the step reports it matches the constraint's own.
+    assert abs(s["max_joint_violation"] - rope.violation) < 1e-5
+    assert abs(s["max_joint_violation_relative"] - s["max_joint_violation"] / 1.5) < 1e-5
