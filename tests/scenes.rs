@@ -94,6 +94,22 @@ fn builders_reproduce_the_catalog() {
     }
 }
 
+/// Each growth pair grows at both sizes, and the small versions stay small enough for
+/// `--quick` runs of the report.
+#[test]
+fn growth_pairs_grow() {
+    for &(small, large) in support::GROWTH_PAIRS {
+        for size in [Size::Small, Size::Full] {
+            let (a, b) = (
+                support::scene(small, size).dynamic_count(),
+                support::scene(large, size).dynamic_count(),
+            );
+            assert!(a < b, "{small} → {large} at {size:?}: {a} → {b} bodies");
+        }
+        assert!(support::scene(large, Size::Small).dynamic_count() <= 600);
+    }
+}
+
 /// The full-size scenes are at least as big as the issue asks.
 #[test]
 fn catalog_sizes() {
@@ -101,6 +117,10 @@ fn catalog_sizes() {
     let joints = |n: &str| support::scene(n, Size::Full).joints.len();
     assert_eq!(dynamic("balls"), 1000);
     assert_eq!(dynamic("pyramid"), 210);
+    assert_eq!(dynamic("pyramid_820"), 820);
+    assert_eq!(dynamic("pyramid_2016"), 2016);
+    assert_eq!(dynamic("balls_8000"), 8000);
+    assert_eq!(dynamic("chain_1000"), 1000);
     assert_eq!(dynamic("stack"), 20);
     assert!(dynamic("wall") >= 200);
     assert_eq!((dynamic("chain"), joints("chain")), (100, 100));

@@ -47,6 +47,20 @@ pub const SCENE_NAMES: &[&str] = &[
     "tiny_spheres",
 ];
 
+/// Larger versions of catalog scenes, only for the growth pairs: too big for the sweep over
+/// settings and for the fast tests that iterate [`SCENE_NAMES`], so kept apart. The report runs
+/// them at each engine's default settings only.
+pub const GROWTH_SCENES: &[&str] = &["pyramid_820", "pyramid_2016", "balls_8000"];
+
+/// Growth pairs (smaller scene, larger scene): how the step time grows with the body count.
+/// Full sizes: pyramid 210 → 820 and 210 → 2,016 boxes, balls 1,000 → 8,000, chain 100 → 1,000 links.
+pub const GROWTH_PAIRS: &[(&str, &str)] = &[
+    ("pyramid", "pyramid_820"),
+    ("pyramid", "pyramid_2016"),
+    ("balls", "balls_8000"),
+    ("chain", "chain_1000"),
+];
+
 /// Which size of a scene to build.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Size {
@@ -364,8 +378,23 @@ impl Scene {
 pub fn scene(name: &str, size: Size) -> Scene {
     let full = size == Size::Full;
     match name {
-        "balls" => balls(if full { 10 } else { 4 }, if full { 360 } else { 150 }),
-        "pyramid" => pyramid(if full { 20 } else { 5 }, if full { 300 } else { 120 }),
+        "balls" => balls("balls", if full { 10 } else { 4 }, if full { 360 } else { 150 }),
+        "balls_8000" => balls(
+            "balls_8000",
+            if full { 20 } else { 8 },
+            if full { 360 } else { 150 },
+        ),
+        "pyramid" => pyramid("pyramid", if full { 20 } else { 5 }, if full { 300 } else { 120 }),
+        "pyramid_820" => pyramid(
+            "pyramid_820",
+            if full { 40 } else { 10 },
+            if full { 300 } else { 120 },
+        ),
+        "pyramid_2016" => pyramid(
+            "pyramid_2016",
+            if full { 63 } else { 16 },
+            if full { 300 } else { 120 },
+        ),
         "stack" => stack(if full { 20 } else { 5 }, if full { 300 } else { 120 }),
         "wall" => wall(
             if full { (20, 10) } else { (5, 4) },
@@ -413,7 +442,7 @@ pub fn scene(name: &str, size: Size) -> Scene {
     }
 }
 
-/// Every scene of the catalog at one size.
+/// Every scene of the catalog at one size (without the [`GROWTH_SCENES`]).
 pub fn catalog(size: Size) -> Vec<Scene> {
     SCENE_NAMES.iter().map(|n| scene(n, size)).collect()
 }
@@ -442,8 +471,8 @@ impl Jitter {
 }
 
 /// `n³` balls dropped as a loose grid into a pit with four box walls.
-fn balls(n: usize, steps: usize) -> Scene {
-    let mut s = Scene::new("balls", steps, MainMetric::Penetration);
+fn balls(name: &'static str, n: usize, steps: usize) -> Scene {
+    let mut s = Scene::new(name, steps, MainMetric::Penetration);
     let radius = 0.25;
     let spacing = 0.6;
     let inner = n as f32 * spacing / 2.0 + 0.5; // inner half-width of the pit
@@ -500,8 +529,8 @@ fn balls(n: usize, steps: usize) -> Scene {
 }
 
 /// A pyramid of 1 m boxes with `base` boxes in the bottom row (base·(base+1)/2 boxes).
-fn pyramid(base: usize, steps: usize) -> Scene {
-    let mut s = Scene::new("pyramid", steps, MainMetric::Drift);
+fn pyramid(name: &'static str, base: usize, steps: usize) -> Scene {
+    let mut s = Scene::new(name, steps, MainMetric::Drift);
     s.push(BodySpec::ground());
     let half = Vec3::splat(0.5);
     let gap = 0.01;

@@ -7,7 +7,7 @@
 //! `--engines tether,rapier`, `--repeats N`, `--out DIR`, `--defaults` (only each engine's
 //! default settings: a quick before-and-after check).
 
-#[path = "../benches/support/mod.rs"]
+#[path = "../../benches/support/mod.rs"]
 mod support;
 
 use std::fmt::Write as _;
