@@ -53,11 +53,10 @@ fn defaults_table<'a>(s: &mut String, rows: &'a [Row], scenes: &'a [Scene]) -> V
         s,
         "tether defaults: `{}`; rapier defaults: `{}`. Ratio = tether time / rapier time (above 1: tether is slower). \
          *tether at rapier's error*: the fastest of tether's settings measured on the scene whose main error is at most rapier's default one, \
-         with no failure flag (substeps×iterations), and its time over rapier's default time; — if none reaches it. \
-         The growth scenes ({}) run at the defaults only, so there only tether's default can reach it.\n",
+         with no failure flag (substeps×iterations), and its time over rapier's default time; — if none reaches it.{}\n",
         Settings::default_for(EngineKind::Tether).label(),
         Settings::default_for(EngineKind::Rapier).label(),
-        support::GROWTH_SCENES.join(", ")
+        growth_note(scenes)
     );
     let _ = writeln!(s, "| scene | dynamic bodies | joints | tether / step | rapier / step | ratio | main error | tether | rapier | tether at rapier's error | ratio |");
     let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|");
@@ -110,6 +109,23 @@ fn defaults_table<'a>(s: &mut String, rows: &'a [Row], scenes: &'a [Scene]) -> V
         );
     }
     scored
+}
+
+/// A sentence naming the growth scenes of this run, which only ran at the defaults.
+fn growth_note(scenes: &[Scene]) -> String {
+    let growth: Vec<&str> = scenes
+        .iter()
+        .map(|s| s.name)
+        .filter(|n| support::GROWTH_SCENES.contains(n))
+        .collect();
+    if growth.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " The growth scenes ({}) ran at the defaults only, so there only tether's default can reach rapier's error.",
+            growth.join(", ")
+        )
+    }
 }
 
 /// The three scenes with the highest badness score.
