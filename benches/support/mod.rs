@@ -12,4 +12,6 @@ pub mod tether_engine;
 pub use engine::{build, BodyState, Engine, EngineKind, Settings};
 pub use metrics::{Geometry, Metrics, Tracker};
 pub use run::{run, RunOutput};
-pub use scene::{catalog, scene, MainMetric, Scene, Size, GROWTH_PAIRS, GROWTH_SCENES, SCENE_NAMES};
+pub use scene::{
+    catalog, scene, MainMetric, Scene, Size, GROWTH_PAIRS, GROWTH_SCENES, SCENE_NAMES,
+};

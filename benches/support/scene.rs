@@ -378,13 +378,21 @@ impl Scene {
 pub fn scene(name: &str, size: Size) -> Scene {
     let full = size == Size::Full;
     match name {
-        "balls" => balls("balls", if full { 10 } else { 4 }, if full { 360 } else { 150 }),
+        "balls" => balls(
+            "balls",
+            if full { 10 } else { 4 },
+            if full { 360 } else { 150 },
+        ),
         "balls_8000" => balls(
             "balls_8000",
             if full { 20 } else { 8 },
             if full { 360 } else { 150 },
         ),
-        "pyramid" => pyramid("pyramid", if full { 20 } else { 5 }, if full { 300 } else { 120 }),
+        "pyramid" => pyramid(
+            "pyramid",
+            if full { 20 } else { 5 },
+            if full { 300 } else { 120 },
+        ),
         "pyramid_820" => pyramid(
             "pyramid_820",
             if full { 40 } else { 10 },

@@ -49,7 +49,10 @@ impl Frame {
     /// Whole decades around every point. Zero errors are drawn on the bottom edge, a decade
     /// below the smallest non-zero error; NaN errors on the top edge, a decade above the largest.
     fn fit(pts: &[Point]) -> Frame {
-        let positive = pts.iter().map(|p| p.err).filter(|e| e.is_finite() && *e > 0.0);
+        let positive = pts
+            .iter()
+            .map(|p| p.err)
+            .filter(|e| e.is_finite() && *e > 0.0);
         let (min_err, max_err) = positive.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), e| {
             (a.min(e), b.max(e))
         });
@@ -63,9 +66,9 @@ impl Frame {
         let y0 = (min_err.log10().floor() - if has_zero { 1.0 } else { 0.0 })
             .min(max_err.log10().ceil() - 1.0);
         let y1 = max_err.log10().ceil().max(y0 + 1.0) + if has_nan { 1.0 } else { 0.0 };
-        let (tmin, tmax) = pts
-            .iter()
-            .fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.ms), b.max(p.ms)));
+        let (tmin, tmax) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
+            (a.min(p.ms), b.max(p.ms))
+        });
         let (tmin, tmax) = if tmin.is_finite() {
             (tmin, tmax)
         } else {
@@ -126,7 +129,10 @@ pub fn svg(scene: &Scene, rows: &[&Row]) -> String {
     );
     axes(&mut s, &frame, scene.main.label());
     for (i, (kind, colour)) in COLOURS.iter().enumerate() {
-        let mut mine: Vec<&Point> = pts.iter().filter(|p| p.row.settings.kind() == *kind).collect();
+        let mut mine: Vec<&Point> = pts
+            .iter()
+            .filter(|p| p.row.settings.kind() == *kind)
+            .collect();
         mine.sort_by(|a, b| a.ms.total_cmp(&b.ms));
         series(&mut s, &frame, &mine, colour);
         legend_entry(&mut s, i, kind.name(), colour);
