@@ -49,9 +49,11 @@ pub struct WorldConfig {
     pub iterations: u32,
     /// Passes without bias per substep, after positions move (friction is
     /// solved in these only; the exact tree solve of joints runs after the
-    /// last). Default 2, chosen by measurement with the lane-wide contact
-    /// solver: with 1, a 210-box pyramid drifted 3.7 cm (rapier: 3.1 cm),
-    /// with 2, 2.8 cm, for about 30% more time in contact-heavy scenes.
+    /// last). Default 3, chosen by measurement with the lane-wide contact
+    /// solver: the boxes of a resting 210-box pyramid kept moving at up to
+    /// 37 mm/s with 2 passes, 4.6 mm/s with 3 and 2.4 mm/s with 4, a
+    /// 205-brick wall at 12, 2.6 and 3.9 mm/s; the third pass costs 15–25%
+    /// of the step in contact-heavy scenes.
     pub relax_iterations: u32,
     /// Stiffness of contact position correction, Hz (capped at a quarter of
     /// the substep rate). Default 60, the cap at 4 substeps of 1/60 s: a soft
@@ -96,7 +98,7 @@ impl Default for WorldConfig {
             gravity: Vec3::new(0.0, -9.81, 0.0),
             substeps: 4,
             iterations: 1,
-            relax_iterations: 2,
+            relax_iterations: 3,
             contact_hertz: 60.0,
             contact_damping_ratio: 10.0,
             joint_hertz: 60.0,
