@@ -275,7 +275,7 @@ fn heavy_on_light_holds() {
 
 /// Resting contacts under a 1000:1 load: overlap and sinking at most 2.5 cm (5 % of a cube).
 #[test]
-#[ignore = "fails in tether (overlap 2.2 cm passes, but the slab sinks 3.9 cm) and in rapier (7.1 cm overlap): soft contacts sized by the light bodies' mass"]
+#[ignore = "fails in tether (overlap 1.9 cm passes, but the slab sinks 3.7 cm) and in rapier (7.1 cm overlap): soft contacts sized by the light bodies' mass"]
 fn heavy_on_light() {
     let (_, m) = tether_small("heavy_on_light");
     assert_below(
