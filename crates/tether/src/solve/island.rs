@@ -379,16 +379,16 @@ impl JointForest {
         }
     }
 
-    /// `M⁻¹ Jᵀ λ` for each joint's `λ` in `x`, added to each moving body
-    /// through `apply(body, linear, angular)`.
-    fn distribute(&self, joints: &[JointConstraint], mut apply: impl FnMut(u32, Vec3, Vec3)) {
-        for (idx, n) in self.order.iter().enumerate() {
+    /// `M⁻¹ Jᵀ λ` for each joint's `λ` (times `scale`), added to each
+    /// moving body through `apply(body, linear, angular)`.
+    fn distribute(&self, joints: &[JointConstraint], lambda: &[DVec3], scale: f64, mut apply: impl FnMut(u32, Vec3, Vec3)) {
+        for ((n, rows), &l) in self.order.iter().zip(&self.rows).zip(lambda) {
             let j = &joints[n.joint as usize];
-            let lambda = self.x[idx];
+            let l = l * scale;
             for (end, body) in [(0, j.a), (1, j.b)] {
                 if Some(body) == n.up || body == n.down {
-                    let (lin, ang) = &self.rows[idx].w[end];
-                    apply(body, (*lin * lambda).as_vec3(), (*ang * lambda).as_vec3());
+                    let (lin, ang) = &rows.w[end];
+                    apply(body, (*lin * l).as_vec3(), (*ang * l).as_vec3());
                 }
             }
         }
@@ -428,18 +428,11 @@ impl JointForest {
         let step = std::mem::replace(&mut self.x, std::mem::take(&mut self.spare));
         let mut scale = 1.0;
         for attempt in 0..=LINE_SEARCH {
-            for (idx, n) in self.order.iter().enumerate() {
-                let j = &joints[n.joint as usize];
-                let lambda = step[idx] * scale;
-                for (end, body) in [(0, j.a), (1, j.b)] {
-                    if Some(body) == n.up || body == n.down {
-                        let (lin, ang) = &self.rows[idx].w[end];
-                        let b = &mut bodies[body as usize];
-                        b.dp += (*lin * lambda).as_vec3();
-                        b.dq = (Quat::from_scaled_axis((*ang * lambda).as_vec3()) * b.dq).normalize();
-                    }
-                }
-            }
+            self.distribute(joints, &step, scale, |body, dx, turn| {
+                let b = &mut bodies[body as usize];
+                b.dp += dx;
+                b.dq = (Quat::from_scaled_axis(turn) * b.dq).normalize();
+            });
             // Close to the manifold the step is trusted.
             if attempt == LINE_SEARCH || before.1 < LINE_SEARCH_ABOVE {
                 break;
@@ -532,7 +525,7 @@ impl JointForest {
             self.x[idx] = -Vec3::from(rows).as_dvec3();
         }
         self.back_substitute();
-        self.distribute(joints, |body, dv, dw| {
+        self.distribute(joints, &self.x, 1.0, |body, dv, dw| {
             let b = &mut bodies[body as usize];
             b.v += dv;
             b.w += dw;
