@@ -284,8 +284,9 @@ impl Solver {
             lap(&mut t, &mut times.integrate);
             let last = substep + 1 == ctx.substeps;
             for pass in 0..ctx.relax_iterations {
-                // The exact tree solve takes the last word once, after the
-                // contacts' last relax pass.
+                // The exact tree solve runs once, in the last relax pass
+                // (before its contacts): in every pass it measured no
+                // better.
                 let final_pass = pass + 1 == ctx.relax_iterations;
                 let errors = self.solve_pass(ctx, elapsed, false, direct && final_pass, has_contacts);
                 if last && final_pass {
@@ -316,11 +317,18 @@ impl Solver {
         times
     }
 
-    /// One pass over every constraint: iterative joints, contacts, then the
-    /// direct joint solve, which has the last word: whatever the contacts
-    /// did, the tree's joints hold exactly at the end of the pass, so a
-    /// contact can only move a jointed tree along its joints, never tear it
-    /// (block Gauss–Seidel between the contacts and the exact tree solve).
+    /// One pass over every constraint: iterative joints, the direct joint
+    /// solve, then contacts, so contacts have the last word within a pass.
+    ///
+    /// Measured both ways. With the joints last, a contact could only move a
+    /// jointed tree along its joints, but a pile of ragdolls overlapped the
+    /// ground and each other by 5.8 cm (rapier: 0.9 cm); with the contacts
+    /// last, 3.8 mm. The joints do not come apart either way: the Newton
+    /// projection after each position update puts every tree back on its
+    /// joints to 1e-6 of their size, so every chain of the catalog holds
+    /// within 1e-4 of a link over 10 s in both orders. (Before that
+    /// projection iterated to convergence, the contacts' last word tore
+    /// folding chains.)
     fn solve_pass(&mut self, ctx: &StepContext, elapsed: f32, use_bias: bool, direct: bool, contacts: bool) -> SolverErrors {
         let mut errors = SolverErrors::default();
         if !self.joints.is_empty() {
@@ -329,12 +337,12 @@ impl Solver {
             errors.joint_relative = e.relative;
             errors.velocity_residual = e.velocity;
         }
+        if direct {
+            self.forest.solve(&mut self.joints, &mut self.states, &self.masses, ctx, elapsed, use_bias, &self.touching);
+        }
         if contacts {
             let residual = self.contacts.solve(&mut self.states, ctx, use_bias, !use_bias);
             errors.velocity_residual = errors.velocity_residual.max(residual);
-        }
-        if direct {
-            self.forest.solve(&mut self.joints, &mut self.states, &self.masses, ctx, elapsed, use_bias, &self.touching);
         }
         errors
     }
