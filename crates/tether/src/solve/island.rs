@@ -533,15 +533,6 @@ impl JointForest {
         for (n, lambda) in self.order.iter().zip(&self.x) {
             joints[n.joint as usize].add_impulse(lambda.as_vec3());
         }
-        if std::env::var_os("RESID").is_some() {
-            let mut worst = (0.0f32, 0usize);
-            for (idx, n) in self.order.iter().enumerate() {
-                let j = &joints[n.joint as usize];
-                let r = Vec3::from(j.velocity_error(&bodies[j.a as usize], &bodies[j.b as usize], ctx, elapsed, use_bias)).length();
-                if r > worst.0 { worst = (r, idx); }
-            }
-            eprintln!("resid {:.3e} at node {} of {}", worst.0, worst.1, self.order.len());
-        }
         if restore {
             self.restore_energy(bodies, masses, touching);
         }
