@@ -140,7 +140,8 @@ def test_the_vector_env_steps_every_world_with_step_many_as_one_env_would() -> N
             np.testing.assert_array_equal(obs[i], o)
             assert rewards[i] == r and terminated[i] == te and truncated[i] == tr
         for a, b in zip(venv.worlds, singles):
-            assert a.snapshot() == b.world.snapshot()
+            # Bit for bit (snapshots differ only in each World's identity).
+            assert a.get_state().tobytes() == b.world.get_state().tobytes()
     assert truncated.all()
     # Next-step autoreset: the step after an episode ends starts a new one, with reward 0.
     obs, rewards, terminated, truncated, _ = venv.step(np.zeros((n, 1), dtype=np.float32))

@@ -246,7 +246,7 @@ def test_step_releases_the_gil() -> None:
     try:
         time.sleep(0.02)
         t0 = time.perf_counter()
-        w.step(steps=150)
+        w.step(steps=1500)
         t1 = time.perf_counter()
     finally:
         stop.set()

@@ -204,10 +204,11 @@ impl ContactConstraints {
         a.max(self.overflow.solve(states, ctx, use_bias, friction))
     }
 
-    /// Collisions, before the step's solve: every point that closes within
-    /// the step faster than the restitution threshold gets the impulse that
-    /// reverses its normal velocity times `e`, point after point, pass after
-    /// pass, until none is left approaching (at most [`COLLISION_PASSES`]).
+    /// Collisions, before the first substep's solve (after its gravity):
+    /// every point that closes within the step faster than the restitution
+    /// threshold gets the impulse that reverses its normal velocity times
+    /// `e`, point after point, pass after pass, until none is left
+    /// approaching (at most [`COLLISION_PASSES`]).
     ///
     /// Resolving impacts one contact at a time, with each contact's velocity
     /// as the impacts before it left it, is how a collision travels through
@@ -218,7 +219,8 @@ impl ContactConstraints {
     /// resting balls never "approached", so they took the impact
     /// inelastically; rapier keeps 70%); resolved here, first.
     /// Bodies closing over the step bounce at its start, up to one step
-    /// before they touch.
+    /// before they touch. (Tried: a collision stage in every substep, over
+    /// the substep's closing; the cradle then gained 122% of its energy.)
     pub(crate) fn collide(&mut self, states: &mut [SolverState], ctx: &StepContext) {
         if !self.wide.bouncy && !self.overflow.bouncy {
             return;

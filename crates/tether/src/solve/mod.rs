@@ -241,9 +241,7 @@ impl Solver {
             self.forest.factor(&self.joints, &self.states, &self.masses);
         }
         self.contacts.prepare(ctx, contact_set, bodies, &self.states, &self.masses);
-        if has_contacts {
-            self.contacts.collide(&mut self.states, ctx);
-        }
+
         if direct {
             self.touching.clear();
             self.touching.resize(self.states.len(), false);
@@ -265,6 +263,9 @@ impl Solver {
                     self.contacts.warm_start(&mut self.states);
                 }
                 lap(&mut t, &mut times.warm_start);
+            }
+            if has_contacts && substep == 0 {
+                self.contacts.collide(&mut self.states, ctx);
             }
             let elapsed = ctx.h * (substep + 1) as f32;
             for _ in 0..ctx.iterations {
