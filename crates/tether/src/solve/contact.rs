@@ -93,8 +93,18 @@ struct Block<S: Real> {
     twist_radius: S,
     /// Whether any lane has a twist radius.
     twists: bool,
+    /// Whether any lane has restitution.
+    bouncy: bool,
     first: u32,
     count: u32,
+}
+
+impl<S: Real> Block<S> {
+    /// Where the block's points are in its `Blocks::points`.
+    #[inline]
+    fn points(&self) -> std::ops::Range<usize> {
+        self.first as usize..(self.first + self.count) as usize
+    }
 }
 
 /// Point `k` of each lane's manifold.
@@ -344,6 +354,10 @@ impl<S: Real> Blocks<S> {
             (Some(x), Some(y)) if x.is_dynamic() && y.is_dynamic() => ctx.contact_soft,
             _ => ctx.static_soft,
         });
+        let restitution: [f32; 4] = std::array::from_fn(|i| match (body(i, false), body(i, true)) {
+            (Some(x), Some(y)) => x.restitution.max(y.restitution),
+            _ => 0.0,
+        });
         self.blocks.push(Block {
             a,
             b,
@@ -355,10 +369,7 @@ impl<S: Real> Blocks<S> {
                 (Some(x), Some(y)) => (x.friction * y.friction).sqrt(),
                 _ => 0.0,
             }),
-            restitution: S::from_fn(|i| match (body(i, false), body(i, true)) {
-                (Some(x), Some(y)) => x.restitution.max(y.restitution),
-                _ => 0.0,
-            }),
+            restitution: S::from_fn(|i| restitution[i]),
             slop,
             soft,
             tangent: [
@@ -374,18 +385,14 @@ impl<S: Real> Blocks<S> {
             twist_impulse: S::from_fn(|i| if radius[i] > 0.0 { twist_impulse[i] } else { 0.0 }),
             twist_radius: S::from_fn(|i| radius[i]),
             twists: radius.iter().any(|&r| r > 0.0),
+            bouncy: restitution.iter().any(|&e| e > 0.0),
             first,
             count,
         });
         let mut source = [u32::MAX; 4];
         source[..lanes.len()].copy_from_slice(lanes);
         self.source.push(source);
-        let blk = self.blocks.last().expect("just pushed");
-        self.bouncy |= (0..S::LANES).any(|i| blk.restitution.lane(i) > 0.0);
-    }
-
-    fn points_of(&self, b: &Block<S>) -> std::ops::Range<usize> {
-        b.first as usize..(b.first + b.count) as usize
+        self.bouncy |= self.blocks.last().is_some_and(|b| b.bouncy);
     }
 
     fn warm_start(&self, states: &mut [SolverState]) {
@@ -393,7 +400,7 @@ impl<S: Real> Blocks<S> {
         let none = V3::default();
         for blk in &self.blocks {
             let (mut va, mut vb) = (S::gather(states, blk.a), S::gather(states, blk.b));
-            for p in &self.points[self.points_of(blk)] {
+            for p in &self.points[blk.points()] {
                 p.normal.apply(blk.normal, blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, p.normal_impulse);
             }
             for k in 0..2 {
@@ -416,7 +423,7 @@ impl<S: Real> Blocks<S> {
             let theta_a = V3::<S>::from_fn(|i| motion(a[i]).1);
             let theta_b = V3::<S>::from_fn(|i| motion(b[i]).1);
             let shift = blk.normal.dot(dp);
-            let range = blk.first as usize..(blk.first + blk.count) as usize;
+            let range = blk.points();
             for p in &mut self.points[range] {
                 p.current = p.separation + shift + theta_b.dot(p.normal.ang_b) - theta_a.dot(p.normal.ang_a);
             }
@@ -433,7 +440,7 @@ impl<S: Real> Blocks<S> {
             let blk = self.blocks[blk_index];
             let (mut va, mut vb) = (S::gather(states, blk.a), S::gather(states, blk.b));
             let n = blk.normal;
-            let range = blk.first as usize..(blk.first + blk.count) as usize;
+            let range = blk.points();
             let points = &mut self.points[range];
             for p in points.iter_mut() {
                 let s = p.current;
@@ -473,7 +480,7 @@ impl<S: Real> Blocks<S> {
         let one = S::splat(1.0);
         let blk = &mut self.blocks[index];
         let mut total = zero;
-        for p in &self.points[blk.first as usize..(blk.first + blk.count) as usize] {
+        for p in &self.points[blk.points()] {
             total += p.normal_impulse;
         }
         let limit = blk.friction * total;
@@ -509,12 +516,12 @@ impl<S: Real> Blocks<S> {
         let dt = S::splat(ctx.dt);
         let mut hit = false;
         for blk in &self.blocks {
-            if (0..S::LANES).all(|i| blk.restitution.lane(i) == 0.0) {
+            if !blk.bouncy {
                 continue;
             }
             let (mut va, mut vb) = (S::gather(states, blk.a), S::gather(states, blk.b));
             let mut moved = false;
-            for p in &mut self.points[blk.first as usize..(blk.first + blk.count) as usize] {
+            for p in &mut self.points[blk.points()] {
                 let vn = p.normal.velocity(blk.normal, &va, &vb);
                 // Closing within the step, fast, on a bouncy pair.
                 let closes = zero.gt_select(p.separation + vn * dt, one, zero);
@@ -542,11 +549,11 @@ impl<S: Real> Blocks<S> {
         let zero = S::splat(0.0);
         let threshold = S::splat(-ctx.restitution_threshold);
         for blk in &self.blocks {
-            if (0..S::LANES).all(|i| blk.restitution.lane(i) == 0.0) {
+            if !blk.bouncy {
                 continue;
             }
             let (mut va, mut vb) = (S::gather(states, blk.a), S::gather(states, blk.b));
-            let range = blk.first as usize..(blk.first + blk.count) as usize;
+            let range = blk.points();
             for p in &mut self.points[range] {
                 // Only where the point approached fast and was pushed.
                 let pushed = p.max_normal_impulse.gt_select(zero, S::splat(1.0), zero);
@@ -580,7 +587,7 @@ impl<S: Real> Blocks<S> {
                     + n * blk.twist_impulse.lane(lane))
                     * share;
                 let points = &mut set.points[manifold.first as usize..(manifold.first + manifold.count) as usize];
-                for (q, p) in points.iter_mut().zip(&self.points[self.points_of(blk)]) {
+                for (q, p) in points.iter_mut().zip(&self.points[blk.points()]) {
                     q.normal_impulse = p.normal_impulse.lane(lane);
                     q.tangent_impulse = friction;
                 }
@@ -591,7 +598,7 @@ impl<S: Real> Blocks<S> {
     fn max_penetration(&self) -> f32 {
         let mut worst = 0.0f32;
         for blk in &self.blocks {
-            for p in &self.points[self.points_of(blk)] {
+            for p in &self.points[blk.points()] {
                 for i in 0..S::LANES {
                     if p.normal.mass.lane(i) > 0.0 {
                         worst = worst.max(-p.current.lane(i));
