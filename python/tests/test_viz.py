@@ -275,7 +275,9 @@ def test_the_replay_draws_the_bodies_in_headless_chromium(tmp_path: pathlib.Path
     assert coloured(read_png(tmp_path / "empty.png")[:-50]).mean() < 0.001
     # The page ran: paused at frame 20, the clock says so.
     dom = dump_dom(html, frame=20)
-    assert re.search(r"t = 1\.000 s\s+21 / 31", dom), dom[-2000:]
+    clock = re.search(r'<span id="clock">([^<]*)</span>', dom)
+    assert clock, "no clock in the dumped page"
+    assert re.fullmatch(r"t = 1\.000 s\s+21 / 31", clock.group(1)), clock.group(1)
 
 
 def test_plot_draws_the_measures(tmp_path: pathlib.Path) -> None:

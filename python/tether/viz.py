@@ -705,6 +705,9 @@ _SCRIPT = r"""
   canvas.addEventListener("wheel", (e) => { e.preventDefault(); cam.dist *= Math.exp(e.deltaY * 0.001); }, { passive: false });
 
   window.tetherReplay = { frameCount, get frame() { return frame; }, set frame(f) { frame = f; simTime = data.times[f]; setPlaying(false); }, camera: cam, play: () => setPlaying(true), pause: () => setPlaying(false) };
+  // The first frame is drawn now, not at the first animation frame: a page dumped or printed
+  // before the browser's first paint still shows the frame and the clock.
+  draw();
   requestAnimationFrame(tick);
 })();
 """
