@@ -40,7 +40,10 @@ const GOLDEN_HASH: u64 = 0xa9a6_9a8d_76a1_2d99;
 /// bodies added at 450, and a snapshot restored at step 300 that the rest of
 /// the run continues from. Returns the hash of the state after every step.
 fn mixed_scene_hash() -> u64 {
-    let mut w = World::new(WorldConfig::default()).unwrap();
+    // Sleeping off: the hash pins the solver's trajectory of every body
+    // (sleeping freezes settled ones; `sleeping_scene_continues_bit_for_bit`
+    // covers it).
+    let mut w = World::new(WorldConfig { sleeping: false, ..WorldConfig::default() }).unwrap();
     w.add_body(&BodyDesc::fixed(Shape::Plane { normal: Vec3::Y })).unwrap();
     let cube = Shape::Cuboid { half_extents: Vec3::splat(0.5) };
     let mut pyramid = Vec::new();

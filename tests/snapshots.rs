@@ -6,8 +6,9 @@ use tether::{BallJointDesc, BodyDesc, BodyHandle, Error, Shape, Vec3, World, Wor
 
 const HEADER: usize = 28;
 /// The body slot table's count: after the header, the world id (4), the
-/// config (3 vec3 floats, 3 u32, 9 f32, 2 flags = 62) and the time (8).
-const BODY_SLOTS: usize = HEADER + 4 + 62 + 8;
+/// config (3 vec3 floats, 3 u32, 9 f32, 2 flags, then the sleep flag and 2
+/// f32 = 71) and the time (8).
+const BODY_SLOTS: usize = HEADER + 4 + 71 + 8;
 
 fn fnv1a(bytes: &[u8]) -> u64 {
     let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
@@ -85,9 +86,13 @@ fn other_versions_are_refused_by_name() {
     let (w, _) = world();
     let good = w.snapshot();
     let mut future = good.clone();
-    put_u32(&mut future, 8, 3);
+    put_u32(&mut future, 8, 4);
     let why = refused(&future);
-    assert!(why.contains("format version 3") && why.contains("newer tether"), "{why}");
+    assert!(why.contains("format version 4") && why.contains("newer tether"), "{why}");
+    let mut ancient = good.clone();
+    put_u32(&mut ancient, 8, 1);
+    let why = refused(&ancient);
+    assert!(why.contains("format version 1") && why.contains("reads versions 2 to 3"), "{why}");
     let mut v1 = good.clone();
     v1[..8].copy_from_slice(b"TETHERS1");
     assert!(refused(&v1).contains("format version 1"));

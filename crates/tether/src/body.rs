@@ -5,7 +5,7 @@
 use crate::math::limits::{MAX_DENSITY, MAX_MASS, MAX_SPEED};
 use crate::math::{bounded_vec, coordinate, finite, non_negative, positive_at_most, unit_quat};
 use crate::shape::Collider;
-use crate::{Error, Mat3, Quat, Shape, Vec3};
+use crate::{CollisionFilter, Error, Mat3, Quat, Shape, Vec3};
 
 /// How a body moves.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
@@ -65,6 +65,14 @@ pub struct BodyDesc {
     pub angular_damping: f32,
     /// Multiplier of the world's gravity for this body.
     pub gravity_scale: f32,
+    /// The collision groups the body belongs to and collides with
+    /// (default: every group, see [`CollisionFilter`]).
+    pub filter: CollisionFilter,
+    /// A sensor never pushes and is never pushed: it reports the bodies it
+    /// overlaps as [`ContactEvent`](crate::ContactEvent)s with `sensor` set,
+    /// and takes no part in contacts. A dynamic sensor still falls under
+    /// gravity and follows its joints. Default false.
+    pub sensor: bool,
 }
 
 impl BodyDesc {
@@ -82,6 +90,8 @@ impl BodyDesc {
             linear_damping: 0.0,
             angular_damping: 0.0,
             gravity_scale: 1.0,
+            filter: CollisionFilter::ALL,
+            sensor: false,
         }
     }
 
@@ -179,6 +189,21 @@ impl BodyDesc {
         self.gravity_scale = scale;
         self
     }
+
+    /// Sets the collision groups the body belongs to (`groups`) and collides
+    /// with (`mask`); see [`CollisionFilter`].
+    #[must_use]
+    pub fn filter(mut self, groups: u32, mask: u32) -> Self {
+        self.filter = CollisionFilter::new(groups, mask);
+        self
+    }
+
+    /// Makes the body a sensor (see [`BodyDesc::sensor`]).
+    #[must_use]
+    pub fn sensor(mut self, sensor: bool) -> Self {
+        self.sensor = sensor;
+        self
+    }
 }
 
 /// A copy of a body's state, as returned by [`World::body`](crate::World::body).
@@ -225,7 +250,27 @@ pub(crate) struct Body {
     /// The description the body was made from (material and mass spec), kept
     /// so a snapshot can rebuild it exactly.
     pub(crate) mass_spec: MassSpec,
+    /// The generation of the body's slot: with `slot`, its handle.
+    pub(crate) generation: u32,
+    pub(crate) filter: CollisionFilter,
+    pub(crate) sensor: bool,
+    /// Force (N) and torque (N·m) about the centre of mass, world frame,
+    /// applied for the next step only.
+    pub(crate) force: Vec3,
+    pub(crate) torque: Vec3,
+    /// A kinematic body's pose for the end of the next step (origin, rotation).
+    pub(crate) target: Option<(Vec3, Quat)>,
+    /// How long the body has been slow enough to sleep, s.
+    pub(crate) sleep_time: f32,
+    /// Whether the body sleeps (dynamic bodies only; see `World::sleep`).
+    pub(crate) asleep: bool,
+    /// The sleeping island the body belongs to while asleep
+    /// ([`NO_ISLAND`] while awake).
+    pub(crate) island: u32,
 }
+
+/// The island of an awake body.
+pub(crate) const NO_ISLAND: u32 = u32::MAX;
 
 impl Body {
     /// Builds a body from a description, validating every field. Nothing is
@@ -279,6 +324,15 @@ impl Body {
             angular_damping,
             gravity_scale,
             mass_spec: desc.mass,
+            generation: 0,
+            filter: desc.filter,
+            sensor: desc.sensor,
+            force: Vec3::ZERO,
+            torque: Vec3::ZERO,
+            target: None,
+            sleep_time: 0.0,
+            asleep: false,
+            island: NO_ISLAND,
         })
     }
 
@@ -305,6 +359,23 @@ impl Body {
 
     pub(crate) fn is_dynamic(&self) -> bool {
         self.kind == BodyKind::Dynamic
+    }
+
+    /// A dynamic body that is not asleep: one the step integrates and solves.
+    pub(crate) fn is_awake_dynamic(&self) -> bool {
+        self.kind == BodyKind::Dynamic && !self.asleep
+    }
+
+    /// A kinematic body that moves this step (a velocity or a pose target).
+    pub(crate) fn is_moving_kinematic(&self) -> bool {
+        self.kind == BodyKind::Kinematic
+            && (self.linear_velocity != Vec3::ZERO || self.angular_velocity != Vec3::ZERO || self.target.is_some())
+    }
+
+    /// A bound on the speed of every point of the body: `|v| + r |ω|`.
+    pub(crate) fn point_speed_bound(&self) -> f32 {
+        let spin = self.angular_velocity.length();
+        self.linear_velocity.length() + if spin > 0.0 { spin * self.collider.bounding_radius } else { 0.0 }
     }
 }
 

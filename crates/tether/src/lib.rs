@@ -41,20 +41,27 @@
 
 mod body;
 pub mod collide;
+mod control;
 mod error;
+mod events;
 mod handle;
 mod joint;
 mod math;
+mod query;
 mod shape;
+mod sleep;
 mod snapshot;
 pub mod solve;
 mod world;
 
 pub use body::{BodyDesc, BodyKind, BodyState, MassSpec};
+pub use collide::CollisionFilter;
 pub use error::Error;
+pub use events::{ContactEvent, ContactEventKind};
 pub use handle::{BodyHandle, JointHandle};
 pub use joint::{BallJointDesc, DistanceJointDesc, JointDesc, Softness};
 pub use math::{limits, Mat3, Quat, Vec3};
+pub use query::{QueryFilter, RayHit};
 pub use shape::Shape;
 pub use world::{Contact, Quarantine, QuarantineReason, StageTimes, StepErrors, StepStats, World, WorldConfig};
 

@@ -38,6 +38,9 @@ pub mod limits {
     /// warm-start impulse beyond it can only come from a blow-up or a
     /// corrupt snapshot.
     pub const MAX_IMPULSE: f32 = 1e20;
+    /// Largest force (N) or torque (N·m) a body may carry for a step, the
+    /// sum of every force applied to it since the last step.
+    pub const MAX_FORCE: f32 = 1e20;
 }
 
 use limits::*;

@@ -8,27 +8,40 @@
 //! version (u32), payload length (u64), FNV-1a 64 checksum of the payload
 //! (u64); then the payload: world identity, config, time, body slot table
 //! (generation and dense index per slot, then the free list), bodies, joint
-//! slot table, joints, contact manifolds and points.
+//! slot table, joints, contact manifolds and points, then (from version 3)
+//! the sensor overlaps and the events waiting for the next step.
+//!
+//! Version 3 added what the game-facing API keeps: the sleep settings, and
+//! per body its collision filter, sensor flag, pending force and torque,
+//! kinematic target and sleep state; per manifold whether it touched, per
+//! point its impulse over the step; the sensor overlaps; the end events of
+//! removals not yet reported. Sleeping islands are not stored: they are the
+//! connected components of the sleeping bodies, rebuilt on restore.
 //!
 //! [`World::restore`] checks the header, then every value and index: a blob
 //! is either a world that [`World::step`] could have produced, or refused
-//! with [`Error::BadSnapshot`] naming what is wrong. Version 1 (magic
-//! `TETHERS1`, no checksum) is refused with that reason.
+//! with [`Error::BadSnapshot`] naming what is wrong. Version 2 is read too
+//! (as a world without sleeping, filters or sensors, whose contacts report
+//! no step impulse until it steps). Version 1 (magic `TETHERS1`, no
+//! checksum) is refused with that reason.
 
 use crate::body::Body;
 use crate::collide::narrow::{Manifold, ManifoldPoint};
+use crate::events::{ContactEvent, ContactEventKind};
 use crate::handle::{Slot, Slots};
 use crate::joint::{Joint, JointKind, Softness};
-use crate::math::limits::{MAX_COORDINATE, MAX_IMPULSE, MAX_SPEED};
+use crate::math::limits::{MAX_COORDINATE, MAX_FORCE, MAX_IMPULSE, MAX_SPEED};
 use crate::world::{anchor_reach, body_out_of_bounds};
-use crate::{BodyDesc, BodyHandle, BodyKind, Error, MassSpec, Quat, Shape, Vec3, World, WorldConfig};
+use crate::{BodyDesc, BodyHandle, BodyKind, CollisionFilter, Error, MassSpec, Quat, Shape, Vec3, World, WorldConfig};
 
 const MAGIC: &[u8; 8] = b"TETHERSN";
 /// The first format's magic, which had no version field.
 const MAGIC_V1: &[u8; 8] = b"TETHERS1";
 /// The format this tether writes and reads. Bump it with every change of the
 /// payload's layout or meaning.
-pub(crate) const FORMAT_VERSION: u32 = 2;
+pub(crate) const FORMAT_VERSION: u32 = 3;
+/// The oldest version this tether still reads.
+const OLDEST_READABLE: u32 = 2;
 const HEADER_LEN: usize = 8 + 4 + 8 + 8;
 
 /// FNV-1a, 64 bits: catches every single-byte change and almost every other
@@ -161,10 +174,13 @@ fn write_config(w: &mut Writer, c: &WorldConfig) {
     }
     w.u8(c.warm_starting as u8);
     w.u8(c.direct_joints as u8);
+    w.u8(c.sleeping as u8);
+    w.f32(c.sleep_speed);
+    w.f32(c.sleep_time);
 }
 
-fn read_config(r: &mut Reader) -> Result<WorldConfig, Error> {
-    Ok(WorldConfig {
+fn read_config(r: &mut Reader, version: u32) -> Result<WorldConfig, Error> {
+    let mut c = WorldConfig {
         gravity: r.vec3()?,
         substeps: r.u32()?,
         iterations: r.u32()?,
@@ -180,7 +196,17 @@ fn read_config(r: &mut Reader) -> Result<WorldConfig, Error> {
         max_linear_speed: r.f32()?,
         warm_starting: r.u8()? != 0,
         direct_joints: r.u8()? != 0,
-    })
+        ..WorldConfig::default()
+    };
+    if version >= 3 {
+        c.sleeping = r.u8()? != 0;
+        c.sleep_speed = r.f32()?;
+        c.sleep_time = r.f32()?;
+    } else {
+        // Worlds of version 2 never slept: they go on as they would have.
+        c.sleeping = false;
+    }
+    Ok(c)
 }
 
 fn write_body(w: &mut Writer, b: &Body) {
@@ -231,9 +257,24 @@ fn write_body(w: &mut Writer, b: &Body) {
     for v in [b.friction, b.restitution, b.linear_damping, b.angular_damping, b.gravity_scale] {
         w.f32(v);
     }
+    w.u32(b.filter.groups);
+    w.u32(b.filter.mask);
+    w.u8(b.sensor as u8);
+    w.vec3(b.force);
+    w.vec3(b.torque);
+    match b.target {
+        Some((p, q)) => {
+            w.u8(1);
+            w.vec3(p);
+            w.quat(q);
+        }
+        None => w.u8(0),
+    }
+    w.u8(b.asleep as u8);
+    w.f32(b.sleep_time);
 }
 
-fn read_body(r: &mut Reader) -> Result<Body, Error> {
+fn read_body(r: &mut Reader, version: u32) -> Result<Body, Error> {
     let slot = r.u32()?;
     let kind = match r.u8()? {
         0 => BodyKind::Dynamic,
@@ -272,6 +313,28 @@ fn read_body(r: &mut Reader) -> Result<Body, Error> {
     desc.linear_damping = r.f32()?;
     desc.angular_damping = r.f32()?;
     desc.gravity_scale = r.f32()?;
+    let (mut force, mut torque, mut target, mut asleep, mut sleep_time) = (Vec3::ZERO, Vec3::ZERO, None, false, 0.0);
+    if version >= 3 {
+        desc.filter = CollisionFilter::new(r.u32()?, r.u32()?);
+        desc.sensor = match r.u8()? {
+            0 => false,
+            1 => true,
+            k => return Err(bad(format!("body in slot {slot}: sensor flag {k} is neither 0 nor 1"))),
+        };
+        force = r.vec3()?;
+        torque = r.vec3()?;
+        target = match r.u8()? {
+            0 => None,
+            1 => Some((r.vec3()?, r.quat()?)),
+            k => return Err(bad(format!("body in slot {slot}: target tag {k} is neither 0 nor 1"))),
+        };
+        asleep = match r.u8()? {
+            0 => false,
+            1 => true,
+            k => return Err(bad(format!("body in slot {slot}: sleep flag {k} is neither 0 nor 1"))),
+        };
+        sleep_time = r.f32()?;
+    }
     // Rebuild derived data with the same code that made it, then restore
     // the exact state bits.
     let mut body = Body::from_desc(&desc, slot).map_err(|e| bad(format!("body in slot {slot}: {e}")))?;
@@ -282,6 +345,31 @@ fn read_body(r: &mut Reader) -> Result<Body, Error> {
     if let Some(reason) = body_out_of_bounds(&body) {
         return Err(bad(format!("body in slot {slot}: its pose or velocity is out of bounds ({reason:?})")));
     }
+    let fail = |what: &str| Err(bad(format!("body in slot {slot}: {what}")));
+    let force_ok = |v: Vec3| v.is_finite() && v.length() <= MAX_FORCE;
+    if !(force_ok(force) && force_ok(torque)) {
+        return fail("its pending force or torque is not finite and within the limits");
+    }
+    if kind != BodyKind::Dynamic && (force != Vec3::ZERO || torque != Vec3::ZERO) {
+        return fail("only a dynamic body carries a force");
+    }
+    if let Some((p, q)) = target {
+        let unit = q.is_finite() && (q.length() - 1.0).abs() <= 1e-3;
+        if kind != BodyKind::Kinematic || !(p.is_finite() && p.abs().max_element() <= MAX_COORDINATE) || !unit {
+            return fail("its next pose is not a kinematic body's pose within the limits");
+        }
+    }
+    if asleep && (kind != BodyKind::Dynamic || linear_velocity != Vec3::ZERO || angular_velocity != Vec3::ZERO) {
+        return fail("only a dynamic body at rest can sleep");
+    }
+    if !(sleep_time.is_finite() && sleep_time >= 0.0) {
+        return fail("its rest time is not a finite number >= 0");
+    }
+    body.force = force;
+    body.torque = torque;
+    body.target = target;
+    body.asleep = asleep;
+    body.sleep_time = sleep_time;
     Ok(body)
 }
 
@@ -383,6 +471,7 @@ impl World {
             w.quat(m.rel_rotation);
             w.u32(m.first);
             w.u32(m.count);
+            w.u8(m.touching as u8);
         }
         w.u32(self.contacts.points.len() as u32);
         for p in &self.contacts.points {
@@ -394,6 +483,23 @@ impl World {
             w.vec3(p.local_b);
             w.f32(p.normal_impulse);
             w.vec3(p.tangent_impulse);
+            w.f32(p.step_impulse);
+        }
+        w.u32(self.overlaps.pairs.len() as u32);
+        for &(a, b) in &self.overlaps.pairs {
+            w.u32(a);
+            w.u32(b);
+        }
+        w.u32(self.pending_events.len() as u32);
+        for e in &self.pending_events {
+            w.u8(match e.kind {
+                ContactEventKind::Begin => 0,
+                ContactEventKind::End => 1,
+            });
+            w.handle(e.body_a);
+            w.handle(e.body_b);
+            w.u8(e.sensor as u8);
+            w.f32(e.impulse);
         }
         let mut bytes = w.0;
         let payload_len = (bytes.len() - HEADER_LEN) as u64;
@@ -413,10 +519,10 @@ impl World {
     /// state a world can be in (out-of-range poses, velocities or impulses,
     /// slot tables, free lists or contact indices that disagree).
     pub fn restore(bytes: &[u8]) -> Result<World, Error> {
-        let payload = check_header(bytes)?;
+        let (version, payload) = check_header(bytes)?;
         let mut r = Reader(payload);
         let id = r.u32()?;
-        let config = read_config(&mut r)?;
+        let config = read_config(&mut r, version)?;
         config.validate().map_err(|e| bad(format!("config: {e}")))?;
         let time = f64::from_bits(r.u64()?);
         if !(time.is_finite() && time >= 0.0) {
@@ -425,11 +531,13 @@ impl World {
         let mut world = World::from_parts(id, config, time);
         world.body_slots = r.slots()?;
         let n = r.len(8)?;
-        world.bodies = (0..n).map(|_| read_body(&mut r)).collect::<Result<_, _>>()?;
+        world.bodies = (0..n).map(|_| read_body(&mut r, version)).collect::<Result<_, _>>()?;
         world.joint_slots = r.slots()?;
         let n = r.len(8)?;
         world.joints = (0..n).map(|_| read_joint(&mut r, id)).collect::<Result<_, _>>()?;
+        let v3 = version >= 3;
         let n = r.len(68)?;
+        let mut touching = Vec::with_capacity(n);
         for _ in 0..n {
             world.contacts.manifolds.push(Manifold {
                 a: r.u32()?,
@@ -440,7 +548,10 @@ impl World {
                 rel_rotation: r.quat()?,
                 first: r.u32()?,
                 count: r.u32()?,
+                touching: false,
+                was_touching: false,
             });
+            touching.push(if v3 { Some(r.u8()? != 0) } else { None });
         }
         let n = r.len(76)?;
         for _ in 0..n {
@@ -453,15 +564,48 @@ impl World {
                 local_b: r.vec3()?,
                 normal_impulse: r.f32()?,
                 tangent_impulse: r.vec3()?,
+                step_impulse: if v3 { r.f32()? } else { 0.0 },
             });
         }
+        if v3 {
+            let n = r.len(8)?;
+            world.overlaps.pairs = (0..n).map(|_| Ok((r.u32()?, r.u32()?))).collect::<Result<_, Error>>()?;
+            let n = r.len(22)?;
+            for _ in 0..n {
+                let kind = match r.u8()? {
+                    0 => ContactEventKind::Begin,
+                    1 => ContactEventKind::End,
+                    k => return Err(bad(format!("event kind {k} is neither 0 (begin) nor 1 (end)"))),
+                };
+                let body_a = r.handle(id)?;
+                let body_b = r.handle(id)?;
+                let sensor = r.u8()? != 0;
+                let impulse = r.f32()?;
+                if !(impulse.is_finite() && (0.0..=MAX_IMPULSE).contains(&impulse)) {
+                    return Err(bad(format!("an event's impulse {impulse} is not in [0, {MAX_IMPULSE:e}]")));
+                }
+                world.pending_events.push(ContactEvent { kind, body_a, body_b, sensor, impulse });
+            }
+        }
         if !r.0.is_empty() {
-            return Err(bad(format!("{} bytes after the last contact point", r.0.len())));
+            return Err(bad(format!("{} bytes after the last {}", r.0.len(), if v3 { "event" } else { "contact point" })));
         }
         check_slots("body", &world.body_slots, world.bodies.iter().map(|b| b.slot))?;
         check_slots("joint", &world.joint_slots, world.joints.iter().map(|j| j.slot))?;
+        for b in &mut world.bodies {
+            b.generation = world.body_slots.slots[b.slot as usize].generation;
+        }
         world.check_joints()?;
         world.check_contacts()?;
+        world.check_overlaps()?;
+        for (k, t) in touching.into_iter().enumerate() {
+            // Version 2 did not say: a point that overlapped or pushed touched.
+            let m = world.contacts.manifolds[k];
+            let t = t.unwrap_or_else(|| world.contacts.points_of(&m).iter().any(|p| p.separation <= 0.0 || p.normal_impulse > 0.0));
+            world.contacts.manifolds[k].touching = t;
+            world.contacts.manifolds[k].was_touching = t;
+        }
+        world.forces_pending = world.bodies.iter().any(|b| b.force != Vec3::ZERO || b.torque != Vec3::ZERO);
         let links: Vec<_> = world.joints.iter().map(|j| (j.slot, j.body_a, j.body_b, j.collide_connected)).collect();
         for (slot, body_a, body_b, collide_connected) in links {
             if let (Some(a), false) = (body_a, collide_connected) {
@@ -470,7 +614,28 @@ impl World {
             let handle = world.joint_handle(slot);
             world.link_joint(handle, body_a, body_b);
         }
+        world.rebuild_islands();
         Ok(world)
+    }
+
+    /// Refuses sensor overlaps the sensor pass could not have produced:
+    /// sorted pairs of two distinct bodies, one of them a sensor.
+    fn check_overlaps(&self) -> Result<(), Error> {
+        let nb = self.bodies.len() as u32;
+        let mut last = None;
+        for (i, &(a, b)) in self.overlaps.pairs.iter().enumerate() {
+            if !(a < b && b < nb) {
+                return Err(bad(format!("sensor overlap {i}: bodies {a} and {b} are not two of the {nb} bodies in order")));
+            }
+            if last.is_some_and(|l| l >= (a, b)) {
+                return Err(bad(format!("sensor overlap {i}: overlaps are not in order by body pair")));
+            }
+            last = Some((a, b));
+            if !(self.bodies[a as usize].sensor || self.bodies[b as usize].sensor) {
+                return Err(bad(format!("sensor overlap {i}: neither body is a sensor")));
+            }
+        }
+        Ok(())
     }
 
     /// Refuses joints whose bodies are not in the snapshot or whose values
@@ -588,7 +753,10 @@ impl World {
             if !ok {
                 return Err(bad(format!("contact point {i}: a point or separation is not finite and within range")));
             }
-            if !impulse_ok(p.normal_impulse) || !p.tangent_impulse.to_array().into_iter().all(impulse_ok) {
+            if !impulse_ok(p.normal_impulse)
+                || !impulse_ok(p.step_impulse)
+                || !p.tangent_impulse.to_array().into_iter().all(impulse_ok)
+            {
                 return Err(bad(format!("contact point {i}: impulse is not finite and within ±{MAX_IMPULSE:e} N·s")));
             }
         }
@@ -596,8 +764,8 @@ impl World {
     }
 }
 
-/// Checks the header and returns the payload.
-fn check_header(bytes: &[u8]) -> Result<&[u8], Error> {
+/// Checks the header and returns the format version and the payload.
+fn check_header(bytes: &[u8]) -> Result<(u32, &[u8]), Error> {
     if bytes.len() < 8 {
         return Err(bad(format!("{} bytes are too short for a snapshot header", bytes.len())));
     }
@@ -620,8 +788,10 @@ fn check_header(bytes: &[u8]) -> Result<&[u8], Error> {
             "format version {version} was written by a newer tether; this one reads version {FORMAT_VERSION}"
         )));
     }
-    if version != FORMAT_VERSION {
-        return Err(bad(format!("format version {version} is not readable; this tether reads version {FORMAT_VERSION}")));
+    if version < OLDEST_READABLE {
+        return Err(bad(format!(
+            "format version {version} is not readable; this tether reads versions {OLDEST_READABLE} to {FORMAT_VERSION}"
+        )));
     }
     let payload = &bytes[HEADER_LEN..];
     let length = u64_at(12);
@@ -632,7 +802,7 @@ fn check_header(bytes: &[u8]) -> Result<&[u8], Error> {
     if fnv1a(payload) != checksum {
         return Err(bad("checksum mismatch: the bytes were changed after the snapshot was taken"));
     }
-    Ok(payload)
+    Ok((version, payload))
 }
 
 /// Checks a slot table against the slots its objects claim, in dense order:

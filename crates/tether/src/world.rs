@@ -10,9 +10,13 @@
 //! and the survivors keep the order they were added in.
 
 use crate::body::Body;
-use crate::collide::broad::{BroadPhase, Proxy};
+use crate::collide::broad::{pairable, Activity, BroadPhase, Proxy};
 use crate::collide::narrow::{ContactSet, Manifold, NarrowPhase};
+use crate::collide::sensor::Overlaps;
+use crate::events::{ContactEvent, ContactEventKind, RawEvent};
 use crate::handle::{fresh_world_id, Slots};
+use crate::query::QueryCache;
+use crate::sleep::Islands;
 use crate::joint::{Joint, JointKind};
 use crate::math::limits::{MAX_ANCHOR_REACH, MAX_COORDINATE, MAX_DT, MAX_GRAVITY, MAX_IMPULSE, MAX_SPEED};
 use crate::math::{bounded_vec, coordinate, non_negative, positive_at_most, unit_quat};
@@ -90,6 +94,17 @@ pub struct WorldConfig {
     /// joints close a loop, or that hold a spring, stay iterative. Default
     /// true: long chains and large mass ratios then hold together.
     pub direct_joints: bool,
+    /// Let islands at rest fall asleep (see [`World::sleep`]): a settled
+    /// pile then costs almost nothing per step. Default true. The benchmark
+    /// report turns it off in both engines, to time the solver.
+    pub sleeping: bool,
+    /// Speed below which a body counts as resting, m/s: every point of it,
+    /// `|v| + r|ω|` with `r` its bounding radius. Default 0.05 (Box2D's
+    /// value; Jolt uses 0.03).
+    pub sleep_speed: f32,
+    /// How long every body of an island must rest before it falls asleep,
+    /// s. Default 0.5.
+    pub sleep_time: f32,
 }
 
 impl Default for WorldConfig {
@@ -110,6 +125,9 @@ impl Default for WorldConfig {
             warm_starting: true,
             max_linear_speed: 1000.0,
             direct_joints: true,
+            sleeping: true,
+            sleep_speed: 0.05,
+            sleep_time: 0.5,
         }
     }
 }
@@ -152,6 +170,14 @@ impl WorldConfig {
                 return Err(Error::invalid(name, format!("must be at most {MAX_SPEED:e}")));
             }
         }
+        non_negative("sleep_speed", self.sleep_speed)?;
+        non_negative("sleep_time", self.sleep_time)?;
+        if self.sleep_speed > MAX_SPEED {
+            return Err(Error::invalid("sleep_speed", format!("must be at most {MAX_SPEED:e}")));
+        }
+        if self.sleep_time > 1e9 {
+            return Err(Error::invalid("sleep_time", "must be at most 1e9 s"));
+        }
         for (name, v) in [("linear_slop", self.linear_slop), ("contact_margin", self.contact_margin)] {
             if v > 1.0 {
                 return Err(Error::invalid(name, "must be at most 1 m"));
@@ -176,7 +202,11 @@ pub struct Contact {
     /// Penetration depth `p`: positive when overlapping, slightly negative
     /// for points within [`WorldConfig::contact_margin`] of touching.
     pub depth: f32,
-    /// Normal impulse the solver applied at this point during the step, N·s.
+    /// Normal impulse this point applied over the whole step, N·s: the sum
+    /// over every substep (and the collision and restitution stages), so a
+    /// body of mass m resting on the ground under gravity g carries
+    /// `m g dt` over its points. A sleeping pile keeps the impulses of its
+    /// last awake step.
     pub normal_impulse: f32,
 }
 
@@ -202,6 +232,12 @@ pub struct StageTimes {
     pub restitution: Duration,
     /// Storing impulses and writing bodies back.
     pub store: Duration,
+    /// Sensor overlap tests (after the solve).
+    pub sensors: Duration,
+    /// Finding begin and end events.
+    pub events: Duration,
+    /// Rest timers and islands falling asleep.
+    pub sleep: Duration,
     /// The whole step.
     pub total: Duration,
 }
@@ -234,7 +270,19 @@ pub struct StepStats {
     pub bodies: usize,
     /// Dynamic bodies.
     pub dynamic_bodies: usize,
-    /// Bounding-box pairs the broad phase tested.
+    /// Dynamic bodies the step integrated and solved (awake at its end,
+    /// plus those that fell asleep at its end).
+    pub awake_bodies: usize,
+    /// Dynamic bodies asleep after the step.
+    pub sleeping_bodies: usize,
+    /// Sleeping islands woken during the step (by an awake or kinematic
+    /// body touching them).
+    pub islands_woken: usize,
+    /// Islands that fell asleep at the step's end.
+    pub islands_slept: usize,
+    /// Bounding-box pairs the broad phase tested (0 when nothing could have
+    /// moved: every dynamic body asleep and no kinematic body moving, when
+    /// the broad and narrow phases are skipped).
     pub pairs_tested: usize,
     /// Pairs whose boxes overlapped (narrow-phase candidates).
     pub pairs: usize,
@@ -242,6 +290,14 @@ pub struct StepStats {
     pub manifolds: usize,
     /// Contact points.
     pub contacts: usize,
+    /// Contact manifolds the solver worked on (those of awake bodies).
+    pub solved_manifolds: usize,
+    /// Broad-phase pairs with a sensor in them, tested for overlap.
+    pub sensor_pairs: usize,
+    /// Sensor overlaps after the step.
+    pub overlaps: usize,
+    /// Begin and end events of the step ([`World::events`]).
+    pub events: usize,
     /// Joints.
     pub joints: usize,
     /// Substeps the step took (more than configured while jointed bodies
@@ -316,13 +372,27 @@ pub struct World {
     removed_joints: usize,
     /// The quarantine events of the last step.
     quarantined: Vec<Quarantine>,
+    /// Pairs with a sensor in them that overlap.
+    pub(crate) overlaps: Overlaps,
+    /// The events of the last step.
+    pub(crate) events: Vec<ContactEvent>,
+    /// Events of removals since the last step, reported by the next.
+    pub(crate) pending_events: Vec<ContactEvent>,
+    /// The sleeping islands.
+    pub(crate) islands: Islands,
+    /// Islands woken since the last step began.
+    pub(crate) stats_woken: usize,
+    /// Whether some body carries a force or torque for the next step.
+    pub(crate) forces_pending: bool,
+    /// The scene-query tree.
+    pub(crate) query: QueryCache,
     /// Test-only: runs on the bodies after the solver, before the
     /// quarantine check, to force a failure.
     #[cfg(test)]
     pub(crate) fault: Option<fn(&mut [Body])>,
-    /// Bumped whenever bodies, joints or the settings change, so cached
-    /// structure (the direct solver's forest) is rebuilt.
-    topology: u64,
+    /// Bumped whenever bodies, joints, sleep or the settings change, so
+    /// cached structure (the direct solver's forest) is rebuilt.
+    pub(crate) topology: u64,
     scratch: Scratch,
     stats: StepStats,
 }
@@ -341,10 +411,39 @@ struct Scratch {
     start_poses: Vec<(Vec3, Quat)>,
     /// Joint states at the step's start, for the quarantine.
     start_joints: Vec<JointKind>,
+    /// Per body: what it does this step.
+    activity: Vec<Activity>,
+    /// Broad-phase pairs with a sensor in them.
+    sensor_pairs: Vec<(u32, u32)>,
+    next_overlaps: Overlaps,
+    /// Old contact pairs that stopped touching this step.
+    ended: Vec<(u32, u32)>,
+    /// The step's events, before handles.
+    raw_events: Vec<RawEvent>,
+    /// Sensor pairs that began and ended overlapping.
+    begun_overlaps: Vec<(u32, u32)>,
+    ended_overlaps: Vec<(u32, u32)>,
+    /// The manifolds and joints of awake bodies, when some sleep, and
+    /// where they came from.
+    solve_contacts: ContactSet,
+    solve_manifolds: Vec<u32>,
+    solve_joints: Vec<Joint>,
+    solve_joint_index: Vec<u32>,
 }
 
 fn pair_key(a: u32, b: u32) -> (u32, u32) {
     (a.min(b), a.max(b))
+}
+
+/// What a body does this step, for pairing.
+fn activity(b: &Body) -> Activity {
+    match b.kind {
+        BodyKind::Fixed => Activity::Static,
+        BodyKind::Kinematic if b.is_moving_kinematic() => Activity::Kinematic,
+        BodyKind::Kinematic => Activity::Static,
+        BodyKind::Dynamic if b.asleep => Activity::Sleeping,
+        BodyKind::Dynamic => Activity::Awake,
+    }
 }
 
 impl World {
@@ -365,6 +464,13 @@ impl World {
             removed_bodies: 0,
             removed_joints: 0,
             quarantined: Vec::new(),
+            overlaps: Overlaps::default(),
+            events: Vec::new(),
+            pending_events: Vec::new(),
+            islands: Islands::default(),
+            stats_woken: 0,
+            forces_pending: false,
+            query: QueryCache::default(),
             #[cfg(test)]
             fault: None,
             topology: 0,
@@ -378,9 +484,13 @@ impl World {
         &self.config
     }
 
-    /// Replaces the settings (validated first).
+    /// Replaces the settings (validated first). Turning sleeping off wakes
+    /// every sleeping body.
     pub fn set_config(&mut self, config: WorldConfig) -> Result<(), Error> {
         config.validate()?;
+        if !config.sleeping {
+            self.wake_all();
+        }
         self.config = config;
         self.topology += 1;
         Ok(())
@@ -413,22 +523,30 @@ impl World {
     /// changes.
     pub fn add_body(&mut self, desc: &BodyDesc) -> Result<BodyHandle, Error> {
         let slot_hint = self.body_slots.free.last().copied().unwrap_or(self.body_slots.slots.len() as u32);
-        let body = Body::from_desc(desc, slot_hint)?;
+        let mut body = Body::from_desc(desc, slot_hint)?;
         let (index, generation) = self.body_slots.insert(self.bodies.len() as u32);
         debug_assert_eq!(index, slot_hint);
+        body.generation = generation;
         self.bodies.push(body);
         self.topology += 1;
+        self.query_moved(index);
         Ok(BodyHandle { index, generation, world: self.id })
     }
 
     /// Removes a body and every joint attached to it. O(1) plus the body's
     /// joints (amortised: see the module docs on lazy removal).
+    ///
+    /// Its touching pairs end (with end events at the next step); what it
+    /// touched wakes, and so does its own island if it slept.
     pub fn remove_body(&mut self, handle: BodyHandle) -> Result<(), Error> {
-        self.dense(handle)?;
+        let i = self.dense(handle)?;
+        self.wake_dense(i);
+        self.wake_touching(i);
         for j in self.body_joints.remove(&handle.index).unwrap_or_default() {
             self.remove_joint(j)?;
         }
         self.body_slots.remove(handle.index);
+        self.query_moved(handle.index);
         self.removed_bodies += 1;
         self.topology += 1;
         if self.removed_bodies > self.bodies.len() / 2 {
@@ -439,7 +557,7 @@ impl World {
 
     /// Whether dense entry `i` of `bodies` is live (not removed and waiting
     /// for compaction).
-    fn body_alive(&self, i: usize) -> bool {
+    pub(crate) fn body_alive(&self, i: usize) -> bool {
         self.body_slots.slots[self.bodies[i].slot as usize].dense == Some(i as u32)
     }
 
@@ -460,16 +578,35 @@ impl World {
 
     fn compact_bodies(&mut self) {
         if self.removed_bodies > 0 {
-            let slots = &mut self.body_slots;
             let mut map = vec![u32::MAX; self.bodies.len()];
-            let mut i = 0;
             let mut kept = 0u32;
-            self.bodies.retain(|b| {
-                let alive = slots.slots[b.slot as usize].dense == Some(i as u32);
-                if alive {
-                    map[i] = kept;
-                    slots.relocate(b.slot, kept);
+            for (i, entry) in map.iter_mut().enumerate() {
+                if self.body_alive(i) {
+                    *entry = kept;
                     kept += 1;
+                }
+            }
+            // Pairs of a removed body end now, reported by the next step
+            // (named while the removed entries are still there).
+            let gone = |x: u32| map[x as usize] == u32::MAX;
+            let mut ended = Vec::new();
+            for m in &self.contacts.manifolds {
+                if m.touching && (gone(m.a) || gone(m.b)) {
+                    ended.push(RawEvent { a: m.a, b: m.b, kind: ContactEventKind::End, sensor: false, impulse: 0.0 });
+                }
+            }
+            let mut dropped = Vec::new();
+            self.overlaps.renumber(&map, &mut dropped);
+            ended.extend(dropped.into_iter().map(|(a, b)| RawEvent { a, b, kind: ContactEventKind::End, sensor: true, impulse: 0.0 }));
+            let events: Vec<ContactEvent> = ended.iter().map(|e| self.event(e)).collect();
+            self.pending_events.extend(events);
+
+            let slots = &mut self.body_slots;
+            let mut i = 0;
+            self.bodies.retain(|b| {
+                let alive = map[i] != u32::MAX;
+                if alive {
+                    slots.relocate(b.slot, map[i]);
                 }
                 i += 1;
                 alive
@@ -549,18 +686,23 @@ impl World {
     }
 
     /// Moves the body's origin to `position` (a teleport: velocities kept).
+    ///
+    /// Wakes the body's island (a fixed or kinematic body: what touches it).
     pub fn set_position(&mut self, handle: BodyHandle, position: Vec3) -> Result<(), Error> {
         let p = coordinate("position", position)?;
         let dense = self.dense(handle)?;
+        self.posed(dense);
         let b = &mut self.bodies[dense];
         b.center = p + b.rotation * b.local_com;
         Ok(())
     }
 
-    /// Sets the body's orientation about its origin.
+    /// Sets the body's orientation about its origin. Wakes as
+    /// [`World::set_position`] does.
     pub fn set_rotation(&mut self, handle: BodyHandle, rotation: Quat) -> Result<(), Error> {
         let q = unit_quat("rotation", rotation)?;
         let dense = self.dense(handle)?;
+        self.posed(dense);
         let b = &mut self.bodies[dense];
         let origin = b.position();
         b.rotation = q;
@@ -568,7 +710,20 @@ impl World {
         Ok(())
     }
 
-    /// Sets the linear velocity (dynamic and kinematic bodies).
+    /// A body is about to be teleported: wake what it affects and mark it
+    /// for the query tree.
+    fn posed(&mut self, dense: usize) {
+        self.wake_dense(dense);
+        if !self.bodies[dense].is_dynamic() {
+            self.wake_touching(dense);
+        }
+        self.bodies[dense].sleep_time = 0.0;
+        let slot = self.bodies[dense].slot;
+        self.query_moved(slot);
+    }
+
+    /// Sets the linear velocity (dynamic and kinematic bodies). Wakes the
+    /// body's island.
     pub fn set_linear_velocity(&mut self, handle: BodyHandle, v: Vec3) -> Result<(), Error> {
         let v = bounded_vec("linear_velocity", v, MAX_SPEED)?;
         let b = self.movable(handle, "linear_velocity")?;
@@ -576,7 +731,8 @@ impl World {
         Ok(())
     }
 
-    /// Sets the angular velocity (dynamic and kinematic bodies).
+    /// Sets the angular velocity (dynamic and kinematic bodies). Wakes the
+    /// body's island.
     pub fn set_angular_velocity(&mut self, handle: BodyHandle, w: Vec3) -> Result<(), Error> {
         let w = bounded_vec("angular_velocity", w, MAX_SPEED)?;
         let b = self.movable(handle, "angular_velocity")?;
@@ -584,12 +740,15 @@ impl World {
         Ok(())
     }
 
+    /// A body whose velocity may be set, woken.
     fn movable(&mut self, handle: BodyHandle, argument: &'static str) -> Result<&mut Body, Error> {
         let dense = self.dense(handle)?;
-        let b = &mut self.bodies[dense];
-        if b.kind == BodyKind::Fixed {
+        if self.bodies[dense].kind == BodyKind::Fixed {
             return Err(Error::invalid(argument, "a fixed body cannot move; use a kinematic body"));
         }
+        self.wake_dense(dense);
+        let b = &mut self.bodies[dense];
+        b.sleep_time = 0.0;
         Ok(b)
     }
 
@@ -629,6 +788,11 @@ impl World {
         self.topology += 1;
         let handle = JointHandle { index, generation, world: self.id };
         self.link_joint(handle, body_a, body_b);
+        // A new joint links islands: both sides wake.
+        self.wake_dense(b);
+        if let Some(a) = a {
+            self.wake_dense(a);
+        }
         Ok(handle)
     }
 
@@ -640,9 +804,16 @@ impl World {
     }
 
     /// Removes a joint. O(1) plus its bodies' joint counts (amortised).
+    ///
+    /// The joint's bodies wake.
     pub fn remove_joint(&mut self, handle: JointHandle) -> Result<(), Error> {
         let dense = self.joint_dense(handle)?;
         let joint = self.joints[dense];
+        for body in joint.body_a.into_iter().chain([joint.body_b]) {
+            if let Some(i) = self.body_slots.get(body.index, body.generation) {
+                self.wake_dense(i);
+            }
+        }
         for body in joint.body_a.into_iter().chain([joint.body_b]) {
             if let Some(list) = self.body_joints.get_mut(&body.index) {
                 list.retain(|&j| j != handle);
@@ -744,7 +915,7 @@ impl World {
                     point: p.point_a,
                     normal: m.normal,
                     depth: -p.separation,
-                    normal_impulse: p.normal_impulse,
+                    normal_impulse: p.step_impulse,
                 });
             }
         }
@@ -755,12 +926,18 @@ impl World {
     ///
     /// Afterwards every body is finite and within [`limits`](crate::limits):
     /// an island the step left otherwise is put back to where it was at the
-    /// step's start, at rest, and reported by [`World::quarantined`].
+    /// step's start, at rest, and reported by [`World::quarantined`]. The
+    /// step's begin and end events are in [`World::events`]; forces applied
+    /// before it are used up.
     pub fn step(&mut self, dt: f32) -> Result<(), Error> {
         positive_at_most("dt", dt, MAX_DT)?;
         let start = Instant::now();
         self.compact();
         self.quarantined.clear();
+        self.events.clear();
+        self.events.append(&mut self.pending_events);
+        self.stats_woken = 0;
+        self.apply_targets(dt);
         let mut stats = StepStats {
             bodies: self.bodies.len(),
             dynamic_bodies: self.bodies.iter().filter(|b| b.is_dynamic()).count(),
@@ -769,42 +946,179 @@ impl World {
         };
         let ctx = self.context(dt);
         stats.substeps = ctx.substeps;
+        let s = &mut self.scratch;
+        s.activity.clear();
+        s.activity.extend(self.bodies.iter().map(activity));
         self.detect_contacts(&ctx, &mut stats);
-        if stats.dynamic_bodies > 0 {
-            self.scratch.start_poses.clear();
-            self.scratch.start_poses.extend(self.bodies.iter().map(|b| (b.center, b.rotation)));
-            self.scratch.start_joints.clear();
-            self.scratch.start_joints.extend(self.joints.iter().map(|j| j.kind));
-            let slots = &self.body_slots;
-            let topology = self.topology;
-            let times = self.scratch.solver.step(&ctx, &mut self.bodies, &mut self.contacts, &mut self.joints, topology, |h| {
-                slots.get(h.index, h.generation).expect("joints of removed bodies are removed with them")
-            });
-            let t = &mut stats.times;
-            t.prepare = times.prepare;
-            t.integrate = times.integrate;
-            t.warm_start = times.warm_start;
-            t.solve = times.solve;
-            t.relax = times.relax;
-            t.restitution = times.restitution;
-            t.store = times.store;
-            let e = times.errors;
-            stats.errors = StepErrors {
-                max_penetration: e.penetration,
-                max_joint_violation: e.joint,
-                max_joint_violation_relative: e.joint_relative,
-                max_velocity_residual: e.velocity_residual,
-            };
-            #[cfg(test)]
-            if let Some(fault) = self.fault {
-                fault(&mut self.bodies);
-            }
-            stats.quarantined = self.quarantine();
+        stats.manifolds = self.contacts.manifolds.len();
+        stats.contacts = self.contacts.points.len();
+        stats.awake_bodies = self.bodies.iter().filter(|b| b.is_awake_dynamic()).count();
+        if stats.awake_bodies > 0 {
+            self.solve(&ctx, &mut stats);
         }
+        self.finish_targets();
+        let t = Instant::now();
+        self.sense();
+        let t1 = Instant::now();
+        stats.times.sensors = t1 - t;
+        self.find_events();
+        let t2 = Instant::now();
+        stats.times.events = t2 - t1;
+        if self.config.sleeping {
+            let activity = std::mem::take(&mut self.scratch.activity);
+            stats.islands_slept = self.update_sleep(dt, &activity);
+            self.scratch.activity = activity;
+        }
+        self.clear_forces();
+        if self.query.get_mut().is_active() {
+            // The query tree refits what moved at the next query.
+            for i in 0..self.bodies.len() {
+                let b = &self.bodies[i];
+                if b.is_awake_dynamic() || self.scratch.activity[i] == Activity::Kinematic {
+                    let slot = b.slot;
+                    self.query.get_mut().moved(slot);
+                }
+            }
+        }
+        stats.times.sleep = t2.elapsed();
+        stats.sleeping_bodies = self.islands.sleeping;
+        stats.islands_woken = self.stats_woken;
+        stats.sensor_pairs = self.scratch.sensor_pairs.len();
+        stats.overlaps = self.overlaps.pairs.len();
+        stats.events = self.events.len();
         self.time += f64::from(dt);
         stats.times.total = start.elapsed();
         self.stats = stats;
         Ok(())
+    }
+
+    /// The solver on the awake bodies (their contacts and joints only, when
+    /// some bodies sleep), then the quarantine check.
+    fn solve(&mut self, ctx: &StepContext, stats: &mut StepStats) {
+        self.scratch.start_poses.clear();
+        self.scratch.start_poses.extend(self.bodies.iter().map(|b| (b.center, b.rotation)));
+        self.scratch.start_joints.clear();
+        self.scratch.start_joints.extend(self.joints.iter().map(|j| j.kind));
+        let bodies = &self.bodies;
+        let slots = &self.body_slots;
+        let awake = |i: u32| bodies[i as usize].is_awake_dynamic();
+        let joint_awake = |j: &Joint| {
+            j.body_a.into_iter().chain([j.body_b]).any(|h| slots.get(h.index, h.generation).is_some_and(|i| awake(i as u32)))
+        };
+        let s = &mut self.scratch;
+        // With something asleep, the solver gets the manifolds and joints
+        // of the awake bodies only (their indices are kept, to copy back).
+        let some_asleep = self.islands.sleeping > 0;
+        s.solve_manifolds.clear();
+        s.solve_joint_index.clear();
+        if some_asleep {
+            s.solve_contacts.manifolds.clear();
+            s.solve_contacts.points.clear();
+            for (k, m) in self.contacts.manifolds.iter().enumerate() {
+                if awake(m.a) || awake(m.b) {
+                    s.solve_manifolds.push(k as u32);
+                    s.solve_contacts.push_from(&self.contacts, m);
+                }
+            }
+            s.solve_joints.clear();
+            for (k, j) in self.joints.iter().enumerate() {
+                if joint_awake(j) {
+                    s.solve_joint_index.push(k as u32);
+                    s.solve_joints.push(*j);
+                }
+            }
+        }
+        stats.solved_manifolds = if some_asleep { s.solve_manifolds.len() } else { self.contacts.manifolds.len() };
+        let topology = self.topology;
+        let resolve = |h: BodyHandle| slots.get(h.index, h.generation).expect("joints of removed bodies are removed with them");
+        let times = if some_asleep {
+            s.solver.step(ctx, &mut self.bodies, &mut s.solve_contacts, &mut s.solve_joints, topology, resolve)
+        } else {
+            s.solver.step(ctx, &mut self.bodies, &mut self.contacts, &mut self.joints, topology, resolve)
+        };
+        if some_asleep {
+            for (k, &m) in s.solve_manifolds.iter().enumerate() {
+                let solved = s.solve_contacts.manifolds[k];
+                let full = self.contacts.manifolds[m as usize];
+                let from = &s.solve_contacts.points[solved.first as usize..(solved.first + solved.count) as usize];
+                self.contacts.points[full.first as usize..(full.first + full.count) as usize].copy_from_slice(from);
+            }
+            for (k, &j) in s.solve_joint_index.iter().enumerate() {
+                self.joints[j as usize].kind = s.solve_joints[k].kind;
+            }
+        }
+        let t = &mut stats.times;
+        t.prepare = times.prepare;
+        t.integrate = times.integrate;
+        t.warm_start = times.warm_start;
+        t.solve = times.solve;
+        t.relax = times.relax;
+        t.restitution = times.restitution;
+        t.store = times.store;
+        let e = times.errors;
+        stats.errors = StepErrors {
+            max_penetration: e.penetration,
+            max_joint_violation: e.joint,
+            max_joint_violation_relative: e.joint_relative,
+            max_velocity_residual: e.velocity_residual,
+        };
+        #[cfg(test)]
+        if let Some(fault) = self.fault {
+            fault(&mut self.bodies);
+        }
+        stats.quarantined = self.quarantine();
+    }
+
+    /// Sensor overlaps at the poses the step ended with, and their events.
+    fn sense(&mut self) {
+        let s = &mut self.scratch;
+        s.begun_overlaps.clear();
+        s.ended_overlaps.clear();
+        if s.sensor_pairs.is_empty() && self.overlaps.pairs.is_empty() {
+            return;
+        }
+        let activity = &s.activity;
+        // Pairs that were not tested (nothing in them moved) keep what they had.
+        let carry = |a: u32, b: u32| !pairable(activity[a as usize], activity[b as usize], true);
+        self.overlaps.update(&self.bodies, &s.sensor_pairs, carry, &mut s.next_overlaps, &mut s.begun_overlaps, &mut s.ended_overlaps);
+        std::mem::swap(&mut self.overlaps, &mut s.next_overlaps);
+        let raw = &mut s.raw_events;
+        for &(a, b) in &s.begun_overlaps {
+            raw.push(RawEvent { a, b, kind: ContactEventKind::Begin, sensor: true, impulse: 0.0 });
+        }
+        for &(a, b) in &s.ended_overlaps {
+            raw.push(RawEvent { a, b, kind: ContactEventKind::End, sensor: true, impulse: 0.0 });
+        }
+    }
+
+    /// The touching state of every solved manifold, and the step's events:
+    /// pairs that started or stopped touching, and old pairs that ended.
+    fn find_events(&mut self) {
+        let s = &mut self.scratch;
+        let raw = &mut s.raw_events;
+        for &(a, b) in &s.ended {
+            raw.push(RawEvent { a, b, kind: ContactEventKind::End, sensor: false, impulse: 0.0 });
+        }
+        let bodies = &self.bodies;
+        for k in 0..self.contacts.manifolds.len() {
+            let m = self.contacts.manifolds[k];
+            // Manifolds of bodies that did not move keep their state.
+            if !(bodies[m.a as usize].is_awake_dynamic() || bodies[m.b as usize].is_awake_dynamic()) {
+                continue;
+            }
+            let touching = self.contacts.touched(&m);
+            self.contacts.manifolds[k].touching = touching;
+            if touching != m.was_touching {
+                let kind = if touching { ContactEventKind::Begin } else { ContactEventKind::End };
+                let impulse = if touching { self.contacts.largest_impulse(&m) } else { 0.0 };
+                raw.push(RawEvent { a: m.a, b: m.b, kind, sensor: false, impulse });
+            }
+            self.contacts.manifolds[k].was_touching = touching;
+        }
+        let mut raw = std::mem::take(&mut self.scratch.raw_events);
+        self.report_events(&mut raw);
+        raw.clear();
+        self.scratch.raw_events = raw;
     }
 
     /// The substeps this step takes: the configured number, or more where a
@@ -967,13 +1281,18 @@ impl World {
         }
     }
 
-    /// Broad and narrow phase. Skipped entirely when no dynamic body has a
-    /// shape that could touch another.
+    /// Broad and narrow phase, for the pairs something may have moved in
+    /// (see [`pairable`]); pairs of bodies that did not move keep their
+    /// manifolds. Skipped entirely when nothing moves: every dynamic body
+    /// asleep (or none) and no kinematic body moving. Sleeping islands an
+    /// awake or kinematic body now touches wake.
     fn detect_contacts(&mut self, ctx: &StepContext, stats: &mut StepStats) {
         let s = &mut self.scratch;
-        if stats.dynamic_bodies == 0 || self.bodies.len() < 2 {
-            self.contacts.manifolds.clear();
-            self.contacts.points.clear();
+        s.pairs.clear();
+        s.sensor_pairs.clear();
+        s.ended.clear();
+        let moving = s.activity.iter().any(|a| matches!(a, Activity::Awake | Activity::Kinematic));
+        if !moving || self.bodies.len() < 2 {
             return;
         }
         let t0 = Instant::now();
@@ -981,7 +1300,7 @@ impl World {
         let margin = self.config.contact_margin;
         s.proxies.clear();
         s.sweeps.clear();
-        for b in &self.bodies {
+        for (b, &activity) in self.bodies.iter().zip(&s.activity) {
             // How far any point of the body can move this step: a bound on
             // the distance at which a contact must exist now so it cannot be
             // missed (speculative contacts).
@@ -995,40 +1314,66 @@ impl World {
             s.proxies.push(match &b.shape {
                 Shape::Plane { normal } => {
                     let n = b.rotation * *normal;
-                    Proxy::Plane { normal: n, offset: n.dot(b.center) + margin }
+                    Proxy::Plane { normal: n, offset: n.dot(b.center) + margin, sensor: b.sensor }
                 }
                 _ => {
                     let aabb = b.collider.aabb(b.position(), b.rotation);
                     let grow = Vec3::splat(0.5 * margin + sweep);
-                    Proxy::Box {
-                        center: aabb.center(),
-                        half: aabb.half_extents() + grow,
-                        movable: b.is_dynamic(),
-                    }
+                    Proxy::Box { center: aabb.center(), half: aabb.half_extents() + grow, activity, sensor: b.sensor }
                 }
             });
         }
         stats.pairs_tested = s.broad.find_pairs(&s.proxies, &mut s.pairs);
-        if !self.no_collide.is_empty() {
-            let bodies = &self.bodies;
-            let no_collide = &self.no_collide;
+        let bodies = &self.bodies;
+        let no_collide = &self.no_collide;
+        s.pairs.retain(|&(i, j)| {
+            let (a, b) = (&bodies[i as usize], &bodies[j as usize]);
+            a.filter.interacts_with(b.filter) && (no_collide.is_empty() || !no_collide.contains_key(&pair_key(a.slot, b.slot)))
+        });
+        // Pairs with a sensor get an overlap test after the solve instead.
+        if bodies.iter().any(|b| b.sensor) {
+            let sensor_pairs = &mut s.sensor_pairs;
             s.pairs.retain(|&(i, j)| {
-                !no_collide.contains_key(&pair_key(bodies[i as usize].slot, bodies[j as usize].slot))
+                let sensor = bodies[i as usize].sensor || bodies[j as usize].sensor;
+                if sensor {
+                    sensor_pairs.push((i, j));
+                }
+                !sensor
             });
         }
         stats.pairs = s.pairs.len();
         let t1 = Instant::now();
         stats.times.broad_phase = t1 - t0;
-        if s.pairs.is_empty() {
-            self.contacts.manifolds.clear();
-            self.contacts.points.clear();
-            return;
-        }
-        s.narrow.collide(&self.bodies, &s.pairs, &s.sweeps, margin, &self.contacts, &mut s.next_contacts);
+        // Old manifolds of bodies that did not move are kept as they are.
+        let activity = &s.activity;
+        let carry = |m: &Manifold| {
+            let (a, b) = (&bodies[m.a as usize], &bodies[m.b as usize]);
+            !pairable(activity[m.a as usize], activity[m.b as usize], false)
+                && !a.sensor
+                && !b.sensor
+                && a.filter.interacts_with(b.filter)
+        };
+        s.narrow.collide(bodies, &s.pairs, &s.sweeps, margin, &self.contacts, carry, &mut s.next_contacts, &mut s.ended);
         std::mem::swap(&mut self.contacts, &mut s.next_contacts);
         stats.manifolds = self.contacts.manifolds.len();
         stats.contacts = self.contacts.points.len();
         stats.times.narrow_phase = t1.elapsed();
+        // A sleeping island that an awake or moving kinematic body touches
+        // wakes, to be solved in this step.
+        if self.islands.sleeping > 0 {
+            let mut woken = Vec::new();
+            for m in &self.contacts.manifolds {
+                for (x, y) in [(m.a, m.b), (m.b, m.a)] {
+                    let touched_by = self.scratch.activity[y as usize];
+                    if self.bodies[x as usize].asleep && matches!(touched_by, Activity::Awake | Activity::Kinematic) {
+                        woken.push(x as usize);
+                    }
+                }
+            }
+            for i in woken {
+                self.wake_dense(i);
+            }
+        }
     }
 
     pub(crate) fn dense(&self, handle: BodyHandle) -> Result<usize, Error> {

@@ -6,15 +6,43 @@
 use super::aabb_overlap;
 use crate::Vec3;
 
+/// What a body does this step, as far as pairing goes.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub(crate) enum Activity {
+    /// Does not move: a fixed body, or a kinematic one at rest.
+    Static,
+    /// A sleeping dynamic body: does not move until woken.
+    Sleeping,
+    /// A kinematic body that moves this step.
+    Kinematic,
+    /// A dynamic body that is awake.
+    Awake,
+}
+
+/// Whether a pair must be tested this step: something in it may have moved
+/// and the test can matter. An awake body is paired with everything; a
+/// moving kinematic body with sleeping bodies (its touch wakes them) and,
+/// when a sensor is involved, with anything (a trigger sees a kinematic
+/// character). Pairs of bodies that do not move keep what they had.
+#[inline]
+pub(crate) fn pairable(a: Activity, b: Activity, sensor: bool) -> bool {
+    use Activity::*;
+    match (a, b) {
+        (Awake, _) | (_, Awake) => true,
+        (Kinematic, Sleeping) | (Sleeping, Kinematic) => true,
+        (Kinematic, _) | (_, Kinematic) => sensor,
+        _ => false,
+    }
+}
+
 /// A body as the broad phase sees it: a box (seed form, centre and half
-/// extents), or a plane.
+/// extents), or a plane (always static).
 #[derive(Copy, Clone, Debug)]
 pub(crate) enum Proxy {
-    /// Axis-aligned box; `movable` is false for fixed and kinematic bodies,
-    /// which need not be paired with each other.
-    Box { center: Vec3, half: Vec3, movable: bool },
+    /// Axis-aligned box.
+    Box { center: Vec3, half: Vec3, activity: Activity, sensor: bool },
     /// Half-space `normal·x < offset`.
-    Plane { normal: Vec3, offset: f32 },
+    Plane { normal: Vec3, offset: f32, sensor: bool },
 }
 
 /// Reusable buffers, so a step allocates nothing once warmed up.
@@ -42,9 +70,9 @@ fn cell_key(x: i32, y: i32, z: i32) -> u64 {
 }
 
 impl BroadPhase {
-    /// Appends every pair `(i, j)`, `i < j`, whose proxies overlap and of
-    /// which at least one is movable, to `pairs`, sorted. Returns how many
-    /// box pairs were tested.
+    /// Appends every pair `(i, j)`, `i < j`, whose proxies overlap and are
+    /// [`pairable`], to `pairs`, sorted. Returns how many box pairs were
+    /// tested.
     ///
     /// Boxes go into a uniform grid whose cell is twice the median box size:
     /// a typical box touches at most 8 cells and meets only its neighbours,
@@ -110,10 +138,10 @@ impl BroadPhase {
             let end = start + self.entries[start..].partition_point(|e| e.0 == key);
             let run = &self.entries[start..end];
             for (k, &(_, i)) in run.iter().enumerate() {
-                let Proxy::Box { center: ca, half: ha, movable: ma } = proxies[i as usize] else { continue };
+                let Proxy::Box { center: ca, half: ha, activity: ma, sensor: sa } = proxies[i as usize] else { continue };
                 for &(_, j) in &run[k + 1..] {
-                    let Proxy::Box { center: cb, half: hb, movable: mb } = proxies[j as usize] else { continue };
-                    if !(ma || mb) {
+                    let Proxy::Box { center: cb, half: hb, activity: mb, sensor: sb } = proxies[j as usize] else { continue };
+                    if !pairable(ma, mb, sa || sb) {
                         continue;
                     }
                     // Only the cell holding the intersection's lower corner
@@ -132,12 +160,12 @@ impl BroadPhase {
             start = end;
         }
         for &l in &self.large {
-            let Proxy::Box { center: ca, half: ha, movable: ma } = proxies[l as usize] else { continue };
+            let Proxy::Box { center: ca, half: ha, activity: ma, sensor: sa } = proxies[l as usize] else { continue };
             for (j, p) in proxies.iter().enumerate() {
-                let Proxy::Box { center: cb, half: hb, movable: mb } = *p else { continue };
+                let Proxy::Box { center: cb, half: hb, activity: mb, sensor: sb } = *p else { continue };
                 let j = j as u32;
                 // Large–large pairs once, from the earlier of the two.
-                if j == l || !(ma || mb) || (self.is_large[j as usize] && j < l) {
+                if j == l || !pairable(ma, mb, sa || sb) || (self.is_large[j as usize] && j < l) {
                     continue;
                 }
                 tested += 1;
@@ -147,9 +175,12 @@ impl BroadPhase {
             }
         }
         for &p in &self.planes {
-            let Proxy::Plane { normal, offset } = proxies[p as usize] else { continue };
+            let Proxy::Plane { normal, offset, sensor: sp } = proxies[p as usize] else { continue };
             for (i, proxy) in proxies.iter().enumerate() {
-                if let Proxy::Box { center, half, movable: true } = proxy {
+                if let Proxy::Box { center, half, activity, sensor } = proxy {
+                    if !pairable(Activity::Static, *activity, sp || *sensor) {
+                        continue;
+                    }
                     tested += 1;
                     // Lowest point of the box along the normal, against the plane.
                     if normal.dot(*center) - normal.abs().dot(*half) < offset {

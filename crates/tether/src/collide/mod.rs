@@ -6,10 +6,16 @@
 //!
 //! The analytic tests of the course material are here as free functions;
 //! The (internal) broad phase finds candidate pairs and the narrow phase
-//! turns them into manifolds.
+//! turns them into manifolds. [`CollisionFilter`] decides which pairs may
+//! touch at all; pairs with a sensor in them get an overlap test instead of
+//! a manifold (`sensor`).
 
 pub(crate) mod broad;
+mod filter;
 pub(crate) mod narrow;
+pub(crate) mod sensor;
+
+pub use filter::CollisionFilter;
 
 use crate::Vec3;
 

@@ -28,6 +28,10 @@ pub(crate) struct ManifoldPoint {
     pub(crate) normal_impulse: f32,
     /// Accumulated friction impulse, world frame.
     pub(crate) tangent_impulse: Vec3,
+    /// The normal impulse this point applied over the whole last step
+    /// (every substep, the collision stage and restitution), N·s: what
+    /// [`Contact::normal_impulse`](crate::Contact::normal_impulse) reports.
+    pub(crate) step_impulse: f32,
 }
 
 /// All contact points between two bodies, sharing one normal.
@@ -49,6 +53,19 @@ pub(crate) struct Manifold {
     pub(crate) first: u32,
     /// Number of points.
     pub(crate) count: u32,
+    /// Whether the shapes touched during the last step: a point overlapped
+    /// when it was found, or pushed at some time in the step.
+    pub(crate) touching: bool,
+    /// Whether they touched in the step before (for begin and end events).
+    pub(crate) was_touching: bool,
+}
+
+impl Manifold {
+    /// The pair key the contact set is sorted by.
+    #[inline]
+    pub(crate) fn key(&self) -> (u32, u32) {
+        (self.a.min(self.b), self.a.max(self.b))
+    }
 }
 
 /// The manifolds of one step, sorted by body pair; it doubles as the
@@ -62,6 +79,24 @@ pub(crate) struct ContactSet {
 impl ContactSet {
     pub(crate) fn points_of(&self, m: &Manifold) -> &[ManifoldPoint] {
         &self.points[m.first as usize..(m.first + m.count) as usize]
+    }
+
+    /// Appends a manifold of another set with its points.
+    pub(crate) fn push_from(&mut self, other: &ContactSet, m: &Manifold) {
+        let first = self.points.len() as u32;
+        self.points.extend_from_slice(other.points_of(m));
+        self.manifolds.push(Manifold { first, ..*m });
+    }
+
+    /// Whether a manifold's shapes touched in the step just solved: a point
+    /// overlapped when found, or took an impulse.
+    pub(crate) fn touched(&self, m: &Manifold) -> bool {
+        self.points_of(m).iter().any(|p| p.separation <= 0.0 || p.step_impulse > 0.0)
+    }
+
+    /// The largest step impulse of a manifold's points, N·s.
+    pub(crate) fn largest_impulse(&self, m: &Manifold) -> f32 {
+        self.points_of(m).iter().fold(0.0f32, |a, p| a.max(p.step_impulse))
     }
 }
 
@@ -125,6 +160,26 @@ fn uses_parry(a: &Body, b: &Body) -> bool {
     )
 }
 
+/// Where an unpaired manifold is needed: no points, touching nothing.
+const NO_MANIFOLD: Manifold = Manifold {
+    a: u32::MAX,
+    b: u32::MAX,
+    normal: Vec3::ZERO,
+    local_normal: Vec3::ZERO,
+    rel_position: Vec3::ZERO,
+    rel_rotation: Quat::IDENTITY,
+    first: 0,
+    count: 0,
+    touching: false,
+    was_touching: false,
+};
+
+/// How far apart two bodies may be and still get contact points: the
+/// margin plus how far each may travel this step.
+fn reach(margin: f32, prediction: &[f32], a: u32, b: u32) -> f32 {
+    margin + prediction[a as usize] + prediction[b as usize]
+}
+
 /// Reusable state of the narrow phase.
 #[derive(Default, Clone)]
 pub(crate) struct NarrowPhase {
@@ -147,6 +202,13 @@ impl NarrowPhase {
     /// impulses of persisting points from `previous`. `prediction[i]` is how
     /// far body `i` may travel this step; pairs farther apart than the sum
     /// plus `margin` get no points.
+    ///
+    /// Old manifolds the broad phase did not pair again are kept unchanged
+    /// where `carry` says so (bodies that did not move: a sleeping pile),
+    /// and otherwise dropped; the dropped ones that touched, and the old
+    /// ones whose pair no longer has points, go to `ended` (as old dense
+    /// pairs) for the end events. `out` stays sorted by pair.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn collide(
         &mut self,
         bodies: &[Body],
@@ -154,11 +216,21 @@ impl NarrowPhase {
         prediction: &[f32],
         margin: f32,
         previous: &ContactSet,
+        carry: impl Fn(&Manifold) -> bool,
         out: &mut ContactSet,
+        ended: &mut Vec<(u32, u32)>,
     ) {
         out.manifolds.clear();
         out.points.clear();
         let mut cursor = 0;
+        // An old manifold no pair continues: kept, or ended.
+        let leave = |m: &Manifold, out: &mut ContactSet, ended: &mut Vec<(u32, u32)>| {
+            if carry(m) {
+                out.push_from(previous, m);
+            } else if m.touching {
+                ended.push((m.a, m.b));
+            }
+        };
         for &(i, j) in pairs {
             // A plane is always body A, so the normal is the plane's.
             let (a, b) = if bodies[j as usize].shape.is_plane() { (j, i) } else { (i, j) };
@@ -167,57 +239,94 @@ impl NarrowPhase {
             let key = (a.min(b), a.max(b));
             while cursor < previous.manifolds.len() {
                 let m = &previous.manifolds[cursor];
-                if (m.a.min(m.b), m.a.max(m.b)) >= key {
+                if m.key() >= key {
                     break;
                 }
+                leave(m, out, ended);
                 cursor += 1;
             }
-            let old = previous.manifolds.get(cursor).filter(|m| m.a == a && m.b == b);
-            let inv_rot_a = ba.rotation.inverse();
-            let rel_position = inv_rot_a * (bb.center - ba.center);
-            let rel_rotation = inv_rot_a * bb.rotation;
-            let size = ba.collider.bounding_radius.min(bb.collider.bounding_radius);
-            let first = out.points.len() as u32;
-            // Shapes that barely moved relative to each other keep their
-            // manifold: its points ride along with the bodies (parry's
-            // manifold computation was most of the narrow phase for resting
-            // piles). The tolerance is measured from when the points were
-            // computed, so the error never accumulates.
-            if let Some(old) = old.filter(|m| {
-                uses_parry(ba, bb)
-                    && (m.rel_position - rel_position).length() <= REUSE_DISTANCE * size
-                    && m.rel_rotation.angle_between(rel_rotation) <= REUSE_ANGLE
-            }) {
-                let normal = ba.rotation * old.local_normal;
-                for p in previous.points_of(old) {
-                    let point_a = ba.center + ba.rotation * p.local_a;
-                    let point_b = bb.center + bb.rotation * p.local_b;
-                    out.points.push(ManifoldPoint { point_a, point_b, separation: (point_b - point_a).dot(normal), ..*p });
-                }
-                out.manifolds.push(Manifold { a, b, normal, first, ..*old });
-                continue;
+            // The old manifold of this pair is consumed by it: continued, or
+            // ended when the pair has no points now.
+            let old = previous.manifolds.get(cursor).filter(|m| m.key() == key);
+            if old.is_some() {
+                cursor += 1;
             }
-            let reach = margin + prediction[a as usize] + prediction[b as usize];
-            let Some(normal) = self.collide_pair(ba, bb, reach, &mut out.points) else { continue };
-            let count = out.points.len() as u32 - first;
-            if count == 0 {
-                continue;
+            let same = old.filter(|m| (m.a, m.b) == (a, b));
+            let has_points = self.continues(ba, bb, a, b, same.unwrap_or(&NO_MANIFOLD), reach(margin, prediction, a, b), previous, out);
+            if let Some(m) = old.filter(|m| m.touching && !(has_points && same.is_some())) {
+                ended.push((m.a, m.b));
             }
-            if let Some(old) = old {
-                let tolerance = MATCH_TOLERANCE * size;
-                warm_start(previous.points_of(old), &mut out.points[first as usize..], tolerance);
-            }
-            out.manifolds.push(Manifold {
-                a,
-                b,
-                normal,
-                local_normal: inv_rot_a * normal,
-                rel_position,
-                rel_rotation,
-                first,
-                count,
-            });
         }
+        for m in &previous.manifolds[cursor..] {
+            leave(m, out, ended);
+        }
+    }
+
+    /// Computes the manifold of one pair into `out`, continuing `old` (the
+    /// pair's manifold of the last step, or [`NO_MANIFOLD`]). Returns whether
+    /// the pair has points.
+    #[allow(clippy::too_many_arguments)]
+    fn continues(
+        &mut self,
+        ba: &Body,
+        bb: &Body,
+        a: u32,
+        b: u32,
+        old: &Manifold,
+        reach: f32,
+        previous: &ContactSet,
+        out: &mut ContactSet,
+    ) -> bool {
+        let old = Some(old).filter(|m| m.count > 0);
+        let inv_rot_a = ba.rotation.inverse();
+        let rel_position = inv_rot_a * (bb.center - ba.center);
+        let rel_rotation = inv_rot_a * bb.rotation;
+        let size = ba.collider.bounding_radius.min(bb.collider.bounding_radius);
+        let first = out.points.len() as u32;
+        // Shapes that barely moved relative to each other keep their
+        // manifold: its points ride along with the bodies (parry's
+        // manifold computation was most of the narrow phase for resting
+        // piles). The tolerance is measured from when the points were
+        // computed, so the error never accumulates.
+        if let Some(old) = old.filter(|m| {
+            uses_parry(ba, bb)
+                && (m.rel_position - rel_position).length() <= REUSE_DISTANCE * size
+                && m.rel_rotation.angle_between(rel_rotation) <= REUSE_ANGLE
+        }) {
+            let normal = ba.rotation * old.local_normal;
+            for p in previous.points_of(old) {
+                let point_a = ba.center + ba.rotation * p.local_a;
+                let point_b = bb.center + bb.rotation * p.local_b;
+                out.points.push(ManifoldPoint { point_a, point_b, separation: (point_b - point_a).dot(normal), ..*p });
+            }
+            out.manifolds.push(Manifold { a, b, normal, first, was_touching: old.touching, ..*old });
+            return true;
+        }
+        let Some(normal) = self.collide_pair(ba, bb, reach, &mut out.points) else {
+            out.points.truncate(first as usize);
+            return false;
+        };
+        let count = out.points.len() as u32 - first;
+        if count == 0 {
+            return false;
+        }
+        if let Some(old) = old {
+            let tolerance = MATCH_TOLERANCE * size;
+            warm_start(previous.points_of(old), &mut out.points[first as usize..], tolerance);
+        }
+        out.manifolds.push(Manifold {
+            a,
+            b,
+            normal,
+            local_normal: inv_rot_a * normal,
+            rel_position,
+            rel_rotation,
+            first,
+            count,
+            touching: false,
+            was_touching: old.is_some_and(|m| m.touching),
+        });
+        true
     }
 
     /// Appends the contact points of one pair; returns the normal.
@@ -236,6 +345,7 @@ impl NarrowPhase {
                 local_b: inv_rot_b * (c.point - c.normal * c.depth - b.center),
                 normal_impulse: 0.0,
                 tangent_impulse: Vec3::ZERO,
+                step_impulse: 0.0,
             });
             Some(c.normal)
         };
@@ -286,6 +396,7 @@ impl NarrowPhase {
                         key: (u64::from(p.fid1.0) << 32) | u64::from(p.fid2.0),
                         normal_impulse: 0.0,
                         tangent_impulse: Vec3::ZERO,
+                        step_impulse: 0.0,
                     });
                 }
                 Some(normal)

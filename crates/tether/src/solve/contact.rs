@@ -119,6 +119,10 @@ struct Point<S> {
     max_normal_impulse: S,
     /// Normal velocity at the step start (for restitution).
     relative_velocity: S,
+    /// The normal impulse applied over the whole step so far, N·s: each
+    /// substep's accumulated impulse (warm start included), the collision
+    /// stage's and restitution's.
+    step_impulse: S,
 }
 
 /// All contact constraints of a step.
@@ -250,11 +254,23 @@ impl ContactConstraints {
         self.overflow.restitution(states, ctx);
     }
 
+    /// Ends a substep: adds the impulse each point applied in it to the
+    /// step's total. With warm starting, a substep re-applies the impulse
+    /// accumulated so far and adds its own passes' changes, so it applies
+    /// the accumulated impulse as it stands at its end; without, the
+    /// substeps' impulses telescope to the last one's, added by `store`.
+    pub(crate) fn end_substep(&mut self, warm_starting: bool) {
+        if warm_starting {
+            self.wide.end_substep();
+            self.overflow.end_substep();
+        }
+    }
+
     /// Copies accumulated impulses back to the contact set (the warm-start
-    /// cache of the next step).
-    pub(crate) fn store(&self, set: &mut ContactSet) {
-        self.wide.store(set);
-        self.overflow.store(set);
+    /// cache of the next step), with each point's impulse over the step.
+    pub(crate) fn store(&self, set: &mut ContactSet, warm_starting: bool) {
+        self.wide.store(set, warm_starting);
+        self.overflow.store(set, warm_starting);
     }
 
     /// The largest overlap (m, ≥ 0) at the current poses, to first order.
@@ -341,6 +357,7 @@ impl<S: Real> Blocks<S> {
                 current: separation,
                 normal_impulse: S::from_fn(|i| point(i).filter(|_| ctx.warm_starting).map_or(0.0, |p| p.normal_impulse)),
                 max_normal_impulse: S::splat(0.0),
+                step_impulse: S::splat(0.0),
             });
         }
         // Allow a little overlap before correcting it (resting contacts then
@@ -393,6 +410,12 @@ impl<S: Real> Blocks<S> {
         source[..lanes.len()].copy_from_slice(lanes);
         self.source.push(source);
         self.bouncy |= self.blocks.last().is_some_and(|b| b.bouncy);
+    }
+
+    fn end_substep(&mut self) {
+        for p in &mut self.points {
+            p.step_impulse += p.normal_impulse;
+        }
     }
 
     fn warm_start(&self, states: &mut [SolverState]) {
@@ -533,6 +556,7 @@ impl<S: Real> Blocks<S> {
                 }
                 moved = true;
                 p.normal.apply(blk.normal, blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, lambda);
+                p.step_impulse += lambda;
                 // It separates now: no restitution again at the step's end.
                 p.relative_velocity = bouncy.gt_select(zero, -(blk.restitution * vn), p.relative_velocity);
             }
@@ -546,6 +570,7 @@ impl<S: Real> Blocks<S> {
     }
 
     fn restitution(&mut self, states: &mut [SolverState], ctx: &StepContext) {
+        let warm = if ctx.warm_starting { S::splat(1.0) } else { S::splat(0.0) };
         let zero = S::splat(0.0);
         let threshold = S::splat(-ctx.restitution_threshold);
         for blk in &self.blocks {
@@ -563,6 +588,9 @@ impl<S: Real> Blocks<S> {
                 let total = (p.normal_impulse + lambda).max(zero);
                 let lambda = total - p.normal_impulse;
                 p.normal_impulse = total;
+                // Without warm starting `store` adds the final accumulated
+                // impulse, which holds this change already.
+                p.step_impulse += lambda * warm;
                 p.normal.apply(blk.normal, blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, lambda);
             }
             S::scatter(states, blk.a, &va);
@@ -574,7 +602,7 @@ impl<S: Real> Blocks<S> {
     /// normal impulse, and an equal share of the manifold's friction: the
     /// tangent impulse in the plane, the twist impulse (N·m·s) along the
     /// normal, so the next step's manifold can sum them back up.
-    fn store(&self, set: &mut ContactSet) {
+    fn store(&self, set: &mut ContactSet, warm_starting: bool) {
         for (blk, source) in self.blocks.iter().zip(&self.source) {
             for (lane, &m) in source.iter().enumerate().take(S::LANES) {
                 if m == u32::MAX {
@@ -590,6 +618,8 @@ impl<S: Real> Blocks<S> {
                 for (q, p) in points.iter_mut().zip(&self.points[blk.points()]) {
                     q.normal_impulse = p.normal_impulse.lane(lane);
                     q.tangent_impulse = friction;
+                    let last = if warm_starting { 0.0 } else { q.normal_impulse };
+                    q.step_impulse = p.step_impulse.lane(lane) + last;
                 }
             }
         }

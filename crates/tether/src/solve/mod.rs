@@ -294,6 +294,9 @@ impl Solver {
                     times.errors = errors;
                 }
             }
+            if has_contacts {
+                self.contacts.end_substep(ctx.warm_starting);
+            }
             lap(&mut t, &mut times.relax);
         }
 
@@ -308,7 +311,7 @@ impl Solver {
         if has_contacts {
             self.contacts.restitution(&mut self.states, ctx);
             lap(&mut t, &mut times.restitution);
-            self.contacts.store(contact_set);
+            self.contacts.store(contact_set, ctx.warm_starting);
         }
         if has_joints {
             joint::store(&self.joints, joints, ctx);
@@ -383,10 +386,20 @@ impl Solver {
     fn integrate_velocities(&mut self, ctx: &StepContext, bodies: &[Body]) {
         let h = ctx.h;
         for ((s, b), f) in self.states.iter_mut().zip(bodies).zip(&self.frames) {
-            if !b.is_dynamic() {
+            // Sleeping bodies are not integrated (the world hands the solver
+            // no constraint of theirs).
+            if !b.is_awake_dynamic() {
                 continue;
             }
             let mut v = s.v + ctx.gravity * (b.gravity_scale * h);
+            // Applied force and torque (world frame, about the centre of
+            // mass): a = F/m, α = I⁻¹τ at the body's current orientation.
+            if b.force != Vec3::ZERO {
+                v += b.force * (b.inv_mass * h);
+            }
+            if b.torque != Vec3::ZERO {
+                s.w += world_inv_inertia(f.inv_inertia, s.dq * f.rotation) * (b.torque * h);
+            }
             // Implicit damping: v' = v / (1 + h c), stable for any rate.
             v *= 1.0 / (1.0 + h * b.linear_damping);
             // The gyroscopic change is of relative size h|ω|: nothing for
@@ -427,7 +440,7 @@ impl Solver {
 
     fn write_back(&self, bodies: &mut [Body]) {
         for (b, s) in bodies.iter_mut().zip(&self.states) {
-            if b.kind == BodyKind::Fixed {
+            if b.kind == BodyKind::Fixed || b.asleep {
                 continue;
             }
             b.center += s.dp;
