@@ -1,5 +1,5 @@
 //! Builds a scene into a tether `World`: same bodies, masses, poses, velocities, materials
-//! and joints as the scene says, with the chosen substeps and iterations.
+//! and joints as the scene says, with the chosen substeps and iterations, sleeping off.
 
 use super::engine::{BodyState, Engine, Settings};
 use super::scene::{JointKind, Motion, Scene, ShapeDesc, JOINTED_BODIES_COLLIDE};
@@ -55,10 +55,13 @@ impl TetherEngine {
         else {
             panic!("tether needs tether settings, got {settings:?}");
         };
+        // Sleeping off, as in rapier (`can_sleep(false)`): the catalog times
+        // and measures the solver on every body.
         let config = WorldConfig {
             gravity: scene.gravity,
             substeps,
             iterations,
+            sleeping: false,
             ..WorldConfig::default()
         };
         let mut world = World::new(config).map_err(|e| format!("World::new: {e}"))?;

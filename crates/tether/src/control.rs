@@ -12,7 +12,7 @@
 
 use crate::body::Body;
 use crate::math::limits::{MAX_FORCE, MAX_IMPULSE, MAX_SPEED};
-use crate::math::{bounded_vec, coordinate, unit_quat};
+use crate::math::{coordinate, unit_quat};
 use crate::{BodyHandle, BodyKind, CollisionFilter, Error, Quat, Vec3, World};
 
 /// Refuses bodies that forces and impulses cannot move.
@@ -25,6 +25,19 @@ fn pushable(b: &Body, argument: &'static str) -> Result<(), Error> {
             "a kinematic body is not moved by forces: set its velocity or its next pose",
         )),
     }
+}
+
+/// A vector's length in f64 (forces near the limit overflow an f32 length).
+fn length(v: Vec3) -> f64 {
+    v.as_dvec3().length()
+}
+
+/// Checks a force-like vector: finite, of magnitude at most `max`.
+fn bounded(argument: &'static str, v: Vec3, max: f32) -> Result<Vec3, Error> {
+    if !(v.is_finite() && length(v) <= f64::from(max)) {
+        return Err(Error::invalid(argument, format!("must be finite with magnitude at most {max:e}, got {v}")));
+    }
+    Ok(v)
 }
 
 /// The rotation vector `θ` (axis times angle, |θ| ≤ π) of a unit quaternion.
@@ -53,14 +66,14 @@ impl World {
     /// # Ok::<(), tether::Error>(())
     /// ```
     pub fn apply_force(&mut self, handle: BodyHandle, force: Vec3, point: Option<Vec3>) -> Result<(), Error> {
-        let force = bounded_vec("force", force, MAX_FORCE)?;
+        let force = bounded("force", force, MAX_FORCE)?;
         let point = point.map(|p| coordinate("point", p)).transpose()?;
         let i = self.dense(handle)?;
         let b = &self.bodies[i];
         pushable(b, "force")?;
         let torque = point.map_or(Vec3::ZERO, |p| (p - b.center).cross(force));
         let (total_force, total_torque) = (b.force + force, b.torque + torque);
-        if !(total_force.length() <= MAX_FORCE && total_torque.length() <= MAX_FORCE) {
+        if !(total_force.is_finite() && total_torque.is_finite() && length(total_force) <= f64::from(MAX_FORCE) && length(total_torque) <= f64::from(MAX_FORCE)) {
             return Err(Error::invalid(
                 "force",
                 format!("the body's total force and torque this step must stay within {MAX_FORCE:e}"),
@@ -79,12 +92,12 @@ impl World {
     /// Adds a torque (N·m, world frame) acting during the next step only.
     /// The same rules as [`World::apply_force`].
     pub fn apply_torque(&mut self, handle: BodyHandle, torque: Vec3) -> Result<(), Error> {
-        let torque = bounded_vec("torque", torque, MAX_FORCE)?;
+        let torque = bounded("torque", torque, MAX_FORCE)?;
         let i = self.dense(handle)?;
         let b = &self.bodies[i];
         pushable(b, "torque")?;
         let total = b.torque + torque;
-        if !(total.length() <= MAX_FORCE) {
+        if !(total.is_finite() && length(total) <= f64::from(MAX_FORCE)) {
             return Err(Error::invalid("torque", format!("the body's total torque this step must stay within {MAX_FORCE:e}")));
         }
         if torque != Vec3::ZERO {
@@ -109,7 +122,7 @@ impl World {
     /// when the result would exceed [`limits::MAX_SPEED`](crate::limits::MAX_SPEED).
     /// A non-zero impulse wakes the body's island.
     pub fn apply_impulse(&mut self, handle: BodyHandle, impulse: Vec3, point: Option<Vec3>) -> Result<(), Error> {
-        let impulse = bounded_vec("impulse", impulse, MAX_IMPULSE)?;
+        let impulse = bounded("impulse", impulse, MAX_IMPULSE)?;
         let point = point.map(|p| coordinate("point", p)).transpose()?;
         let i = self.dense(handle)?;
         let b = &self.bodies[i];
@@ -125,7 +138,7 @@ impl World {
     /// Applies an angular impulse (N·m·s, world frame): the angular velocity
     /// changes at once by `I⁻¹ L`. The same rules as [`World::apply_impulse`].
     pub fn apply_angular_impulse(&mut self, handle: BodyHandle, impulse: Vec3) -> Result<(), Error> {
-        let impulse = bounded_vec("impulse", impulse, MAX_IMPULSE)?;
+        let impulse = bounded("impulse", impulse, MAX_IMPULSE)?;
         let i = self.dense(handle)?;
         let b = &self.bodies[i];
         pushable(b, "impulse")?;
@@ -239,6 +252,27 @@ impl World {
                 self.wake_touching(i);
                 self.query_moved(slot);
             }
+        }
+    }
+
+    /// Moves the kinematic bodies by their velocities when the solver does
+    /// not run (no dynamic body awake), by the same substeps and the same
+    /// arithmetic as the solver's position integration.
+    pub(crate) fn move_kinematic(&mut self, dt: f32, substeps: u32) {
+        let h = dt / substeps as f32;
+        for b in &mut self.bodies {
+            if !b.is_moving_kinematic() {
+                continue;
+            }
+            let (mut dp, mut dq) = (Vec3::ZERO, Quat::IDENTITY);
+            for _ in 0..substeps {
+                dp += b.linear_velocity * h;
+                if b.angular_velocity != Vec3::ZERO {
+                    dq = (Quat::from_scaled_axis(b.angular_velocity * h) * dq).normalize();
+                }
+            }
+            b.center += dp;
+            b.rotation = (dq * b.rotation).normalize();
         }
     }
 

@@ -88,6 +88,20 @@ impl World {
         &self.events
     }
 
+    /// The pairs with a sensor in them that overlap now (as of the last
+    /// step's end), the sensor first, in a fixed order (by body pair).
+    pub fn sensor_overlaps(&self) -> Vec<(BodyHandle, BodyHandle)> {
+        self.overlaps
+            .pairs
+            .iter()
+            .filter(|&&(a, b)| self.body_alive(a as usize) && self.body_alive(b as usize))
+            .map(|&(a, b)| {
+                let e = self.event(&RawEvent { a, b, kind: ContactEventKind::Begin, sensor: true, impulse: 0.0 });
+                (e.body_a, e.body_b)
+            })
+            .collect()
+    }
+
     /// Turns a step's raw events into reported ones, in order, after the
     /// pending ones (removals since the last step).
     pub(crate) fn report_events(&mut self, raw: &mut [RawEvent]) {

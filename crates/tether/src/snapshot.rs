@@ -346,7 +346,7 @@ fn read_body(r: &mut Reader, version: u32) -> Result<Body, Error> {
         return Err(bad(format!("body in slot {slot}: its pose or velocity is out of bounds ({reason:?})")));
     }
     let fail = |what: &str| Err(bad(format!("body in slot {slot}: {what}")));
-    let force_ok = |v: Vec3| v.is_finite() && v.length() <= MAX_FORCE;
+    let force_ok = |v: Vec3| v.is_finite() && v.as_dvec3().length() <= f64::from(MAX_FORCE);
     if !(force_ok(force) && force_ok(torque)) {
         return fail("its pending force or torque is not finite and within the limits");
     }

@@ -955,6 +955,8 @@ impl World {
         stats.awake_bodies = self.bodies.iter().filter(|b| b.is_awake_dynamic()).count();
         if stats.awake_bodies > 0 {
             self.solve(&ctx, &mut stats);
+        } else {
+            self.move_kinematic(ctx.dt, ctx.substeps);
         }
         self.finish_targets();
         let t = Instant::now();
@@ -1156,7 +1158,10 @@ impl World {
         let impulse_ok = |x: f32| x.is_finite() && x.abs() <= MAX_IMPULSE;
         let vec_ok = |v: Vec3| v.is_finite() && v.abs().max_element() <= MAX_IMPULSE;
         for m in &self.contacts.manifolds {
-            if self.contacts.points_of(m).iter().any(|p| !impulse_ok(p.normal_impulse) || !vec_ok(p.tangent_impulse)) {
+            let bad_point = |p: &crate::collide::narrow::ManifoldPoint| {
+                !impulse_ok(p.normal_impulse) || !impulse_ok(p.step_impulse) || !vec_ok(p.tangent_impulse)
+            };
+            if self.contacts.points_of(m).iter().any(bad_point) {
                 for i in [m.a, m.b] {
                     if self.bodies[i as usize].is_dynamic() {
                         bad.push((i as usize, QuarantineReason::ImpulseOutOfRange));
@@ -1233,6 +1238,7 @@ impl World {
                 for p in &mut self.contacts.points[m.first as usize..(m.first + m.count) as usize] {
                     p.normal_impulse = 0.0;
                     p.tangent_impulse = Vec3::ZERO;
+                    p.step_impulse = 0.0;
                 }
             }
         }
@@ -1344,6 +1350,9 @@ impl World {
         stats.pairs = s.pairs.len();
         let t1 = Instant::now();
         stats.times.broad_phase = t1 - t0;
+        if s.pairs.is_empty() && self.contacts.manifolds.is_empty() {
+            return;
+        }
         // Old manifolds of bodies that did not move are kept as they are.
         let activity = &s.activity;
         let carry = |m: &Manifold| {
