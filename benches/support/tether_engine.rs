@@ -46,6 +46,16 @@ impl TetherEngine {
         &self.world
     }
 
+    /// The tether world, to change its settings (sleeping) or query it.
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+
+    /// Handles of the scene's bodies, in scene order.
+    pub fn handles(&self) -> &[BodyHandle] {
+        &self.handles
+    }
+
     /// Builds `scene` with the given tether settings (panics on rapier settings).
     pub fn new(scene: &Scene, settings: &Settings) -> Result<Self, String> {
         let Settings::Tether {

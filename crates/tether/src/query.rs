@@ -17,7 +17,7 @@ use crate::math::{coordinate, size, unit_vec};
 use crate::{BodyHandle, Error, Shape, Vec3, World};
 use parry3d::bounding_volume::{Aabb, BoundingVolume};
 use parry3d::math::Pose;
-use parry3d::partitioning::{Bvh, BvhWorkspace};
+use parry3d::partitioning::{Bvh, BvhBuildStrategy, BvhWorkspace};
 use parry3d::query::{Ray, RayCast, ShapeCastOptions};
 use parry3d::shape::Ball;
 use std::cell::Cell;
@@ -178,15 +178,29 @@ impl QueryIndex {
     /// Brings the tree up to date with the world.
     fn sync(&mut self, world: &World) {
         if !self.active {
+            // The first query builds the whole tree at once (binned SAH),
+            // a better tree than one leaf at a time.
             self.active = true;
             self.dirty.clear();
             self.is_dirty.clear();
+            self.is_dirty.resize(world.body_slots.slots.len(), false);
+            self.indexed.clear();
+            self.planes.clear();
+            let mut leaves = Vec::with_capacity(world.bodies.len());
             for (i, b) in world.bodies.iter().enumerate() {
-                if world.body_alive(i) {
-                    self.dirty.push(b.slot);
+                if !world.body_alive(i) {
+                    continue;
+                }
+                if b.shape.is_plane() {
+                    self.planes.push(b.slot);
+                    self.set(b.slot, Indexed::Plane);
+                } else {
+                    leaves.push((b.slot as usize, tight_aabb(b).loosened(leaf_margin(b))));
+                    self.set(b.slot, Indexed::Leaf);
                 }
             }
-            self.is_dirty.resize(world.body_slots.slots.len(), false);
+            self.bvh = Bvh::from_iter(BvhBuildStrategy::Binned, leaves);
+            return;
         }
         if self.dirty.is_empty() {
             return;
@@ -232,6 +246,9 @@ impl QueryIndex {
         }
         if refit {
             self.bvh.refit(&mut self.workspace);
+            // Leaves that moved far leave a loose tree: rebuild a part of it
+            // each time (parry rotates through the tree).
+            self.bvh.optimize_incremental(&mut self.workspace);
         }
         self.dirty = dirty;
         self.dirty.clear();
