@@ -330,3 +330,21 @@ fn equal_distances_go_to_the_body_added_first() {
         w = World::restore(&w.snapshot()).unwrap();
     }
 }
+
+#[test]
+fn small_worlds_are_queried_as_large_ones() {
+    // The tree is built by the first query: with none, one, two or three bodies, in slots
+    // other than the first (a plane and a removed body hold those).
+    for n in 0..4 {
+        let mut w = world();
+        fixed(&mut w, Shape::Plane { normal: Vec3::Y }, Vec3::new(0.0, -10.0, 0.0));
+        let gone = fixed(&mut w, Shape::Sphere { radius: 1.0 }, Vec3::ZERO);
+        w.remove_body(gone).unwrap();
+        let balls: Vec<BodyHandle> = (0..n).map(|i| fixed(&mut w, Shape::Sphere { radius: 0.5 }, Vec3::new(3.0 * (i + 1) as f32, 0.0, 0.0))).collect();
+        let hit = w.cast_ray(Vec3::ZERO, Vec3::X, f32::INFINITY, &ALL).unwrap();
+        assert_eq!(hit.map(|h| h.body), balls.first().copied(), "{n} balls");
+        for (i, &b) in balls.iter().enumerate() {
+            assert_eq!(w.bodies_at(Vec3::new(3.0 * (i + 1) as f32, 0.0, 0.0), &ALL).unwrap(), vec![b]);
+        }
+    }
+}

@@ -318,7 +318,7 @@ def test_reprs_say_what_they_are() -> None:
     assert "removed" in repr(s)
 
 
-PUBLIC_CLASSES = [tether.World, tether.Body, tether.Constraint, tether.Contact]
+PUBLIC_CLASSES = [tether.World, tether.Body, tether.Constraint, tether.Contact, tether.RayHit, tether.Event]
 
 
 @pytest.mark.parametrize("cls", PUBLIC_CLASSES, ids=lambda c: c.__name__)

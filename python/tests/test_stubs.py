@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import ast
 import inspect
+import math
 import pathlib
 from typing import Any, Callable, Optional
 
@@ -34,6 +35,13 @@ def typed_dicts() -> dict[str, list[str]]:
     return out
 
 
+def default_value(node: ast.expr) -> object:
+    """A stub default: a literal, or math.inf (the queries' max_distance)."""
+    if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and (node.value.id, node.attr) == ("math", "inf"):
+        return math.inf
+    return ast.literal_eval(node)
+
+
 def stub_params(fn: ast.FunctionDef) -> list[Param]:
     a = fn.args
     out: list[Param] = []
@@ -41,11 +49,11 @@ def stub_params(fn: ast.FunctionDef) -> list[Param]:
     defaults: list[Optional[ast.expr]] = [None] * (len(positional) - len(a.defaults)) + list(a.defaults)
     for i, (arg, default) in enumerate(zip(positional, defaults)):
         kind = inspect.Parameter.POSITIONAL_ONLY if i < len(a.posonlyargs) else inspect.Parameter.POSITIONAL_OR_KEYWORD
-        out.append((arg.arg, kind, NO_DEFAULT if default is None else ast.literal_eval(default)))
+        out.append((arg.arg, kind, NO_DEFAULT if default is None else default_value(default)))
     if a.vararg:
         out.append((a.vararg.arg, inspect.Parameter.VAR_POSITIONAL, NO_DEFAULT))
     for arg, kw_default in zip(a.kwonlyargs, a.kw_defaults):
-        out.append((arg.arg, inspect.Parameter.KEYWORD_ONLY, NO_DEFAULT if kw_default is None else ast.literal_eval(kw_default)))
+        out.append((arg.arg, inspect.Parameter.KEYWORD_ONLY, NO_DEFAULT if kw_default is None else default_value(kw_default)))
     if a.kwarg:
         ann = a.kwarg.annotation
         unpacked = ann.slice.id if isinstance(ann, ast.Subscript) and getattr(ann.value, "id", None) == "Unpack" else None  # type: ignore[attr-defined]
@@ -99,6 +107,9 @@ def test_the_stub_declares_the_new_api() -> None:
     names = {name for name, *_ in DECLARED}
     for name in ("step_many", "World.set_positions", "World.get_state", "World.set_state", "World.add_sphere"):
         assert name in names
+    for name in ("World.cast_ray", "World.cast_rays", "World.cast_sphere", "World.bodies_at", "World.bodies_in_box",
+                 "World.events", "World.apply_forces", "Body.apply_force", "Body.apply_impulse", "Body.set_next_pose"):
+        assert name in names, name
 
 
 @pytest.mark.parametrize(("name", "stub", "runtime", "method"), DECLARED, ids=[d[0] for d in DECLARED])

@@ -7,17 +7,19 @@
     w.step(steps=120)
     print(ball.position, w.positions())
 
-See help(tether.World) for the whole API, help(tether.step_many) for
-stepping many Worlds in parallel. Submodules, imported on first use:
+See help(tether.World) for the whole API (bodies, constraints, forces,
+scene queries, events, sleeping), help(tether.Body) for what a body takes
+(forces, impulses, collision filters, kinematic targets), help(tether.step_many)
+for stepping many Worlds in parallel. Submodules, imported on first use:
 tether.viz (record a simulation, replay it in a browser, plot it) and
 tether.envs (Gymnasium environments; needs the `gym` extra).
 """
 
 from typing import TYPE_CHECKING
 
-from ._tether import Body, Constraint, Contact, World, __version__, step_many
+from ._tether import Body, Constraint, Contact, Event, RayHit, World, __version__, step_many
 
-__all__ = ["Body", "Constraint", "Contact", "World", "__version__", "step_many"]
+__all__ = ["Body", "Constraint", "Contact", "Event", "RayHit", "World", "__version__", "step_many"]
 
 
 if not TYPE_CHECKING:  # type checkers see the submodules themselves

@@ -2,7 +2,8 @@
 # python/tests/test_api.py checks that each class here lists exactly the
 # public members the module has.
 
-from typing import Any, Iterable, Optional, Sequence, TypedDict, Union, final
+import math
+from typing import Any, Iterable, Literal, Optional, Sequence, TypedDict, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -35,6 +36,9 @@ class _BodyOptions(TypedDict, total=False):
     linear_damping: Optional[float]
     angular_damping: Optional[float]
     gravity_scale: Optional[float]
+    groups: int
+    mask: int
+    sensor: bool
 
 def step_many(
     worlds: Iterable[World], *, steps: int = 1, dt: Optional[float] = None, threads: Optional[int] = None
@@ -64,6 +68,9 @@ class World:
         warm_starting: Optional[bool] = None,
         max_linear_speed: Optional[float] = None,
         direct_joints: Optional[bool] = None,
+        sleeping: Optional[bool] = None,
+        sleep_speed: Optional[float] = None,
+        sleep_time: Optional[float] = None,
     ) -> None: ...
     @property
     def time(self) -> float:
@@ -82,7 +89,15 @@ class World:
     def config(self) -> dict[str, Any]:
         """The solver settings in force, as World keyword options."""
     def add_plane(
-        self, normal: _Vec3, offset: float = 0.0, *, friction: Optional[float] = None, restitution: Optional[float] = None
+        self,
+        normal: _Vec3,
+        offset: float = 0.0,
+        *,
+        friction: Optional[float] = None,
+        restitution: Optional[float] = None,
+        groups: int = 0xFFFFFFFF,
+        mask: int = 0xFFFFFFFF,
+        sensor: bool = False,
     ) -> Body:
         """Adds a fixed half-space bounded by the plane n·x = offset."""
     def add_sphere(self, radius: float, **options: Unpack[_BodyOptions]) -> Body:
@@ -154,10 +169,47 @@ class World:
     def contacts(self) -> list[Contact]:
         """Contact points of the last step."""
     def stats(self) -> dict[str, Any]:
-        """Counts and timings of the last step, the substeps it took, its own
+        """Counts and timings of the last step (awake_bodies, sleeping_bodies,
+        islands_woken, islands_slept, pairs_tested, solved_manifolds,
+        sensor_pairs, overlaps, events, ...), the substeps it took, its own
         error figures (max_penetration, max_joint_violation,
         max_joint_violation_relative, max_velocity_residual); "quarantined"
         counts the bodies the quarantine put back in the last step() call."""
+    def apply_forces(self, bodies: Sequence[Body], forces: _Rows) -> None:
+        """Applies an (N, 3) array of forces to N bodies for the next step."""
+    def cast_ray(
+        self,
+        origin: _Vec3,
+        direction: _Vec3,
+        *,
+        max_distance: float = math.inf,
+        mask: int = 0xFFFFFFFF,
+        exclude: Union[Body, Sequence[Body], None] = None,
+    ) -> Optional[RayHit]:
+        """The first body a ray hits, or None."""
+    def cast_rays(
+        self, origins: _Rows, directions: _Rows, *, max_distance: float = math.inf, mask: int = 0xFFFFFFFF
+    ) -> tuple[_Array, npt.NDArray[np.int64], _Array]:
+        """A batch of rays: (distances (N,), body_ids (N,), normals (N, 3))."""
+    def cast_sphere(
+        self,
+        origin: _Vec3,
+        radius: float,
+        direction: _Vec3,
+        *,
+        max_distance: float = math.inf,
+        mask: int = 0xFFFFFFFF,
+        exclude: Union[Body, Sequence[Body], None] = None,
+    ) -> Optional[RayHit]:
+        """The first body a moving sphere touches, or None."""
+    def bodies_at(self, point: _Vec3) -> list[Body]:
+        """Bodies whose shapes contain the point, in add order."""
+    def bodies_in_box(self, lo: _Vec3, hi: _Vec3) -> list[Body]:
+        """Bodies whose bounding boxes overlap the box, in add order."""
+    def events(self) -> list[Event]:
+        """Begin and end events of the last step() call, in order."""
+    def sensor_overlaps(self) -> list[tuple[Body, Body]]:
+        """(sensor, Body) pairs overlapping now."""
     def quarantined(self) -> list[dict[str, Any]]:
         """Islands the last step() call put back because a step left a body
         non-finite or beyond tether's limits: dicts of reason (str), cause
@@ -222,8 +274,77 @@ class Body:
     @property
     def world(self) -> World:
         """The World this body was created in."""
+    @property
+    def groups(self) -> int:
+        """Collision groups (bits) the body belongs to."""
+    @groups.setter
+    def groups(self, value: int) -> None: ...
+    @property
+    def mask(self) -> int:
+        """Collision groups (bits) the body collides with."""
+    @mask.setter
+    def mask(self, value: int) -> None: ...
+    @property
+    def sensor(self) -> bool:
+        """True for a sensor (never pushes or is pushed; reports overlaps)."""
+    @sensor.setter
+    def sensor(self, value: bool) -> None: ...
+    @property
+    def sleeping(self) -> bool:
+        """True while the body sleeps."""
+    def apply_force(self, force: _Vec3, *, point: Optional[_Vec3] = None) -> None:
+        """Adds a force (N, world frame) for the next step, at point (default the centre of mass)."""
+    def apply_torque(self, torque: _Vec3) -> None:
+        """Adds a torque (N·m, world frame) for the next step."""
+    def apply_impulse(self, impulse: _Vec3, *, point: Optional[_Vec3] = None) -> None:
+        """Changes the velocity at once by impulse/mass (and the spin by its lever arm)."""
+    def apply_angular_impulse(self, impulse: _Vec3) -> None:
+        """Changes the angular velocity at once by I⁻¹ impulse."""
+    def wake(self) -> None:
+        """Wakes the body's island."""
+    def sleep(self) -> None:
+        """Puts the body's island to sleep now."""
+    def set_next_pose(self, position: _Vec3, rotation: Optional[_Quat] = None) -> None:
+        """A kinematic body's pose at the end of the next step."""
     def __eq__(self, other: object) -> bool: ...
     def __hash__(self) -> int: ...
+
+@final
+class RayHit:
+    """What a ray or a moving sphere hit first."""
+
+    @property
+    def body(self) -> Body:
+        """The Body hit."""
+    @property
+    def point(self) -> _Tuple3:
+        """The point hit, on the body's surface."""
+    @property
+    def normal(self) -> _Tuple3:
+        """The body's outward unit normal there."""
+    @property
+    def distance(self) -> float:
+        """How far along the direction, m."""
+
+@final
+class Event:
+    """A pair of bodies that started or stopped touching."""
+
+    @property
+    def kind(self) -> Literal["begin", "end"]:
+        """"begin" or "end"."""
+    @property
+    def body_a(self) -> Body:
+        """The first Body (the sensor, for a sensor pair)."""
+    @property
+    def body_b(self) -> Body:
+        """The second Body."""
+    @property
+    def sensor(self) -> bool:
+        """Whether a sensor is involved."""
+    @property
+    def impulse(self) -> float:
+        """Largest normal impulse over the step it began, N·s (0 for sensors and ends)."""
 
 @final
 class Constraint:
@@ -277,4 +398,4 @@ class Contact:
         """Penetration depth, m (> 0 overlapping)."""
     @property
     def impulse(self) -> float:
-        """Normal impulse applied, N·s."""
+        """Normal impulse applied over the whole step, N·s."""

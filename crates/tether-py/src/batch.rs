@@ -113,7 +113,7 @@ struct Write {
 
 /// Reads `obj` as a float64 array of `shape` (numpy's conversion, so lists,
 /// tuples and arrays of any real dtype are taken). Returns it row-major.
-fn read_array(obj: &Bound<'_, PyAny>, argument: &str, shape: &[usize]) -> PyResult<Vec<f64>> {
+pub(crate) fn read_array(obj: &Bound<'_, PyAny>, argument: &str, shape: &[usize]) -> PyResult<Vec<f64>> {
     let py = obj.py();
     let shown = |s: &[usize]| match s {
         [n] => format!("({n},)"),

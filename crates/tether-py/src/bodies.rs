@@ -1,5 +1,5 @@
 //! `World.add_sphere`, `add_box`, `add_capsule`, `add_convex_hull`: the
-//! methods that add a body with a shape and the 13 keyword-only options every
+//! methods that add a body with a shape and the 16 keyword-only options every
 //! one of them shares.
 //!
 //! The options are listed once, in the `add_body_methods!` invocation below:
@@ -12,7 +12,12 @@ use crate::convert::{floats, opt_real, opt_vec3, quat, real, value_error, vec3};
 use crate::objects::PyBody;
 use crate::world::PyWorld;
 use pyo3::prelude::*;
-use tether::{BodyDesc, Shape, Vec3};
+use tether::{BodyDesc, CollisionFilter, Shape, Vec3};
+
+/// A 32-bit collision bit set given as a Python integer.
+pub(crate) fn bit_set(v: i64, argument: &str) -> PyResult<u32> {
+    u32::try_from(v).map_err(|_| value_error(argument, format!("must be an integer in [0, 0xFFFFFFFF], got {v}")))
+}
 
 macro_rules! add_body_methods {
     (
@@ -42,8 +47,12 @@ macro_rules! add_body_methods {
             #[doc = "(kg/m³, default 1000) but not both, fixed=False (never moves),"]
             #[doc = "kinematic=False (moves only at its set velocity), friction (default"]
             #[doc = "0.6), restitution (0 to 1, default 0), linear_damping and"]
-            #[doc = "angular_damping (1/s, default 0), gravity_scale (default 1). The"]
-            #[doc = "rotation is normalised. Raises ValueError naming the argument."]
+            #[doc = "angular_damping (1/s, default 0), gravity_scale (default 1), groups"]
+            #[doc = "and mask (the collision bits it belongs to and collides with, default"]
+            #[doc = "0xFFFFFFFF: two bodies touch only when a.groups & b.mask and"]
+            #[doc = "b.groups & a.mask are both non-zero), sensor=False (never pushes or"]
+            #[doc = "is pushed; reports overlaps as events). The rotation is normalised."]
+            #[doc = "Raises ValueError naming the argument."]
             #[pyo3(signature = ($($arg,)* *, $($kw = $default),*))]
             #[allow(clippy::too_many_arguments)]
             fn $name<'py>(
@@ -76,6 +85,9 @@ add_body_methods! {
         linear_damping: Option<Bound<'py, PyAny>> = None,
         angular_damping: Option<Bound<'py, PyAny>> = None,
         gravity_scale: Option<Bound<'py, PyAny>> = None,
+        groups: i64 = 0xFFFF_FFFF,
+        mask: i64 = 0xFFFF_FFFF,
+        sensor: bool = false,
     }
 
     /// Adds a sphere of the given radius (m). Returns its Body.
@@ -156,6 +168,8 @@ impl BodyOptions<'_> {
                 *field = v as f32;
             }
         }
+        desc.filter = CollisionFilter::new(bit_set(self.groups, "groups")?, bit_set(self.mask, "mask")?);
+        desc.sensor = self.sensor;
         Ok(desc)
     }
 }

@@ -6,12 +6,15 @@
 //!
 //! Layout: `convert` (arguments and errors), `world` (`tether.World`),
 //! `bodies` (its `add_*` methods and their shared options), `batch` (its
-//! array setters and flat state), `many` (`tether.step_many`), `objects`
-//! (`Body`, `Constraint`, `Contact`), `snapshot` (the pickle format).
+//! array setters and flat state), `game` (forces on many bodies, scene
+//! queries, events; `RayHit`, `Event`), `many` (`tether.step_many`),
+//! `objects` (`Body`, `Constraint`, `Contact`), `snapshot` (the pickle
+//! format).
 
 mod batch;
 mod bodies;
 mod convert;
+mod game;
 mod many;
 mod objects;
 mod snapshot;
@@ -26,6 +29,8 @@ fn _tether(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<objects::PyBody>()?;
     m.add_class::<objects::PyConstraint>()?;
     m.add_class::<objects::PyContact>()?;
+    m.add_class::<game::PyRayHit>()?;
+    m.add_class::<game::PyEvent>()?;
     m.add_function(wrap_pyfunction!(many::step_many, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

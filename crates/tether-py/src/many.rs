@@ -7,7 +7,7 @@
 //! the World and uses no randomness).
 
 use crate::convert::{self, integer, opt_real, value_error};
-use crate::world::{check_dt, PyWorld};
+use crate::world::{check_dt, PyWorld, Stepper};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError};
 use pyo3::prelude::*;
 use rayon::prelude::*;
@@ -43,16 +43,9 @@ enum Failure {
     Panicked(String),
 }
 
-fn step_one(core: &mut tether::World, dt: f32, steps: u32, quarantined: &mut Vec<tether::Quarantine>) -> Result<(), Failure> {
-    quarantined.clear();
-    let run = std::panic::AssertUnwindSafe(|| {
-        for done in 0..steps {
-            core.step(dt).map_err(|error| Failure::Refused { done, error })?;
-            // As World.step does: every step's quarantines, for quarantined().
-            quarantined.extend_from_slice(core.quarantined());
-        }
-        Ok(())
-    });
+fn step_one(stepper: &mut Stepper<'_>, dt: f32, steps: u32) -> Result<(), Failure> {
+    // As World.step does: every step's quarantines and events are kept.
+    let run = std::panic::AssertUnwindSafe(|| stepper.run(dt, steps).map_err(|(done, error)| Failure::Refused { done, error }));
     std::panic::catch_unwind(run).unwrap_or_else(|panic| {
         let text = panic
             .downcast_ref::<&str>()
@@ -142,12 +135,12 @@ pub fn step_many(
         borrowed.push(w);
     }
 
-    let mut jobs: Vec<(&mut tether::World, f32, &mut Vec<tether::Quarantine>)> = borrowed
+    let mut jobs: Vec<(Stepper<'_>, f32)> = borrowed
         .iter_mut()
         .map(|w| {
             let w = &mut **w;
             let dt = dt.unwrap_or(w.dt);
-            (&mut w.core, dt, &mut w.quarantined)
+            (w.stepper(), dt)
         })
         .collect();
     // A lone World, or one thread, is stepped on this thread; threads=None
@@ -160,9 +153,9 @@ pub fn step_many(
     let results: Vec<Result<(), Failure>> = py.detach(|| {
         let mut run = || -> Vec<Result<(), Failure>> {
             if parallel {
-                jobs.par_iter_mut().map(|(core, dt, q)| step_one(core, *dt, steps, q)).collect()
+                jobs.par_iter_mut().map(|(stepper, dt)| step_one(stepper, *dt, steps)).collect()
             } else {
-                jobs.iter_mut().map(|(core, dt, q)| step_one(core, *dt, steps, q)).collect()
+                jobs.iter_mut().map(|(stepper, dt)| step_one(stepper, *dt, steps)).collect()
             }
         };
         match &pool {

@@ -3,11 +3,11 @@
 //! World's identity at creation, so every access first checks that it still
 //! belongs to that World and is still in it.
 
-use crate::convert::{core_err, quat, tuple3, tuple4, vec3, Tuple3, Tuple4, BODY_RENAMES};
+use crate::convert::{core_err, integer, opt_vec3, quat, tuple3, tuple4, vec3, Tuple3, Tuple4, BODY_RENAMES};
 use crate::world::{describe_shape, kind_name, shape_kind, PyWorld};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use tether::{BodyHandle, BodyKind, BodyState, JointHandle, Shape};
+use tether::{BodyHandle, BodyKind, BodyState, CollisionFilter, JointHandle, Shape};
 
 /// A body of a World, returned by World.add_*. Its state is read and written
 /// through properties (tuples of floats); a Body of a removed body, or of
@@ -170,6 +170,139 @@ impl PyBody {
         self.world.clone_ref(py)
     }
 
+    /// Applies a force (x, y, z) in N, world frame, for the next step only:
+    /// it accumulates with other forces until World.step, which clears it.
+    /// point is a world point (x, y, z) where it acts (default: the centre
+    /// of mass); off the centre it also turns the body. Wakes a sleeping
+    /// body (a non-zero force keeps it awake).
+    ///
+    /// Raises ValueError naming `force` for a fixed or kinematic body, a
+    /// non-finite force or a total beyond tether's limit, and `point` for a
+    /// non-finite point; nothing changes then.
+    #[pyo3(signature = (force, *, point = None))]
+    fn apply_force(&self, py: Python<'_>, force: Bound<'_, PyAny>, point: Option<Bound<'_, PyAny>>) -> PyResult<()> {
+        let f = vec3(&force, "force")?;
+        let p = opt_vec3(point.as_ref(), "point")?;
+        self.with_mut(py, |w, h| w.core.apply_force(h, f, p).map_err(|e| core_err(e, &[])))
+    }
+
+    /// Applies a torque (x, y, z) in N·m, world frame, for the next step
+    /// only (accumulated, then cleared by World.step). Wakes a sleeping body.
+    ///
+    /// Raises ValueError naming `torque` for a fixed or kinematic body or a
+    /// non-finite torque.
+    fn apply_torque(&self, py: Python<'_>, torque: Bound<'_, PyAny>) -> PyResult<()> {
+        let t = vec3(&torque, "torque")?;
+        self.with_mut(py, |w, h| w.core.apply_torque(h, t).map_err(|e| core_err(e, &[])))
+    }
+
+    /// Applies an impulse (x, y, z) in N·s, world frame, at once: the
+    /// velocity changes by impulse/mass, and, at a world point off the centre
+    /// of mass, the angular velocity by I⁻¹ (r × impulse). Wakes a sleeping
+    /// body.
+    ///
+    /// Raises ValueError naming `impulse` for a fixed or kinematic body, a
+    /// non-finite impulse or one that would exceed tether's speed limit, and
+    /// `point` for a non-finite point; nothing changes then.
+    #[pyo3(signature = (impulse, *, point = None))]
+    fn apply_impulse(&self, py: Python<'_>, impulse: Bound<'_, PyAny>, point: Option<Bound<'_, PyAny>>) -> PyResult<()> {
+        let j = vec3(&impulse, "impulse")?;
+        let p = opt_vec3(point.as_ref(), "point")?;
+        self.with_mut(py, |w, h| w.core.apply_impulse(h, j, p).map_err(|e| core_err(e, &[])))
+    }
+
+    /// Applies an angular impulse (x, y, z) in N·m·s, world frame, at once:
+    /// the angular velocity changes by I⁻¹ impulse. Wakes a sleeping body.
+    ///
+    /// Raises ValueError naming `impulse` as apply_impulse does.
+    fn apply_angular_impulse(&self, py: Python<'_>, impulse: Bound<'_, PyAny>) -> PyResult<()> {
+        let j = vec3(&impulse, "impulse")?;
+        self.with_mut(py, |w, h| w.core.apply_angular_impulse(h, j).map_err(|e| core_err(e, &[])))
+    }
+
+    /// The collision groups (bits) the body belongs to. Assignable (an
+    /// integer in [0, 2³²)): two bodies touch only when a.groups & b.mask
+    /// and b.groups & a.mask are both non-zero. Assigning wakes the body and
+    /// what it touches.
+    #[getter]
+    fn get_groups(&self, py: Python<'_>) -> PyResult<u32> {
+        self.with(py, |w, h| Ok(w.core.collision_filter(h).map_err(|e| core_err(e, &[]))?.groups))
+    }
+
+    #[setter]
+    fn set_groups(&self, py: Python<'_>, value: Bound<'_, PyAny>) -> PyResult<()> {
+        let groups = bits(&value, "groups")?;
+        self.with_mut(py, |w, h| {
+            let f = w.core.collision_filter(h).map_err(|e| core_err(e, &[]))?;
+            w.core.set_collision_filter(h, CollisionFilter { groups, ..f }).map_err(|e| core_err(e, &[]))
+        })
+    }
+
+    /// The collision groups (bits) the body collides with. Assignable, as
+    /// groups is.
+    #[getter]
+    fn get_mask(&self, py: Python<'_>) -> PyResult<u32> {
+        self.with(py, |w, h| Ok(w.core.collision_filter(h).map_err(|e| core_err(e, &[]))?.mask))
+    }
+
+    #[setter]
+    fn set_mask(&self, py: Python<'_>, value: Bound<'_, PyAny>) -> PyResult<()> {
+        let mask = bits(&value, "mask")?;
+        self.with_mut(py, |w, h| {
+            let f = w.core.collision_filter(h).map_err(|e| core_err(e, &[]))?;
+            w.core.set_collision_filter(h, CollisionFilter { mask, ..f }).map_err(|e| core_err(e, &[]))
+        })
+    }
+
+    /// True for a sensor: a body that never pushes or is pushed and reports
+    /// what it overlaps as events (sensor=True). Assignable; its contacts or
+    /// overlaps end at the next step.
+    #[getter]
+    fn get_sensor(&self, py: Python<'_>) -> PyResult<bool> {
+        self.with(py, |w, h| w.core.is_sensor(h).map_err(|e| core_err(e, &[])))
+    }
+
+    #[setter]
+    fn set_sensor(&self, py: Python<'_>, value: bool) -> PyResult<()> {
+        self.with_mut(py, |w, h| w.core.set_sensor(h, value).map_err(|e| core_err(e, &[])))
+    }
+
+    /// True while the body sleeps: its island (bodies linked by contacts and
+    /// constraints) rested long enough and is neither integrated nor solved
+    /// until something wakes it. Always False for fixed and kinematic bodies.
+    #[getter]
+    fn sleeping(&self, py: Python<'_>) -> PyResult<bool> {
+        self.with(py, |w, h| w.core.is_sleeping(h).map_err(|e| core_err(e, &[])))
+    }
+
+    /// Wakes the body's island (nothing for an awake, fixed or kinematic body).
+    fn wake(&self, py: Python<'_>) -> PyResult<()> {
+        self.with_mut(py, |w, h| w.core.wake(h).map_err(|e| core_err(e, &[])))
+    }
+
+    /// Puts the body's island to sleep now (velocities zeroed), whatever its
+    /// speed; it sleeps until something wakes it. Raises ValueError for a
+    /// fixed or kinematic body.
+    fn sleep(&self, py: Python<'_>) -> PyResult<()> {
+        self.with_mut(py, |w, h| w.core.sleep(h).map_err(|e| core_err(e, &[])))
+    }
+
+    /// For a kinematic body: the pose (position of the origin, and rotation
+    /// (x, y, z, w), default the current one) it must reach at the end of the
+    /// next step. That step moves it there at the implied linear and angular
+    /// velocity, pushing what it meets, and leaves it there at rest; call it
+    /// every step to drive the body along a path. A target too far for the
+    /// speed limit is reached by a teleport.
+    ///
+    /// Raises ValueError naming `position` for a dynamic or fixed body or a
+    /// bad position, `rotation` for a zero or non-finite quaternion.
+    #[pyo3(signature = (position, rotation = None))]
+    fn set_next_pose(&self, py: Python<'_>, position: Bound<'_, PyAny>, rotation: Option<Bound<'_, PyAny>>) -> PyResult<()> {
+        let p = vec3(&position, "position")?;
+        let q = rotation.filter(|r| !r.is_none()).map(|r| quat(&r, "rotation")).transpose()?;
+        self.with_mut(py, |w, h| w.core.set_next_pose(h, p, q).map_err(|e| core_err(e, &[])))
+    }
+
     fn __eq__(&self, other: PyRef<'_, PyBody>) -> bool {
         self.uid == other.uid && self.handle == other.handle
     }
@@ -191,6 +324,11 @@ impl PyBody {
             Err(_) => format!("Body(id={}, removed or of another World)", self.id),
         }
     }
+}
+
+/// A 32-bit collision bit set (groups, mask): an integer in [0, 2³²).
+fn bits(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<u32> {
+    crate::bodies::bit_set(integer(obj, argument)?, argument)
 }
 
 /// A constraint between two bodies (or a body and the world), returned by
@@ -312,7 +450,9 @@ impl PyConstraint {
 /// A contact point found by the last step: body_a and body_b (Body), point
 /// (x, y, z) on body_a's surface, normal (unit, from body_a to body_b), depth
 /// in metres (> 0 when overlapping, slightly negative for a point within the
-/// contact margin), and impulse: the normal impulse applied, N·s.
+/// contact margin), and impulse: the normal impulse the point applied over
+/// the whole step (every substep), N·s; a resting body of mass m carries
+/// m·g·dt over its points.
 #[pyclass(name = "Contact", module = "tether", frozen)]
 pub struct PyContact {
     pub(crate) body_a: Py<PyBody>,
@@ -355,7 +495,7 @@ impl PyContact {
         self.depth
     }
 
-    /// Normal impulse the solver applied at this point in the step, N·s.
+    /// Normal impulse this point applied over the whole step, N·s.
     #[getter]
     fn impulse(&self) -> f64 {
         self.impulse

@@ -7,12 +7,17 @@
 //! next body id (u64), next constraint id (u64), body count (u32) and one id per
 //! body in the core's body order, constraint count (u32) and per constraint in
 //! the core's joint order its id, body A's id (`u64::MAX` for the world) and
-//! body B's id, then the core snapshot's length (u64) and bytes (which carry
-//! their own header and checksum). Version 1 had no checksum: a changed id
-//! went unnoticed.
+//! body B's id, then (version 3) the bodies removed since the last step
+//! whose end events the next step reports: their count (u32) and per body
+//! its slot index and generation (u32 each) and id (u64), then the core
+//! snapshot's length (u64) and bytes (which carry their own header and
+//! checksum). Version 2 is read too (without removed bodies). Version 1 had
+//! no checksum: a changed id went unnoticed.
 
 const MAGIC: &[u8; 8] = b"TETHERPY";
-const VERSION: u32 = 2;
+const VERSION: u32 = 3;
+/// The oldest version still read.
+const OLDEST: u32 = 2;
 /// Where the checksummed part starts: after magic, version and checksum.
 const BODY_START: usize = 8 + 4 + 8;
 
@@ -46,6 +51,9 @@ pub struct Header {
     pub bodies: Vec<u64>,
     /// Constraints, in the core's joint order.
     pub constraints: Vec<ConstraintIds>,
+    /// Bodies removed since the last step: (slot index, generation, id),
+    /// sorted.
+    pub removed: Vec<(u32, u32, u64)>,
 }
 
 /// Wraps a core snapshot with the header.
@@ -66,6 +74,12 @@ pub fn encode(header: &Header, core: &[u8]) -> Vec<u8> {
         out.extend_from_slice(&c.id.to_le_bytes());
         out.extend_from_slice(&c.body_a.unwrap_or(NO_BODY).to_le_bytes());
         out.extend_from_slice(&c.body_b.to_le_bytes());
+    }
+    out.extend_from_slice(&(header.removed.len() as u32).to_le_bytes());
+    for &(index, generation, id) in &header.removed {
+        out.extend_from_slice(&index.to_le_bytes());
+        out.extend_from_slice(&generation.to_le_bytes());
+        out.extend_from_slice(&id.to_le_bytes());
     }
     out.extend_from_slice(&(core.len() as u64).to_le_bytes());
     out.extend_from_slice(core);
@@ -114,8 +128,8 @@ pub fn decode(blob: &[u8]) -> Result<(Header, &[u8]), String> {
     if version > VERSION {
         return Err(format!("format version {version} was written by a newer tether; this one reads version {VERSION}"));
     }
-    if version != VERSION {
-        return Err(format!("format version {version} is not readable; this tether reads version {VERSION}"));
+    if version < OLDEST {
+        return Err(format!("format version {version} is not readable; this tether reads versions {OLDEST} to {VERSION}"));
     }
     let sum = r.u64()?;
     if fnv1a(r.0) != sum {
@@ -137,11 +151,18 @@ pub fn decode(blob: &[u8]) -> Result<(Header, &[u8]), String> {
         let body_b = r.u64()?;
         constraints.push(ConstraintIds { id, body_a: (a != NO_BODY).then_some(a), body_b });
     }
+    let mut removed = Vec::new();
+    if version >= 3 {
+        let n = r.count(16)?;
+        for _ in 0..n {
+            removed.push((r.u32()?, r.u32()?, r.u64()?));
+        }
+    }
     let core_len = r.u64()?;
     if core_len != r.0.len() as u64 {
         return Err(format!("the core snapshot should be {core_len} bytes, {} remain", r.0.len()));
     }
-    let header = Header { dt, next_body_id, next_constraint_id, bodies, constraints };
+    let header = Header { dt, next_body_id, next_constraint_id, bodies, constraints, removed };
     check(&header)?;
     Ok((header, r.0))
 }
@@ -162,6 +183,16 @@ fn check(h: &Header) -> Result<(), String> {
             return Err(format!("constraint {} joins a body that is not in the snapshot", c.id));
         }
     }
+    let mut last = None;
+    for &(index, generation, id) in &h.removed {
+        if id >= h.next_body_id || !seen.insert(id) {
+            return Err(format!("removed body id {id} is repeated, live or not below the next id"));
+        }
+        if last.is_some_and(|l| l >= (index, generation)) {
+            return Err("removed bodies are not in order".into());
+        }
+        last = Some((index, generation));
+    }
     Ok(())
 }
 
@@ -179,6 +210,7 @@ mod tests {
                 ConstraintIds { id: 0, body_a: None, body_b: 2 },
                 ConstraintIds { id: 1, body_a: Some(0), body_b: 4 },
             ],
+            removed: vec![(1, 0, 1), (3, 2, 3)],
         }
     }
 
@@ -219,13 +251,28 @@ mod tests {
 
     #[test]
     fn a_huge_count_is_refused_without_allocating() {
-        let mut blob = encode(&Header { bodies: vec![], constraints: vec![], ..header() }, b"");
+        let mut blob = encode(&Header { bodies: vec![], constraints: vec![], removed: vec![], ..header() }, b"");
         // The body count sits after magic, version, checksum, dt and the two next ids.
         let at = BODY_START + 4 + 8 + 8;
         blob[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
         let sum = fnv1a(&blob[BODY_START..]);
         blob[12..BODY_START].copy_from_slice(&sum.to_le_bytes());
         assert_eq!(decode(&blob).unwrap_err(), "truncated");
+    }
+
+    #[test]
+    fn version_2_without_removed_bodies_is_read() {
+        let h = Header { removed: vec![], ..header() };
+        let v3 = encode(&h, b"core bytes");
+        // Version 2: no removed-body list (its count sits before the core length).
+        let count_at = v3.len() - b"core bytes".len() - 8 - 4;
+        let mut v2 = v3[..count_at].to_vec();
+        v2.extend_from_slice(&v3[count_at + 4..]);
+        v2[8..12].copy_from_slice(&2u32.to_le_bytes());
+        let sum = fnv1a(&v2[BODY_START..]);
+        v2[12..BODY_START].copy_from_slice(&sum.to_le_bytes());
+        let (read, core) = decode(&v2).unwrap();
+        assert_eq!((read, core), (h, &b"core bytes"[..]));
     }
 
     #[test]
@@ -237,7 +284,7 @@ mod tests {
             assert!(decode(&bad).is_err(), "a change of byte {at} was accepted");
         }
         let mut future = blob.clone();
-        future[8..12].copy_from_slice(&3u32.to_le_bytes());
+        future[8..12].copy_from_slice(&4u32.to_le_bytes());
         assert!(decode(&future).unwrap_err().contains("newer tether"));
     }
 }

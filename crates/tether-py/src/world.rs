@@ -60,6 +60,9 @@ pub(crate) struct JointRecord {
 ///     warm_starting           start from the last step's impulses
 ///     max_linear_speed        speed limit of dynamic bodies, m/s
 ///     direct_joints           solve tree-shaped joint islands exactly
+///     sleeping                let islands at rest fall asleep (default True)
+///     sleep_speed             speed below which a body rests, m/s
+///     sleep_time              rest time before an island sleeps, s
 ///
 /// Example:
 ///
@@ -84,6 +87,62 @@ pub struct PyWorld {
     pub(crate) next_joint_id: u64,
     /// The quarantine events of every step of the last `step()` call.
     pub(crate) quarantined: Vec<tether::Quarantine>,
+    /// The contact and sensor events of every step of the last `step()` call.
+    pub(crate) events: Vec<EventRecord>,
+    /// Python ids of bodies removed since the last step, whose end events
+    /// the next step reports, by handle (index, generation).
+    pub(crate) removed_ids: HashMap<(u32, u32), u64>,
+}
+
+/// An event with the Python ids of its bodies (a removed body's id is
+/// gone from `body_ids` by the time its end event is read).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct EventRecord {
+    pub(crate) kind: tether::ContactEventKind,
+    pub(crate) body_a: (BodyHandle, u64),
+    pub(crate) body_b: (BodyHandle, u64),
+    pub(crate) sensor: bool,
+    pub(crate) impulse: f32,
+}
+
+/// What a `step()` call (or `step_many`) works on: the core and the logs it
+/// keeps of each step, borrowed apart from the rest of the World so it can
+/// run with the GIL released.
+pub(crate) struct Stepper<'a> {
+    pub(crate) core: &'a mut tether::World,
+    pub(crate) quarantined: &'a mut Vec<tether::Quarantine>,
+    pub(crate) events: &'a mut Vec<EventRecord>,
+    pub(crate) body_ids: &'a HashMap<BodyHandle, u64>,
+    pub(crate) removed_ids: &'a mut HashMap<(u32, u32), u64>,
+}
+
+impl Stepper<'_> {
+    /// Steps `steps` times, keeping every step's quarantines and events;
+    /// on a refusal returns how many steps were taken.
+    pub(crate) fn run(&mut self, dt: f32, steps: u32) -> Result<(), (u32, tether::Error)> {
+        self.quarantined.clear();
+        self.events.clear();
+        for done in 0..steps {
+            self.core.step(dt).map_err(|e| (done, e))?;
+            self.quarantined.extend_from_slice(self.core.quarantined());
+            for e in self.core.events() {
+                let id = |h: BodyHandle| {
+                    let removed = self.removed_ids.get(&(h.index(), h.generation()));
+                    (h, self.body_ids.get(&h).or(removed).copied().unwrap_or(u64::MAX))
+                };
+                self.events.push(EventRecord {
+                    kind: e.kind,
+                    body_a: id(e.body_a),
+                    body_b: id(e.body_b),
+                    sensor: e.sensor,
+                    impulse: e.impulse,
+                });
+            }
+            // The removals' end events are reported by now.
+            self.removed_ids.clear();
+        }
+        Ok(())
+    }
 }
 
 impl PyWorld {
@@ -97,6 +156,19 @@ impl PyWorld {
             joints: HashMap::new(),
             next_joint_id: 0,
             quarantined: Vec::new(),
+            events: Vec::new(),
+            removed_ids: HashMap::new(),
+        }
+    }
+
+    /// The parts a step works on.
+    pub(crate) fn stepper(&mut self) -> Stepper<'_> {
+        Stepper {
+            core: &mut self.core,
+            quarantined: &mut self.quarantined,
+            events: &mut self.events,
+            body_ids: &self.body_ids,
+            removed_ids: &mut self.removed_ids,
         }
     }
 
@@ -185,6 +257,11 @@ impl PyWorld {
                     ConstraintIds { id: r.id, body_a: r.body_a.map(id), body_b: id(r.body_b) }
                 })
                 .collect(),
+            removed: {
+                let mut removed: Vec<(u32, u32, u64)> = self.removed_ids.iter().map(|(&(i, g), &id)| (i, g, id)).collect();
+                removed.sort_unstable();
+                removed
+            },
         }
     }
 
@@ -213,6 +290,12 @@ impl PyWorld {
             let body_a = c.body_a.map(|a| by_id[&a]);
             let body_b = by_id[&c.body_b];
             w.joints.insert(h, JointRecord { id: c.id, body_a, body_b });
+        }
+        for &(index, generation, id) in &header.removed {
+            if w.core.body_handles().any(|h| (h.index(), h.generation()) == (index, generation)) {
+                return Err(bad("its header names a live body as removed".into()));
+            }
+            w.removed_ids.insert((index, generation), id);
         }
         Ok(w)
     }
@@ -287,6 +370,9 @@ impl PyWorld {
         warm_starting = None,
         max_linear_speed = None,
         direct_joints = None,
+        sleeping = None,
+        sleep_speed = None,
+        sleep_time = None,
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -306,6 +392,9 @@ impl PyWorld {
         warm_starting: Option<bool>,
         max_linear_speed: Option<Bound<'_, PyAny>>,
         direct_joints: Option<bool>,
+        sleeping: Option<bool>,
+        sleep_speed: Option<Bound<'_, PyAny>>,
+        sleep_time: Option<Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let mut c = WorldConfig::default();
         if let Some(g) = opt_vec3(gravity.as_ref(), "gravity")? {
@@ -330,12 +419,16 @@ impl PyWorld {
             (&mut c.linear_slop, linear_slop, "linear_slop"),
             (&mut c.contact_margin, contact_margin, "contact_margin"),
             (&mut c.max_linear_speed, max_linear_speed, "max_linear_speed"),
+            (&mut c.sleep_speed, sleep_speed, "sleep_speed"),
+            (&mut c.sleep_time, sleep_time, "sleep_time"),
         ] {
             if let Some(v) = opt_real(value.as_ref(), name)? {
                 *field = v as f32;
             }
         }
-        for (field, value) in [(&mut c.warm_starting, warm_starting), (&mut c.direct_joints, direct_joints)] {
+        for (field, value) in
+            [(&mut c.warm_starting, warm_starting), (&mut c.direct_joints, direct_joints), (&mut c.sleeping, sleeping)]
+        {
             if let Some(v) = value {
                 *field = v;
             }
@@ -398,6 +491,9 @@ impl PyWorld {
         d.set_item("warm_starting", c.warm_starting)?;
         d.set_item("max_linear_speed", f64::from(c.max_linear_speed))?;
         d.set_item("direct_joints", c.direct_joints)?;
+        d.set_item("sleeping", c.sleeping)?;
+        d.set_item("sleep_speed", f64::from(c.sleep_speed))?;
+        d.set_item("sleep_time", f64::from(c.sleep_time))?;
         Ok(d)
     }
 
@@ -405,18 +501,26 @@ impl PyWorld {
     /// through normal*offset (normal is normalised first, so the plane is
     /// {x : n·x = offset} for the unit n). Returns its Body.
     ///
+    /// Keyword-only: friction, restitution, groups and mask (collision bits,
+    /// as for add_sphere), sensor=False (a plane sensor reports what crosses
+    /// it, a kill zone, say).
+    ///
     /// Raises ValueError naming `normal` for a zero or non-finite normal and
     /// `offset` for a non-finite offset.
     #[pyo3(
-        signature = (normal, offset = None, *, friction = None, restitution = None),
-        text_signature = "($self, normal, offset=0.0, *, friction=None, restitution=None)"
+        signature = (normal, offset = None, *, friction = None, restitution = None, groups = 0xFFFF_FFFF, mask = 0xFFFF_FFFF, sensor = false),
+        text_signature = "($self, normal, offset=0.0, *, friction=None, restitution=None, groups=4294967295, mask=4294967295, sensor=False)"
     )]
+    #[allow(clippy::too_many_arguments)]
     fn add_plane(
         slf: &Bound<'_, Self>,
         normal: Bound<'_, PyAny>,
         offset: Option<Bound<'_, PyAny>>,
         friction: Option<Bound<'_, PyAny>>,
         restitution: Option<Bound<'_, PyAny>>,
+        groups: i64,
+        mask: i64,
+        sensor: bool,
     ) -> PyResult<PyBody> {
         let raw = floats::<3>(&normal, "normal")?;
         let [x, y, z] = convert::normalised(raw).ok_or_else(|| {
@@ -440,7 +544,11 @@ impl PyWorld {
         if let Some(e) = opt_real(restitution.as_ref(), "restitution")? {
             desc.restitution = e as f32;
         }
-        PyWorld::add_body(slf, Ok(desc))
+        let filter = tether::CollisionFilter::new(
+            crate::bodies::bit_set(groups, "groups")?,
+            crate::bodies::bit_set(mask, "mask")?,
+        );
+        PyWorld::add_body(slf, Ok(desc.sensor(sensor).filter(filter.groups, filter.mask)))
     }
 
     /// Keeps the distance between anchor_a on body a and anchor_b on body b
@@ -520,7 +628,10 @@ impl PyWorld {
         // records too (a lookup each, not a scan of every constraint).
         let attached: Vec<JointHandle> = self.core.body_joints(h).map_err(|e| core_err(e, &[]))?.collect();
         self.core.remove_body(h).map_err(|e| core_err(e, &[]))?;
-        self.body_ids.remove(&h);
+        // Kept until the next step has reported the body's end events.
+        if let Some(id) = self.body_ids.remove(&h) {
+            self.removed_ids.insert((h.index(), h.generation()), id);
+        }
         for j in attached {
             self.joints.remove(&j);
         }
@@ -551,16 +662,8 @@ impl PyWorld {
             Some(s) => convert::count(integer(&s, "steps")?, "steps")?,
             None => 1,
         };
-        let core = &mut self.core;
-        let quarantined = &mut self.quarantined;
-        quarantined.clear();
-        let result = py.detach(move || {
-            for done in 0..steps {
-                core.step(dt).map_err(|e| (done, e))?;
-                quarantined.extend_from_slice(core.quarantined());
-            }
-            Ok(())
-        });
+        let mut stepper = self.stepper();
+        let result = py.detach(move || stepper.run(dt, steps));
         result.map_err(|(done, e)| PyValueError::new_err(format!("step {done} of {steps} refused: {e}")))
     }
 
@@ -629,19 +732,36 @@ impl PyWorld {
     }
 
     /// Counts and timings of the last step, as a dict: bodies,
-    /// dynamic_bodies, pairs_tested, pairs, manifolds, contacts, constraints,
+    /// dynamic_bodies, awake_bodies (dynamic bodies the step integrated and
+    /// solved), sleeping_bodies (asleep after it), islands_woken and
+    /// islands_slept (sleeping islands woken during the step, and islands
+    /// that fell asleep at its end), pairs_tested (0 when nothing could move
+    /// and the collision stages were skipped), pairs, manifolds, contacts,
+    /// solved_manifolds (those of awake bodies), sensor_pairs (tested for
+    /// overlap), overlaps (sensor overlaps after the step), events (in all
+    /// steps of the last step() call, as events() lists), constraints,
     /// substeps (taken; more than configured while jointed bodies spin
     /// fast), the step's own error figures (max_penetration in m,
     /// max_joint_violation in m, max_joint_violation_relative to the joint's
     /// size, max_velocity_residual in m/s: the largest velocity error an
     /// iterative row had before the last pass), quarantined (bodies put back
     /// by the quarantine in all steps of the last step() call; see
-    /// quarantined()), and times (seconds per stage, and total).
+    /// quarantined()), and times (seconds per stage: broad_phase,
+    /// narrow_phase, prepare, integrate, warm_start, solve, relax,
+    /// restitution, store, sensors, events, sleep, and total).
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.core.stats();
         let d = PyDict::new(py);
         d.set_item("bodies", s.bodies)?;
         d.set_item("dynamic_bodies", s.dynamic_bodies)?;
+        d.set_item("awake_bodies", s.awake_bodies)?;
+        d.set_item("sleeping_bodies", s.sleeping_bodies)?;
+        d.set_item("islands_woken", s.islands_woken)?;
+        d.set_item("islands_slept", s.islands_slept)?;
+        d.set_item("solved_manifolds", s.solved_manifolds)?;
+        d.set_item("sensor_pairs", s.sensor_pairs)?;
+        d.set_item("overlaps", s.overlaps)?;
+        d.set_item("events", self.events.len())?;
         d.set_item("pairs_tested", s.pairs_tested)?;
         d.set_item("pairs", s.pairs)?;
         d.set_item("manifolds", s.manifolds)?;
@@ -667,6 +787,9 @@ impl PyWorld {
             ("relax", t.relax),
             ("restitution", t.restitution),
             ("store", t.store),
+            ("sensors", t.sensors),
+            ("events", t.events),
+            ("sleep", t.sleep),
             ("total", t.total),
         ] {
             times.set_item(name, value.as_secs_f64())?;

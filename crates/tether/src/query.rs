@@ -199,7 +199,16 @@ impl QueryIndex {
                     self.set(b.slot, Indexed::Leaf);
                 }
             }
-            self.bvh = Bvh::from_iter(BvhBuildStrategy::Binned, leaves);
+            if leaves.len() > 2 {
+                self.bvh = Bvh::from_iter(BvhBuildStrategy::Binned, leaves);
+            } else {
+                // parry's bulk build of one or two leaves assumes their keys
+                // are 0 and 1 (it indexes its leaf table by position).
+                self.bvh = Bvh::new();
+                for (slot, aabb) in leaves {
+                    self.bvh.insert(aabb, slot as u32);
+                }
+            }
             return;
         }
         if self.dirty.is_empty() {
