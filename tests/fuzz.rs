@@ -3,17 +3,25 @@
 //!
 //! Each case is a list of operations: add bodies of every shape (sizes 1e-3 to
 //! 1e3 m, masses 1e-3 to 1e6 kg, poses and velocities up to `tether::limits`
-//! and, now and then, beyond them), add joints of every kind between random
-//! pairs, remove bodies and joints, set poses and velocities, step with a
-//! random dt, snapshot and restore, and use stale and foreign handles. After
-//! every operation the invariants are checked:
+//! and, now and then, beyond them; some sensors, some with collision
+//! filters), add joints of every kind between random pairs, remove bodies and
+//! joints, set poses and velocities, apply forces, torques and impulses, give
+//! kinematic targets, change filters and sensors, wake and sleep bodies,
+//! query (rays, sphere casts, points, boxes), step with a random dt, snapshot
+//! and restore, and use stale and foreign handles. After every operation the
+//! invariants are checked:
 //!
 //! - no call panics (a panic fails the case);
 //! - no value read through the API is non-finite, and every body is within
 //!   `tether::limits` (the quarantine's promise);
 //! - a refused call leaves the snapshot bytes unchanged;
 //! - every snapshot restores, and snapshot, restore and continue equals
-//!   continue, bit for bit.
+//!   continue, bit for bit (events included);
+//! - sleeping bodies are dynamic and at rest, no contact involves a sensor or
+//!   a pair whose filters refuse it, and each pair's events alternate, begin
+//!   first;
+//! - query results name live bodies, within the distance asked, with unit
+//!   normals.
 //!
 //! `cargo test --release --test fuzz` (run by `.ci/run`) runs a fixed seed of
 //! at least 100,000 operations, and the regressions below, each a failure
@@ -32,9 +40,10 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, FileFailurePersistence, RngAlgorithm, TestRng, TestRunner};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::collections::HashMap;
 use tether::{
-    limits, BallJointDesc, BodyDesc, BodyHandle, BodyKind, DistanceJointDesc, Error, JointHandle, MassSpec, Quat,
-    Shape, Vec3, World, WorldConfig,
+    limits, BallJointDesc, BodyDesc, BodyHandle, BodyKind, CollisionFilter, ContactEventKind, DistanceJointDesc, Error,
+    JointHandle, MassSpec, QueryFilter, Quat, Shape, Vec3, World, WorldConfig,
 };
 
 /// Picks one of a list: `Pick(k)` is the element at `k/65536` of the way
@@ -75,7 +84,16 @@ enum Op {
     UseStale(Pick),
     /// Use a handle of another world: refused as foreign.
     UseForeign,
-    SetConfig { substeps: u32, relax: u32, warm: bool, direct: bool, max_speed: f32 },
+    SetConfig { substeps: u32, relax: u32, warm: bool, direct: bool, max_speed: f32, sleeping: bool },
+    /// A force (with `torque` false) or torque, at a point or not.
+    Push { body: Pick, v: Vec3, point: Option<Vec3>, torque: bool, impulse: bool },
+    SetNextPose(Pick, Vec3, Option<Quat>),
+    SetFilter(Pick, u32, u32),
+    SetSensor(Pick, bool),
+    Wake(Pick),
+    Sleep(Pick),
+    /// 0: ray, 1: sphere cast, 2: point, 3: box; `exclude` one body.
+    Query { kind: u8, origin: Vec3, direction: Vec3, size: f32, max: f32, mask: u32, exclude: Option<Pick> },
 }
 
 /// A log-uniform magnitude between 10^lo and 10^hi.
@@ -141,8 +159,9 @@ fn body_desc() -> impl Strategy<Value = BodyDesc> {
         1 => Just(MassSpec::Mass(-1.0)),
         1 => Just(MassSpec::Density(0.0)),
     ];
-    (kind, shape(), position(), rotation(), velocity(), velocity(), mass, 0f32..1.5, prop_oneof![20 => 0f32..1.0, 1 => Just(2.0)])
-        .prop_map(|(kind, shape, p, q, v, w, mass, friction, restitution)| {
+    let extras = (prop::bool::weighted(0.1), prop_oneof![8 => Just(CollisionFilter::ALL), 1 => (0u32..8, 0u32..8).prop_map(|(g, m)| CollisionFilter::new(1 << g, !(1 << m)))]);
+    (kind, shape(), position(), rotation(), velocity(), velocity(), mass, 0f32..1.5, prop_oneof![20 => 0f32..1.0, 1 => Just(2.0)], extras)
+        .prop_map(|(kind, shape, p, q, v, w, mass, friction, restitution, (sensor, filter))| {
             // Planes are fixed (a moving plane is refused; a few stay so).
             let kind = if shape.is_plane() && p.x > -12.0 { BodyKind::Fixed } else { kind };
             let mut d = match kind {
@@ -155,7 +174,7 @@ fn body_desc() -> impl Strategy<Value = BodyDesc> {
             if kind != BodyKind::Fixed || p.y > 10.0 {
                 d = d.linear_velocity(v).angular_velocity(w);
             }
-            d
+            d.sensor(sensor).filter(filter.groups, filter.mask)
         })
 }
 
@@ -203,8 +222,17 @@ fn op() -> impl Strategy<Value = Op> {
         1 => (1u8..4, dt()).prop_map(|(steps, dt)| Op::SnapshotRestore { steps, dt }),
         1 => any::<Pick>().prop_map(Op::UseStale),
         1 => Just(Op::UseForeign),
-        1 => (1u32..6, 0u32..4, any::<bool>(), any::<bool>(), log_uniform(0.0, 5.0))
-            .prop_map(|(substeps, relax, warm, direct, max_speed)| Op::SetConfig { substeps, relax, warm, direct, max_speed }),
+        1 => (1u32..6, 0u32..4, any::<bool>(), any::<bool>(), log_uniform(0.0, 5.0), prop::bool::weighted(0.8))
+            .prop_map(|(substeps, relax, warm, direct, max_speed, sleeping)| Op::SetConfig { substeps, relax, warm, direct, max_speed, sleeping }),
+        3 => (any::<Pick>(), vec3(20.0, limits::MAX_FORCE), prop::option::weighted(0.4, position()), any::<bool>(), any::<bool>())
+            .prop_map(|(body, v, point, torque, impulse)| Op::Push { body, v, point, torque, impulse }),
+        1 => (any::<Pick>(), position(), prop::option::weighted(0.5, rotation())).prop_map(|(i, p, q)| Op::SetNextPose(i, p, q)),
+        1 => (any::<Pick>(), prop_oneof![Just(u32::MAX), 0u32..4], prop_oneof![Just(u32::MAX), 0u32..4]).prop_map(|(i, g, m)| Op::SetFilter(i, g, m)),
+        1 => (any::<Pick>(), prop::bool::weighted(0.3)).prop_map(|(i, s)| Op::SetSensor(i, s)),
+        1 => any::<Pick>().prop_map(Op::Wake),
+        1 => any::<Pick>().prop_map(Op::Sleep),
+        3 => (0u8..4, position(), vec3(1.0, 1e3), prop_oneof![size(), Just(-1.0)], prop_oneof![Just(f32::INFINITY), value(20.0, 1e6)], prop_oneof![3 => Just(u32::MAX), 1 => any::<u32>()], prop::option::weighted(0.2, any::<Pick>()))
+            .prop_map(|(kind, origin, direction, size, max, mask, exclude)| Op::Query { kind, origin, direction, size, max, mask, exclude }),
     ]
 }
 
@@ -227,6 +255,8 @@ struct Harness {
     bodies: Vec<BodyHandle>,
     joints: Vec<JointHandle>,
     removed: Vec<BodyHandle>,
+    /// Per body pair (in handle order): whether its last event was a begin.
+    touching: HashMap<(BodyHandle, BodyHandle), bool>,
 }
 
 fn pick<T: Copy>(list: &[T], i: &Pick) -> Option<T> {
@@ -244,6 +274,18 @@ impl Harness {
             bodies: Vec::new(),
             joints: Vec::new(),
             removed: Vec::new(),
+            touching: HashMap::new(),
+        }
+    }
+
+    /// Each pair's events alternate, begin first.
+    fn follow_events(&mut self) {
+        for e in self.world.events() {
+            let key = if e.body_a < e.body_b { (e.body_a, e.body_b) } else { (e.body_b, e.body_a) };
+            let begin = e.kind == ContactEventKind::Begin;
+            let was = self.touching.insert(key, begin).unwrap_or(false);
+            assert_ne!(was, begin, "{e:?} repeats its pair's last event");
+            assert!(e.impulse.is_finite() && e.impulse >= 0.0, "{e:?}");
         }
     }
 
@@ -278,7 +320,7 @@ impl Harness {
         self.joints = self.world.joint_handles().collect();
         MOST_BODIES.fetch_max(self.bodies.len() as u64, Ordering::Relaxed);
         MOST_JOINTS.fetch_max(self.joints.len() as u64, Ordering::Relaxed);
-        self.check();
+        self.check(matches!(op, Op::Step(_) | Op::SnapshotRestore { .. }) && result.is_ok());
     }
 
     fn apply(&mut self, op: &Op) -> Result<(), Error> {
@@ -346,6 +388,8 @@ impl Harness {
             }
             Op::Step(dt) => {
                 w.step(*dt)?;
+                self.follow_events();
+                let w = &mut self.world;
                 let blob = w.snapshot();
                 let restored = World::restore(&blob).unwrap_or_else(|e| panic!("a stepped world's snapshot is refused: {e}"));
                 assert_eq!(restored.snapshot(), blob, "restore changed the state");
@@ -354,13 +398,15 @@ impl Harness {
             Op::SnapshotRestore { steps, dt } => {
                 let mut restored = World::restore(&w.snapshot()).expect("a world's own snapshot restores");
                 for _ in 0..*steps {
-                    let a = w.step(*dt);
+                    let a = self.world.step(*dt);
                     let b = restored.step(*dt);
                     assert_eq!(a, b);
                     a?;
+                    assert_eq!(self.world.events(), restored.events(), "a restored world reports other events");
+                    self.follow_events();
                 }
-                assert!(w.snapshot() == restored.snapshot(), "snapshot, restore and continue differs from continue");
-                *w = restored;
+                assert!(self.world.snapshot() == restored.snapshot(), "snapshot, restore and continue differs from continue");
+                self.world = restored;
             }
             Op::UseStale(i) => {
                 if let Some(h) = pick(&self.removed, i) {
@@ -379,16 +425,83 @@ impl Harness {
                 }
                 return w.remove_body(h);
             }
-            Op::SetConfig { substeps, relax, warm, direct, max_speed } => {
+            Op::SetConfig { substeps, relax, warm, direct, max_speed, sleeping } => {
                 let config = WorldConfig {
                     substeps: *substeps,
                     relax_iterations: *relax,
                     warm_starting: *warm,
                     direct_joints: *direct,
                     max_linear_speed: *max_speed,
+                    sleeping: *sleeping,
                     ..*w.config()
                 };
                 w.set_config(config)?;
+            }
+            Op::Push { body: i, v, point, torque, impulse } => {
+                if let Some(h) = body(i) {
+                    match (torque, impulse) {
+                        (false, false) => w.apply_force(h, *v, *point)?,
+                        (true, false) => w.apply_torque(h, *v)?,
+                        (false, true) => w.apply_impulse(h, *v, *point)?,
+                        (true, true) => w.apply_angular_impulse(h, *v)?,
+                    }
+                }
+            }
+            Op::SetNextPose(i, p, q) => {
+                if let Some(h) = body(i) {
+                    w.set_next_pose(h, *p, *q)?;
+                    assert!(w.next_pose(h)?.is_some());
+                }
+            }
+            Op::SetFilter(i, g, m) => {
+                if let Some(h) = body(i) {
+                    let f = CollisionFilter::new(*g, *m);
+                    w.set_collision_filter(h, f)?;
+                    assert_eq!(w.collision_filter(h)?, f);
+                }
+            }
+            Op::SetSensor(i, on) => {
+                if let Some(h) = body(i) {
+                    w.set_sensor(h, *on)?;
+                }
+            }
+            Op::Wake(i) => {
+                if let Some(h) = body(i) {
+                    w.wake(h)?;
+                    assert!(!w.is_sleeping(h)?);
+                }
+            }
+            Op::Sleep(i) => {
+                if let Some(h) = body(i) {
+                    w.sleep(h)?;
+                    assert!(w.is_sleeping(h)?);
+                }
+            }
+            Op::Query { kind, origin, direction, size, max, mask, exclude } => {
+                let ex: Vec<BodyHandle> = exclude.as_ref().and_then(body).into_iter().collect();
+                let filter = QueryFilter::new().mask(*mask).exclude(&ex);
+                let check_hit = |hit: Option<tether::RayHit>| {
+                    if let Some(hit) = hit {
+                        assert!(w.contains_body(hit.body) && !ex.contains(&hit.body), "{hit:?}");
+                        assert!(hit.point.is_finite() && hit.distance.is_finite() && hit.distance >= 0.0 && hit.distance <= *max, "{hit:?}");
+                        assert!((hit.normal.length() - 1.0).abs() < 1e-3, "{hit:?}");
+                    }
+                };
+                match kind {
+                    0 => check_hit(w.cast_ray(*origin, *direction, *max, &filter)?),
+                    1 => check_hit(w.cast_sphere(*origin, *size, *direction, *max, &filter)?),
+                    2 => {
+                        for h in w.bodies_at(*origin, &filter)? {
+                            assert!(w.contains_body(h) && !ex.contains(&h));
+                        }
+                    }
+                    _ => {
+                        let lo = origin.min(*origin + *direction);
+                        let hi = origin.max(*origin + *direction);
+                        let found = w.bodies_in_box(lo, hi, &filter)?;
+                        assert!(found.windows(2).all(|p| p[0] != p[1]));
+                    }
+                }
             }
         }
         Ok(())
@@ -396,7 +509,7 @@ impl Harness {
 
     /// Everything readable through the API is finite, and every body is
     /// within the limits.
-    fn check(&self) {
+    fn check(&self, stepped: bool) {
         let w = &self.world;
         assert_eq!(w.body_count(), self.bodies.len());
         for &h in &self.bodies {
@@ -423,7 +536,23 @@ impl Harness {
             let finite = c.point.is_finite() && c.normal.is_finite() && c.depth.is_finite() && c.normal_impulse.is_finite();
             assert!(finite, "contact not finite: {c:?}");
             assert!(w.contains_body(c.body_a) && w.contains_body(c.body_b), "contact of a removed body: {c:?}");
+            // The last step's contacts: a body made a sensor since keeps them until the next.
+            if stepped {
+                assert!(!w.is_sensor(c.body_a).unwrap() && !w.is_sensor(c.body_b).unwrap(), "a sensor has a contact: {c:?}");
+                let (fa, fb) = (w.collision_filter(c.body_a).unwrap(), w.collision_filter(c.body_b).unwrap());
+                assert!(fa.interacts_with(fb), "a filtered pair has a contact: {c:?}");
+            }
         }
+        let mut asleep = 0;
+        for &h in &self.bodies {
+            if w.is_sleeping(h).unwrap() {
+                asleep += 1;
+                let s = w.body(h).unwrap();
+                assert_eq!(s.kind, BodyKind::Dynamic, "only dynamic bodies sleep");
+                assert_eq!((s.linear_velocity, s.angular_velocity), (Vec3::ZERO, Vec3::ZERO), "a sleeping body moves");
+            }
+        }
+        assert_eq!(asleep, w.sleeping_body_count());
     }
 }
 

@@ -181,3 +181,26 @@ fn sleep_state_survives_a_snapshot_and_continues_bit_for_bit() {
     }
     assert!(!w.is_sleeping(boxes[2]).unwrap() || w.stats().islands_woken == 0, "the ball reached the stack");
 }
+
+/// Found by tests/fuzz.rs: `sleep()` right after a removal counted the
+/// removed body (its entry and manifolds wait for compaction) into the new
+/// island, and an island absorbed twice was freed twice.
+#[test]
+fn sleep_after_a_removal_and_twice_over_keeps_the_count() {
+    let (mut w, floor, boxes) = stack(4, WorldConfig::default());
+    for _ in 0..5 {
+        w.step(DT).unwrap();
+    }
+    w.remove_body(boxes[3]).unwrap();
+    w.sleep(boxes[0]).unwrap();
+    assert_eq!(w.sleeping_body_count(), 3);
+    // Asleep already: sleeping the island again absorbs it once.
+    w.sleep(boxes[1]).unwrap();
+    assert_eq!(w.sleeping_body_count(), 3);
+    w.wake(boxes[2]).unwrap();
+    assert_eq!(w.sleeping_body_count(), 0);
+    w.sleep(boxes[2]).unwrap();
+    w.remove_body(floor).unwrap();
+    assert_eq!(w.sleeping_body_count(), 0);
+    w.step(DT).unwrap();
+}

@@ -179,7 +179,9 @@ impl World {
     fn component_of(&self, start: usize) -> Vec<usize> {
         let n = self.bodies.len();
         let mut adjacency: Vec<Vec<u32>> = vec![Vec::new(); n];
-        let dynamic = |i: u32| self.bodies[i as usize].is_dynamic();
+        // Live dynamic bodies only: a removed body's entry (and its
+        // manifolds) waits for compaction.
+        let dynamic = |i: u32| self.bodies[i as usize].is_dynamic() && self.body_alive(i as usize);
         for m in &self.contacts.manifolds {
             if dynamic(m.a) && dynamic(m.b) {
                 adjacency[m.a as usize].push(m.b);
@@ -213,16 +215,23 @@ impl World {
     }
 
     /// Puts the dynamic bodies at these dense indices to sleep as one
-    /// island (absorbing any island one of them already sleeps in).
+    /// island, absorbing whole any island one of them already sleeps in.
     pub(crate) fn put_to_sleep(&mut self, component: &[usize]) {
-        let mut slots = Vec::with_capacity(component.len());
-        for &i in component {
-            if self.bodies[i].asleep {
-                let old = self.bodies[i].island;
-                self.islands.take(old);
+        let mut members: Vec<usize> = component.to_vec();
+        let mut absorbed: Vec<u32> = component.iter().filter(|&&i| self.bodies[i].asleep).map(|&i| self.bodies[i].island).collect();
+        absorbed.sort_unstable();
+        absorbed.dedup();
+        for id in absorbed {
+            for slot in self.islands.take(id) {
+                if let Some(d) = self.body_slots.slots[slot as usize].dense {
+                    members.push(d as usize);
+                }
             }
         }
-        for &i in component {
+        members.sort_unstable();
+        members.dedup();
+        let mut slots = Vec::with_capacity(members.len());
+        for &i in &members {
             let b = &mut self.bodies[i];
             b.asleep = true;
             b.linear_velocity = Vec3::ZERO;
@@ -230,7 +239,7 @@ impl World {
             slots.push(b.slot);
         }
         let id = self.islands.insert(slots);
-        for &i in component {
+        for &i in &members {
             self.bodies[i].island = id;
         }
         self.topology += 1;

@@ -619,7 +619,7 @@ impl World {
     }
 
     /// Refuses sensor overlaps the sensor pass could not have produced:
-    /// sorted pairs of two distinct bodies, one of them a sensor.
+    /// sorted pairs of two distinct bodies.
     fn check_overlaps(&self) -> Result<(), Error> {
         let nb = self.bodies.len() as u32;
         let mut last = None;
@@ -630,10 +630,9 @@ impl World {
             if last.is_some_and(|l| l >= (a, b)) {
                 return Err(bad(format!("sensor overlap {i}: overlaps are not in order by body pair")));
             }
+            // Neither may be a sensor now: a sensor made solid since the
+            // last step ends its overlaps at the next.
             last = Some((a, b));
-            if !(self.bodies[a as usize].sensor || self.bodies[b as usize].sensor) {
-                return Err(bad(format!("sensor overlap {i}: neither body is a sensor")));
-            }
         }
         Ok(())
     }

@@ -1080,8 +1080,15 @@ impl World {
             return;
         }
         let activity = &s.activity;
-        // Pairs that were not tested (nothing in them moved) keep what they had.
-        let carry = |a: u32, b: u32| !pairable(activity[a as usize], activity[b as usize], true);
+        let bodies = &self.bodies;
+        // Pairs that were not tested (nothing in them moved) keep what they
+        // had, while they are still a sensor pair the filters allow.
+        let carry = |a: u32, b: u32| {
+            let (x, y) = (&bodies[a as usize], &bodies[b as usize]);
+            !pairable(activity[a as usize], activity[b as usize], true)
+                && (x.sensor || y.sensor)
+                && x.filter.interacts_with(y.filter)
+        };
         self.overlaps.update(&self.bodies, &s.sensor_pairs, carry, &mut s.next_overlaps, &mut s.begun_overlaps, &mut s.ended_overlaps);
         std::mem::swap(&mut self.overlaps, &mut s.next_overlaps);
         let raw = &mut s.raw_events;
