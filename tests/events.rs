@@ -178,7 +178,8 @@ fn masked_pairs_never_touch() {
     let debris = w.add_body(&BodyDesc::dynamic(Shape::Cuboid { half_extents: Vec3::splat(0.2) }).position(Vec3::new(0.0, 3.0, 0.0)).filter(DEBRIS, u32::MAX)).unwrap();
     let events = run(&mut w, 120);
     for (_, e) in &events {
-        assert!(!(e.body_a == player && e.body_b == debris) && !(e.body_a == debris && e.body_b == player), "{e:?}");
+        let pair = (e.body_a, e.body_b);
+        assert!(pair != (player, debris) && pair != (debris, player), "{e:?}");
     }
     for c in w.contacts() {
         assert!(!(c.body_a == player && c.body_b == debris || c.body_a == debris && c.body_b == player));

@@ -217,7 +217,7 @@ fn rays_agree_with_a_brute_force_scan_while_bodies_move_come_and_go() {
         Block(Vec3),
     }
     let mut bodies: Vec<(BodyHandle, Kind)> = Vec::new();
-    let mut add = |w: &mut World, rng: &mut Lcg| {
+    let add = |w: &mut World, rng: &mut Lcg| {
         let at = rng.vec(20.0);
         let v = rng.vec(3.0);
         if rng.next() < 0.5 {

@@ -150,7 +150,7 @@ fn moving_kinematic_bodies_keep_what_they_carry_awake_and_wake_what_they_reach()
     assert!(steps_until_asleep(&mut w, &[rider, resting], 600).is_some());
     // The belt starts moving (as a platform would, by a pose target): the rider wakes and rides.
     for i in 0..240 {
-        let at = w.body(belt).unwrap().position + Vec3::new(0.0, 0.0, -1.0 * DT);
+        let at = w.body(belt).unwrap().position + Vec3::new(0.0, 0.0, -DT);
         w.set_next_pose(belt, at, None).unwrap();
         w.step(DT).unwrap();
         if i > 5 {

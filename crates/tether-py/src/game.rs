@@ -253,7 +253,7 @@ impl PyWorld {
                 t[k] += f64::from(f[k]);
             }
             let norm = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
-            if !(norm <= limit) || !f.is_finite() || !torque.is_finite() {
+            if norm.is_nan() || norm > limit || !f.is_finite() || !torque.is_finite() {
                 return Err(value_error(&format!("forces[{i}]"), format!("the body's total force this step would exceed {limit:e} N")));
             }
             applied.push((h, f));
