@@ -20,6 +20,18 @@
 //!    [`limits`] is put back to where it was at the step's start, at rest,
 //!    and reported ([`World::quarantined`]); the rest of the world keeps the
 //!    step's result.
+//! 5. **Sensors, events, sleep**: pairs with a sensor get an overlap test at
+//!    the poses the step ended with; pairs that started or stopped touching
+//!    become [`ContactEvent`]s ([`World::events`]); islands that rested long
+//!    enough fall asleep, and are then not integrated, solved or tested
+//!    until something wakes them ([`World::sleep`], [`WorldConfig::sleeping`]).
+//!
+//! Between steps a game or a controller pushes bodies
+//! ([`World::apply_force`], [`World::apply_impulse`]), drives kinematic ones
+//! ([`World::set_next_pose`]), filters pairs ([`CollisionFilter`]) and asks
+//! the scene ([`World::cast_ray`], [`World::cast_rays`],
+//! [`World::cast_sphere`], [`World::bodies_at`], [`World::bodies_in_box`],
+//! answered from a bounding-volume tree).
 //!
 //! ```
 //! use tether::{BodyDesc, Shape, Vec3, World, WorldConfig};

@@ -586,21 +586,35 @@ impl World {
                     kept += 1;
                 }
             }
-            // Pairs of a removed body end now, reported by the next step
-            // (named while the removed entries are still there).
-            let gone = |x: u32| map[x as usize] == u32::MAX;
-            let mut ended = Vec::new();
-            for m in &self.contacts.manifolds {
-                if m.touching && (gone(m.a) || gone(m.b)) {
-                    ended.push(RawEvent { a: m.a, b: m.b, kind: ContactEventKind::End, sensor: false, impulse: 0.0 });
+            // One pass over the contact cache: the survivors' manifolds are
+            // renumbered, and the touching pairs of a removed body end now,
+            // reported by the next step (named while the removed entries are
+            // still there).
+            let old = std::mem::take(&mut self.contacts);
+            let mut contacts = ContactSet::default();
+            contacts.manifolds.reserve(old.manifolds.len());
+            contacts.points.reserve(old.points.len());
+            for m in &old.manifolds {
+                let (a, b) = (map[m.a as usize], map[m.b as usize]);
+                if a == u32::MAX || b == u32::MAX {
+                    if m.touching {
+                        let e = RawEvent { a: m.a, b: m.b, kind: ContactEventKind::End, sensor: false, impulse: 0.0 };
+                        let event = self.event(&e);
+                        self.pending_events.push(event);
+                    }
+                    continue;
                 }
+                let first = contacts.points.len() as u32;
+                contacts.points.extend_from_slice(old.points_of(m));
+                contacts.manifolds.push(Manifold { a, b, first, ..*m });
             }
+            self.contacts = contacts;
             let mut dropped = Vec::new();
             self.overlaps.renumber(&map, &mut dropped);
-            ended.extend(dropped.into_iter().map(|(a, b)| RawEvent { a, b, kind: ContactEventKind::End, sensor: true, impulse: 0.0 }));
-            let events: Vec<ContactEvent> = ended.iter().map(|e| self.event(e)).collect();
-            self.pending_events.extend(events);
-
+            for (a, b) in dropped {
+                let event = self.event(&RawEvent { a, b, kind: ContactEventKind::End, sensor: true, impulse: 0.0 });
+                self.pending_events.push(event);
+            }
             let slots = &mut self.body_slots;
             let mut i = 0;
             self.bodies.retain(|b| {
@@ -611,16 +625,6 @@ impl World {
                 i += 1;
                 alive
             });
-            let old = std::mem::take(&mut self.contacts);
-            for m in &old.manifolds {
-                let (a, b) = (map[m.a as usize], map[m.b as usize]);
-                if a == u32::MAX || b == u32::MAX {
-                    continue;
-                }
-                let first = self.contacts.points.len() as u32;
-                self.contacts.points.extend_from_slice(old.points_of(m));
-                self.contacts.manifolds.push(Manifold { a, b, first, ..*m });
-            }
             self.removed_bodies = 0;
         }
     }
