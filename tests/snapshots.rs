@@ -84,10 +84,15 @@ fn every_single_byte_change_and_cut_is_refused() {
 fn other_versions_are_refused_by_name() {
     let (w, _) = world();
     let good = w.snapshot();
+    let current = u32_at(&good, 8);
     let mut future = good.clone();
-    put_u32(&mut future, 8, 3);
+    put_u32(&mut future, 8, current + 1);
     let why = refused(&future);
-    assert!(why.contains("format version 3") && why.contains("newer tether"), "{why}");
+    assert!(why.contains(&format!("format version {}", current + 1)) && why.contains("newer tether"), "{why}");
+    let mut past = good.clone();
+    put_u32(&mut past, 8, current - 1);
+    let why = refused(&past);
+    assert!(why.contains(&format!("format version {}", current - 1)) && why.contains("not readable"), "{why}");
     let mut v1 = good.clone();
     v1[..8].copy_from_slice(b"TETHERS1");
     assert!(refused(&v1).contains("format version 1"));

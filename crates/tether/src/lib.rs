@@ -53,7 +53,9 @@ mod world;
 pub use body::{BodyDesc, BodyKind, BodyState, MassSpec};
 pub use error::Error;
 pub use handle::{BodyHandle, JointHandle};
-pub use joint::{BallJointDesc, DistanceJointDesc, JointDesc, Softness};
+pub use joint::{
+    BallJointDesc, DistanceJointDesc, FixedJointDesc, HingeJointDesc, JointDesc, JointType, Motor, SliderJointDesc, Softness,
+};
 pub use math::{limits, Mat3, Quat, Vec3};
 pub use shape::Shape;
 pub use world::{Contact, Quarantine, QuarantineReason, StageTimes, StepErrors, StepStats, World, WorldConfig};

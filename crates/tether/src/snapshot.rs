@@ -18,7 +18,7 @@
 use crate::body::Body;
 use crate::collide::narrow::{Manifold, ManifoldPoint};
 use crate::handle::{Slot, Slots};
-use crate::joint::{Joint, JointKind, Softness};
+use crate::joint::{Joint, JointKind, Motor, Softness};
 use crate::math::limits::{MAX_COORDINATE, MAX_IMPULSE, MAX_SPEED};
 use crate::world::{anchor_reach, body_out_of_bounds};
 use crate::{BodyDesc, BodyHandle, BodyKind, Error, MassSpec, Quat, Shape, Vec3, World, WorldConfig};
@@ -28,7 +28,7 @@ const MAGIC: &[u8; 8] = b"TETHERSN";
 const MAGIC_V1: &[u8; 8] = b"TETHERS1";
 /// The format this tether writes and reads. Bump it with every change of the
 /// payload's layout or meaning.
-pub(crate) const FORMAT_VERSION: u32 = 2;
+pub(crate) const FORMAT_VERSION: u32 = 3;
 const HEADER_LEN: usize = 8 + 4 + 8 + 8;
 
 /// FNV-1a, 64 bits: catches every single-byte change and almost every other
@@ -285,6 +285,51 @@ fn read_body(r: &mut Reader) -> Result<Body, Error> {
     Ok(body)
 }
 
+fn write_range(w: &mut Writer, range: Option<(f32, f32)>) {
+    match range {
+        Some((lo, hi)) => {
+            w.u8(1);
+            w.f32(lo);
+            w.f32(hi);
+        }
+        None => w.u8(0),
+    }
+}
+
+fn read_range(r: &mut Reader) -> Result<Option<(f32, f32)>, Error> {
+    Ok(match r.u8()? {
+        0 => None,
+        1 => Some((r.f32()?, r.f32()?)),
+        k => return Err(bad(format!("joint range tag {k} is neither 0 (none) nor 1"))),
+    })
+}
+
+fn write_motor(w: &mut Writer, motor: Option<Motor>) {
+    match motor {
+        Some(m) => {
+            w.u8(1);
+            for x in [m.target_position, m.target_velocity, m.stiffness, m.damping, m.max_force] {
+                w.f32(x);
+            }
+        }
+        None => w.u8(0),
+    }
+}
+
+fn read_motor(r: &mut Reader) -> Result<Option<Motor>, Error> {
+    Ok(match r.u8()? {
+        0 => None,
+        1 => Some(Motor {
+            target_position: r.f32()?,
+            target_velocity: r.f32()?,
+            stiffness: r.f32()?,
+            damping: r.f32()?,
+            max_force: r.f32()?,
+        }),
+        k => return Err(bad(format!("joint motor tag {k} is neither 0 (none) nor 1"))),
+    })
+}
+
 fn write_joint(w: &mut Writer, j: &Joint) {
     w.u32(j.slot);
     match j.body_a {
@@ -297,9 +342,11 @@ fn write_joint(w: &mut Writer, j: &Joint) {
     w.handle(j.body_b);
     w.vec3(j.local_anchor_a);
     w.vec3(j.local_anchor_b);
+    w.quat(j.frame_a);
+    w.quat(j.frame_b);
     w.u8(j.collide_connected as u8);
     match j.kind {
-        JointKind::Distance { length, softness, drive_rate, impulse } => {
+        JointKind::Distance { length, softness, drive_rate } => {
             w.u8(0);
             w.f32(length);
             match softness {
@@ -311,13 +358,27 @@ fn write_joint(w: &mut Writer, j: &Joint) {
                 }
             }
             w.f32(drive_rate);
-            w.f32(impulse);
         }
-        JointKind::Ball { impulse } => {
+        JointKind::Ball { swing, twist } => {
             w.u8(1);
-            w.vec3(impulse);
+            write_range(w, swing.map(|s| (s, s)));
+            write_range(w, twist);
         }
+        JointKind::Hinge { limits, motor } => {
+            w.u8(2);
+            write_range(w, limits);
+            write_motor(w, motor);
+        }
+        JointKind::Slider { limits, motor } => {
+            w.u8(3);
+            write_range(w, limits);
+            write_motor(w, motor);
+        }
+        JointKind::Fixed => w.u8(4),
     }
+    j.impulse.iter().for_each(|&x| w.f32(x));
+    w.vec3(j.step_impulse.0);
+    w.vec3(j.step_impulse.1);
 }
 
 fn read_joint(r: &mut Reader, world: u32) -> Result<Joint, Error> {
@@ -330,6 +391,8 @@ fn read_joint(r: &mut Reader, world: u32) -> Result<Joint, Error> {
     let body_b = r.handle(world)?;
     let local_anchor_a = r.vec3()?;
     let local_anchor_b = r.vec3()?;
+    let frame_a = r.quat()?;
+    let frame_b = r.quat()?;
     let collide_connected = r.u8()? != 0;
     let kind = match r.u8()? {
         0 => {
@@ -339,12 +402,20 @@ fn read_joint(r: &mut Reader, world: u32) -> Result<Joint, Error> {
                 1 => Softness::Spring { hertz: r.f32()?, damping_ratio: r.f32()? },
                 k => return Err(bad(format!("unknown joint softness {k}"))),
             };
-            JointKind::Distance { length, softness, drive_rate: r.f32()?, impulse: r.f32()? }
+            JointKind::Distance { length, softness, drive_rate: r.f32()? }
         }
-        1 => JointKind::Ball { impulse: r.vec3()? },
+        1 => JointKind::Ball { swing: read_range(r)?.map(|(s, _)| s), twist: read_range(r)? },
+        2 => JointKind::Hinge { limits: read_range(r)?, motor: read_motor(r)? },
+        3 => JointKind::Slider { limits: read_range(r)?, motor: read_motor(r)? },
+        4 => JointKind::Fixed,
         k => return Err(Error::BadSnapshot(format!("unknown joint kind {k}"))),
     };
-    Ok(Joint { slot, body_a, body_b, local_anchor_a, local_anchor_b, collide_connected, kind })
+    let mut impulse = [0.0; 6];
+    for x in &mut impulse {
+        *x = r.f32()?;
+    }
+    let step_impulse = (r.vec3()?, r.vec3()?);
+    Ok(Joint { slot, body_a, body_b, local_anchor_a, local_anchor_b, frame_a, frame_b, collide_connected, kind, impulse, step_impulse })
 }
 
 impl World {
@@ -504,31 +575,29 @@ impl World {
                 return fail(e.to_string());
             }
             let impulse_ok = |x: f32| x.is_finite() && x.abs() <= MAX_IMPULSE;
-            match j.kind {
-                JointKind::Distance { length, softness, drive_rate, impulse } => {
-                    if !(length.is_finite() && length >= 0.0) {
-                        return fail(format!("length {length} is not a finite number >= 0"));
-                    }
-                    if !(drive_rate.is_finite() && drive_rate.abs() <= MAX_SPEED) {
-                        return fail(format!("drive rate {drive_rate} is beyond ±{MAX_SPEED:e} m/s"));
-                    }
-                    if !impulse_ok(impulse) {
-                        return fail(format!("impulse {impulse} is beyond ±{MAX_IMPULSE:e} N·s"));
-                    }
-                    if let Softness::Spring { hertz, damping_ratio } = softness {
-                        if !(hertz.is_finite() && hertz > 0.0 && hertz <= 1e6) {
-                            return fail(format!("spring frequency {hertz} is not in (0, 1e6] Hz"));
-                        }
-                        if !(damping_ratio.is_finite() && damping_ratio >= 0.0) {
-                            return fail(format!("damping ratio {damping_ratio} is not a finite number >= 0"));
-                        }
-                    }
+            if let Some(x) = j.impulse.iter().find(|&&x| !impulse_ok(x)) {
+                return fail(format!("impulse {x} is beyond ±{MAX_IMPULSE:e} N·s"));
+            }
+            for v in [j.step_impulse.0, j.step_impulse.1] {
+                if !v.to_array().into_iter().all(impulse_ok) {
+                    return fail(format!("step impulse {v} is beyond ±{MAX_IMPULSE:e} N·s"));
                 }
-                JointKind::Ball { impulse } => {
-                    if !impulse.to_array().into_iter().all(impulse_ok) {
-                        return fail(format!("impulse {impulse} is beyond ±{MAX_IMPULSE:e} N·s"));
-                    }
+            }
+            for (q, name) in [(j.frame_a, "frame_a"), (j.frame_b, "frame_b")] {
+                if !(q.is_finite() && (q.length() - 1.0).abs() < 1e-3) {
+                    return fail(format!("{name} {q} is not a unit quaternion"));
                 }
+            }
+            if let JointKind::Distance { length, drive_rate, .. } = j.kind {
+                if !(length.is_finite() && length >= 0.0) {
+                    return fail(format!("length {length} is not a finite number >= 0"));
+                }
+                if !(drive_rate.is_finite() && drive_rate.abs() <= MAX_SPEED) {
+                    return fail(format!("drive rate {drive_rate} is beyond ±{MAX_SPEED:e} m/s"));
+                }
+            }
+            if let Err(e) = j.kind.validate() {
+                return fail(e.to_string());
             }
         }
         Ok(())

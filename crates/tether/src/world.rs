@@ -13,11 +13,11 @@ use crate::body::Body;
 use crate::collide::broad::{BroadPhase, Proxy};
 use crate::collide::narrow::{ContactSet, Manifold, NarrowPhase};
 use crate::handle::{fresh_world_id, Slots};
-use crate::joint::{Joint, JointKind};
+use crate::joint::{Joint, JointKind, JointPlacement};
 use crate::math::limits::{MAX_ANCHOR_REACH, MAX_COORDINATE, MAX_DT, MAX_GRAVITY, MAX_IMPULSE, MAX_SPEED};
 use crate::math::{bounded_vec, coordinate, non_negative, positive_at_most, unit_quat};
 use crate::solve::{Soft, Solver, StepContext};
-use crate::{BodyDesc, BodyHandle, BodyKind, BodyState, Error, JointDesc, JointHandle, Quat, Shape, Vec3};
+use crate::{BodyDesc, BodyHandle, BodyKind, BodyState, Error, JointDesc, JointHandle, JointType, Motor, Quat, Shape, Vec3};
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
@@ -602,21 +602,23 @@ impl World {
         let (body_a, body_b) = desc.bodies();
         let b = self.dense(body_b)?;
         let a = body_a.map(|h| self.dense(h)).transpose()?;
-        let (la, lb) = match &desc {
-            JointDesc::Distance(d) => (d.local_anchor_a, d.local_anchor_b),
-            JointDesc::Ball(d) => (d.local_anchor_a, d.local_anchor_b),
-        };
+        let (la, lb) = desc.anchors();
         let origin = |i: usize, local: Vec3| {
             let body = &self.bodies[i];
             body.position() + body.rotation * local
         };
-        let world_a = a.map_or(la, |a| origin(a, la));
-        let world_b = origin(b, lb);
+        let placement = JointPlacement {
+            rotation_a: a.map_or(Quat::IDENTITY, |a| self.bodies[a].rotation),
+            rotation_b: self.bodies[b].rotation,
+            anchor_a: a.map_or(la, |a| origin(a, la)),
+            anchor_b: origin(b, lb),
+            center_b: self.bodies[b].center,
+        };
         if !self.bodies[b].is_dynamic() && a.is_none_or(|a| !self.bodies[a].is_dynamic()) {
             return Err(Error::invalid("body_b", "at least one of the joint's bodies must be dynamic"));
         }
         let slot_hint = self.joint_slots.free.last().copied().unwrap_or(self.joint_slots.slots.len() as u32);
-        let joint = Joint::from_desc(&desc, slot_hint, (world_a, world_b))?;
+        let joint = Joint::from_desc(&desc, slot_hint, &placement)?;
         if let Some(a) = a {
             anchor_reach("local_anchor_a", &self.bodies[a], la)?;
         }
@@ -706,21 +708,101 @@ impl World {
     }
 
     /// How far a joint is from satisfied, in metres: `|distance − length|`
-    /// for a distance joint, the anchors' separation for a ball joint.
+    /// for a distance joint, the anchors' separation for a ball, hinge or
+    /// weld, the anchor's distance from the axis for a slider (and how far
+    /// past a translation limit it is). Angular errors are
+    /// [`World::joint_angular_violation`].
     pub fn joint_violation(&self, handle: JointHandle) -> Result<f32, Error> {
-        let (a, b) = self.joint_anchors(handle)?;
-        let gap = (b - a).length();
-        Ok(match self.joint_length(handle)? {
-            Some(length) => (gap - length).abs(),
-            None => gap,
+        let j = &self.joints[self.joint_dense(handle)?];
+        if let JointKind::Distance { .. } | JointKind::Ball { swing: None, twist: None } = j.kind {
+            let (a, b) = self.joint_anchors(handle)?;
+            let gap = (b - a).length();
+            return Ok(match self.joint_length(handle)? {
+                Some(length) => (gap - length).abs(),
+                None => gap,
+            });
+        }
+        Ok(self.joint_errors(j)?.0)
+    }
+
+    /// How far a joint's rotation is from satisfied, in radians: the
+    /// misalignment of a hinge's axes, the relative turn of a slider or a
+    /// weld, and how far past an angle limit (swing, twist, hinge) it is.
+    /// Zero for distance and unlimited ball joints, which leave rotation
+    /// free.
+    pub fn joint_angular_violation(&self, handle: JointHandle) -> Result<f32, Error> {
+        let j = &self.joints[self.joint_dense(handle)?];
+        Ok(self.joint_errors(j)?.1)
+    }
+
+    fn joint_errors(&self, j: &Joint) -> Result<(f32, f32), Error> {
+        let a = j.body_a.map(|h| self.dense(h)).transpose()?.map(|i| &self.bodies[i]);
+        let b = &self.bodies[self.dense(j.body_b)?];
+        Ok(crate::solve::joint_errors(j, a, b))
+    }
+
+    /// The kind of a joint.
+    pub fn joint_type(&self, handle: JointHandle) -> Result<JointType, Error> {
+        Ok(self.joints[self.joint_dense(handle)?].kind.joint_type())
+    }
+
+    /// A hinge's angle (rad) and angular velocity (rad/s) of B relative to
+    /// A about the axis, or a slider's translation (m) and velocity (m/s)
+    /// of B's anchor along it; the angle is measured from the pose at which
+    /// the joint was added, in (−π, π]. `None` for the other kinds.
+    pub fn joint_position(&self, handle: JointHandle) -> Result<Option<(f32, f32)>, Error> {
+        let j = &self.joints[self.joint_dense(handle)?];
+        if !matches!(j.kind, JointKind::Hinge { .. } | JointKind::Slider { .. }) {
+            return Ok(None);
+        }
+        let a = j.body_a.map(|h| self.dense(h)).transpose()?.map(|i| &self.bodies[i]);
+        let b = &self.bodies[self.dense(j.body_b)?];
+        Ok(crate::solve::joint_coordinate(j, a, b))
+    }
+
+    /// What the joint exerted on body B over the last step (A got the
+    /// opposite): its linear impulse (N·s), and the angular impulse of its
+    /// rotational rows (N·m·s; a hinge's torque about the off axes, a
+    /// motor's or a limit's about the free one), world frame. Divide by the
+    /// step's `dt` for the mean force and torque, e.g. to break a joint
+    /// that is pulled too hard.
+    pub fn joint_impulse(&self, handle: JointHandle) -> Result<(Vec3, Vec3), Error> {
+        Ok(self.joints[self.joint_dense(handle)?].step_impulse)
+    }
+
+    /// The motor of a hinge or slider.
+    pub fn joint_motor(&self, handle: JointHandle) -> Result<Option<Motor>, Error> {
+        Ok(match self.joints[self.joint_dense(handle)?].kind {
+            JointKind::Hinge { motor, .. } | JointKind::Slider { motor, .. } => motor,
+            _ => None,
         })
+    }
+
+    /// Sets or removes (`None`) the motor of a hinge or slider, from the
+    /// next step on: how a game turns a wheel or moves an arm. Any other
+    /// kind of joint, or an invalid motor, is refused and nothing changes.
+    pub fn set_joint_motor(&mut self, handle: JointHandle, motor: Option<Motor>) -> Result<(), Error> {
+        let dense = self.joint_dense(handle)?;
+        if let Some(m) = &motor {
+            JointKind::Hinge { limits: None, motor: Some(*m) }.validate()?;
+        }
+        let had = match &mut self.joints[dense].kind {
+            JointKind::Hinge { motor: slot, .. } | JointKind::Slider { motor: slot, .. } => std::mem::replace(slot, motor),
+            _ => return Err(Error::invalid("motor", "only hinges and sliders have motors")),
+        };
+        // A motor added or removed changes which rows the direct solver
+        // plans for; a new target does not.
+        if had.is_some() != motor.is_some() {
+            self.topology += 1;
+        }
+        Ok(())
     }
 
     /// The rest length of a distance joint (it changes when driven).
     pub fn joint_length(&self, handle: JointHandle) -> Result<Option<f32>, Error> {
         Ok(match self.joints[self.joint_dense(handle)?].kind {
             JointKind::Distance { length, .. } => Some(length),
-            JointKind::Ball { .. } => None,
+            _ => None,
         })
     }
 
@@ -851,10 +933,14 @@ impl World {
             }
         }
         for j in &self.joints {
-            let ok = match j.kind {
-                JointKind::Distance { length, impulse, .. } => length.is_finite() && impulse_ok(impulse),
-                JointKind::Ball { impulse } => vec_ok(impulse),
+            let length_ok = match j.kind {
+                JointKind::Distance { length, .. } => length.is_finite(),
+                _ => true,
             };
+            let ok = length_ok
+                && j.impulse.iter().all(|&x| impulse_ok(x))
+                && vec_ok(j.step_impulse.0)
+                && vec_ok(j.step_impulse.1);
             if !ok {
                 for h in j.body_a.into_iter().chain([j.body_b]) {
                     let i = self.dense(h).expect("joints of removed bodies are removed with them");
@@ -927,12 +1013,9 @@ impl World {
                 self.body_slots.get(h.index, h.generation).is_some_and(|i| in_quarantine[i])
             });
             if touches {
-                j.kind = match self.scratch.start_joints[k] {
-                    JointKind::Distance { length, softness, drive_rate, .. } => {
-                        JointKind::Distance { length, softness, drive_rate, impulse: 0.0 }
-                    }
-                    JointKind::Ball { .. } => JointKind::Ball { impulse: Vec3::ZERO },
-                };
+                j.kind = self.scratch.start_joints[k];
+                j.impulse = [0.0; 6];
+                j.step_impulse = (Vec3::ZERO, Vec3::ZERO);
             }
         }
         let count = events.iter().map(|e| e.bodies.len()).sum();
@@ -1148,7 +1231,7 @@ mod tests {
         }
         // The joints of the island lost their impulses, not their length.
         for j in w.joint_handles().collect::<Vec<_>>() {
-            assert!(matches!(w.joints[w.joint_dense(j).unwrap()].kind, JointKind::Ball { impulse } if impulse == Vec3::ZERO));
+            assert_eq!(w.joints[w.joint_dense(j).unwrap()].impulse, [0.0; 6]);
         }
         // The state is one restore accepts, and the next healthy step clears the report.
         World::restore(&w.snapshot()).unwrap();
@@ -1225,10 +1308,12 @@ mod tests {
         // A warm-start impulse beyond the limits (only a blow-up or a
         // corrupt snapshot makes one; restore refuses it): the step that
         // starts from it ends with the chain put back and the lone ball
-        // moving on.
-        w.joints[0].kind = JointKind::Ball { impulse: Vec3::splat(1e25) };
+        // moving on. (Iterative joints: the direct solver starts every
+        // substep from zero, so it never applies a stored impulse.)
+        w.config.direct_joints = false;
+        w.joints[0].impulse = [1e25; 6];
         let mut healthy = w.clone();
-        healthy.joints[0].kind = JointKind::Ball { impulse: Vec3::ZERO };
+        healthy.joints[0].impulse = [0.0; 6];
         healthy.step(1.0 / 60.0).unwrap();
         w.step(1.0 / 60.0).unwrap();
         assert_eq!(w.quarantined().len(), 1, "{:?}", w.quarantined());

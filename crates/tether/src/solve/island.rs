@@ -33,13 +33,23 @@
 //! and kinematic bodies count as one ground, so a second path to it closes
 //! a loop.
 //!
+//! A joint of more than three rows (hinge, slider, weld, limited ball) is
+//! two nodes of three rows each, one after the other; they share both
+//! bodies, so each is the other's neighbour, and the cliques are those of
+//! all nodes of the joints around a body. Unused rows (a limit not
+//! reached, a slot the kind lacks) are padded with an identity pivot and a
+//! zero right-hand side. Limits and motors are rows of the same solve,
+//! with their bounds kept by an active set: a solve whose limit pulls or
+//! whose motor exceeds its force releases those rows at their bound,
+//! refactors and solves again (at most [`ACTIVE_SET_ROUNDS`] times).
+//!
 //! Islands whose joints close a loop stay with the iterative solver, as do
 //! islands with springs (a soft joint has nothing to solve exactly). The
 //! biased pass corrects drift with the same bias as the iterative joints;
 //! the position projection ([`JointForest::post_stabilize`]) and the relax
 //! pass use the same factorisation.
 
-use super::joint::{JointConstraint, Row};
+use super::joint::{JointConstraint, JointRow, Row, RowKind};
 use super::state::{SolverMass, SolverState};
 use super::StepContext;
 use crate::math::recip_or_zero;
@@ -57,12 +67,29 @@ const NEWTON_TOLERANCE: f32 = 1e-6;
 const LINE_SEARCH: usize = 4;
 /// Relative joint error below which a Newton step is taken whole.
 const LINE_SEARCH_ABOVE: f32 = 1e-2;
+/// Most re-solves of one velocity solve whose bounded rows (limits,
+/// motors) left their bounds.
+const ACTIVE_SET_ROUNDS: usize = 3;
+
+/// What a factorisation is for: the position projection holds the locked
+/// rows and the limits already passed; the velocity solves also hold the
+/// limits about to be reached and the motors, minus the rows an active set
+/// released.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+enum Purpose {
+    Position,
+    Velocity,
+}
 
 /// One joint of the forest, in elimination order.
 #[derive(Copy, Clone, Debug)]
 struct Node {
     /// Index into the joint constraints.
     joint: u32,
+    /// Which three rows of the joint: slots `3 group..3 group + 3`.
+    group: u8,
+    /// The tree it belongs to.
+    tree: u32,
     /// The body toward the root (`None`: the joint holds its tree to the
     /// ground).
     up: Option<u32>,
@@ -102,6 +129,21 @@ pub(crate) struct JointForest {
     tree_first: Vec<u32>,
     /// Per node: Jacobian rows at the poses of the last factorisation.
     rows: Vec<Rows>,
+    /// Per node: its three rows as the last factorisation took them
+    /// (a row it padded is [`RowKind::Off`]).
+    row: Vec<[JointRow; 3]>,
+    /// Per node: rows an active set released for the rest of this
+    /// substep's solves, at their bound.
+    released: Vec<[bool; 3]>,
+    /// Whether the last factorisation holds any bounded row.
+    bounded: bool,
+    /// Whether the position projection's rows differ from the velocity
+    /// solves' (then each needs its own factorisation).
+    differs: bool,
+    /// Per tree: whether a limit or motor acts in it (its energy is not
+    /// restored).
+    driven: Vec<bool>,
+
     /// Per node: the Cholesky factor of its pivot block.
     pivot: Vec<DMat3>,
     /// Per neighbour slot: `S_jk`, then `L_jj⁻¹ S_jk` once factored.
@@ -255,24 +297,35 @@ impl JointForest {
                 if k != u32::MAX {
                     let up = stack.last().map(|&(p, _)| p);
                     position[k as usize] = self.order.len() as u32;
-                    self.order.push(Node { joint: k, up, down: u, first: 0, count: 0 });
+                    let tree = self.tree_first.len() as u32 - 1;
+                    for group in 0..joints[k as usize].groups() as u8 {
+                        self.order.push(Node { joint: k, group, tree, up, down: u, first: 0, count: 0 });
+                    }
                 }
             }
         }
         self.tree_first.push(self.tree_bodies.len() as u32);
-        // Later neighbours: the later siblings around the upper body, then
-        // that body's own joint toward the root.
+        // Later neighbours: the joint's own later nodes, the later siblings
+        // around the upper body, then that body's own joint toward the root.
+        let nodes_of = |k: u32| {
+            let p = position[k as usize];
+            p..p + joints[k as usize].groups() as u32
+        };
+        let mut later: Vec<u32> = Vec::new();
         for idx in 0..self.order.len() {
             let first = self.neighbours.len() as u32;
-            if let Some(u) = self.order[idx].up {
-                let mut later: Vec<u32> = adjacency[u as usize]
-                    .iter()
-                    .map(|&k| position[k as usize])
-                    .filter(|&p| p != u32::MAX && p as usize > idx)
-                    .collect();
-                later.sort_unstable();
-                self.neighbours.extend(later);
+            let n = self.order[idx];
+            later.clear();
+            later.extend(nodes_of(n.joint).filter(|&p| p as usize > idx));
+            if let Some(u) = n.up {
+                for &k in &adjacency[u as usize] {
+                    if position[k as usize] != u32::MAX && k != n.joint {
+                        later.extend(nodes_of(k).filter(|&p| p as usize > idx));
+                    }
+                }
             }
+            later.sort_unstable();
+            self.neighbours.extend_from_slice(&later);
             self.order[idx].first = first;
             self.order[idx].count = self.neighbours.len() as u32 - first;
         }
@@ -292,6 +345,10 @@ impl JointForest {
         self.pair_first.push(self.pairs.len() as u32);
         let n = self.order.len();
         self.rows.resize(n, Rows::default());
+        self.row.resize(n, [JointRow::default(); 3]);
+        self.released.resize(n, [false; 3]);
+        self.driven.resize(self.tree_first.len().saturating_sub(1), false);
+        self.differs = self.order.iter().any(|n| matches!(joints[n.joint as usize].row, Row::Rows(set) if set.bounded()));
         self.pivot.resize(n, DMat3::ZERO);
         self.off.resize(self.neighbours.len(), DMat3::ZERO);
         self.x.resize(n, DVec3::ZERO);
@@ -302,35 +359,83 @@ impl JointForest {
         self.order.is_empty()
     }
 
-    /// Builds `S = J M⁻¹ Jᵀ` at the current poses and factors it.
-    pub(crate) fn factor(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass]) {
-        for (n, rows) in self.order.iter().zip(&mut self.rows) {
+    /// Builds `S = J M⁻¹ Jᵀ` at the current poses for the velocity solves
+    /// and factors it, with no row released.
+    pub(crate) fn factor(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], ctx: &StepContext, elapsed: f32) {
+        self.released.iter_mut().for_each(|r| *r = [false; 3]);
+        self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Velocity);
+    }
+
+    /// Builds `S` (plus the motors' compliance `γ` on the diagonal, for the
+    /// velocity solves) with the rows of `purpose` and factors it.
+    fn factor_for(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], h: f32, elapsed: f32, purpose: Purpose) {
+        self.bounded = false;
+        self.driven.iter_mut().for_each(|d| *d = false);
+        let mut gammas = [0.0f64; 3];
+        let mut last = u32::MAX;
+        let mut six = [JointRow::default(); 6];
+        for idx in 0..self.order.len() {
+            let n = self.order[idx];
             let j = &joints[n.joint as usize];
-            let jt = j.jacobian_t(&bodies[j.a as usize], &bodies[j.b as usize]);
+            if n.joint != last {
+                // Measuring rows (h = 0: limits passed, no motors) for the
+                // projection; the substep's for the velocity solves.
+                let h = if purpose == Purpose::Position { 0.0 } else { h };
+                six = j.rows(&bodies[j.a as usize], &bodies[j.b as usize], h, elapsed);
+                last = n.joint;
+            }
+            let g = 3 * n.group as usize;
+            let mut row = [six[g], six[g + 1], six[g + 2]];
+            for (r, x) in row.iter_mut().enumerate() {
+                let keep = match purpose {
+                    Purpose::Position => x.projected(),
+                    Purpose::Velocity => x.kind != RowKind::Off && !self.released[idx][r],
+                };
+                gammas[r] = 0.0;
+                if !keep {
+                    *x = JointRow::default();
+                } else if let RowKind::Limit | RowKind::Motor { .. } = x.kind {
+                    self.bounded = true;
+                    self.driven[n.tree as usize] = true;
+                    if let RowKind::Motor { gamma, .. } = x.kind {
+                        gammas[r] = f64::from(gamma);
+                    }
+                }
+            }
+            let cols = |f: &dyn Fn(&JointRow) -> DVec3| DMat3::from_cols(f(&row[0]), f(&row[1]), f(&row[2]));
+            let jt = [(cols(&|x| -x.lin), cols(&|x| x.ang_a)), (cols(&|x| x.lin), cols(&|x| x.ang_b))];
             let w = |end: usize, body: u32| {
                 let m = &masses[body as usize];
                 let (lin, ang) = jt[end];
                 (lin * f64::from(m.inv_mass), m.inv_i.as_dmat3() * ang)
             };
-            *rows = Rows { jt, w: [w(0, j.a), w(1, j.b)] };
-        }
-        // Pivot blocks S_jj, and S_jk for each later neighbour k (they
-        // share the upper body of j).
-        for (idx, n) in self.order.iter().enumerate() {
-            let j = &joints[n.joint as usize];
+            self.rows[idx] = Rows { jt, w: [w(0, j.a), w(1, j.b)] };
+            self.row[idx] = row;
             let r = &self.rows[idx];
             let mut s = block(&r.jt[0], &r.w[0]) + block(&r.jt[1], &r.w[1]);
-            for pad in j.rows()..3 {
-                s.col_mut(pad)[pad] = 1.0;
+            for (k, x) in row.iter().enumerate() {
+                if x.kind == RowKind::Off {
+                    s.col_mut(k)[k] = 1.0;
+                } else {
+                    s.col_mut(k)[k] += gammas[k];
+                }
             }
             self.pivot[idx] = s;
-            let Some(u) = n.up else { continue };
+        }
+        // S_jk for each later neighbour k: through the upper body they
+        // share, or through both bodies for the joint's own other node.
+        for (idx, n) in self.order.iter().enumerate() {
+            let r = &self.rows[idx];
             let end_of = |k: usize, body: u32| usize::from(joints[self.order[k].joint as usize].a != body);
-            let mine = &r.jt[end_of(idx, u)];
             for slot in n.first..n.first + n.count {
                 let k = self.neighbours[slot as usize] as usize;
-                let theirs = &self.rows[k].w[end_of(k, u)];
-                self.off[slot as usize] = block(mine, theirs);
+                let theirs = &self.rows[k].w;
+                self.off[slot as usize] = if self.order[k].joint == n.joint {
+                    block(&r.jt[0], &theirs[0]) + block(&r.jt[1], &theirs[1])
+                } else {
+                    let u = n.up.expect("a node with neighbours of other joints has an upper body");
+                    block(&r.jt[end_of(idx, u)], &theirs[end_of(k, u)])
+                };
             }
         }
         // Block Cholesky, leaves first.
@@ -395,12 +500,29 @@ impl JointForest {
     }
 
     /// The largest joint error, absolute (m) and relative to the joint's
-    /// size, and `−C` per node into `x`.
+    /// size (or the angle, rad), and `−C` per node into `x` (the rows the
+    /// projection holds).
     fn measure(&mut self, joints: &[JointConstraint], bodies: &[SolverState], elapsed: f32) -> (f32, f32) {
         let (mut worst_abs, mut worst) = (0.0f32, 0.0f32);
+        let mut last = u32::MAX;
+        let mut six = [JointRow::default(); 6];
         for (idx, n) in self.order.iter().enumerate() {
             let j = &joints[n.joint as usize];
-            let c = Vec3::from(j.position_error(&bodies[j.a as usize], &bodies[j.b as usize], elapsed));
+            let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
+            if let Row::Rows(_) = j.row {
+                if n.joint != last {
+                    six = j.rows(a, b, 0.0, elapsed);
+                    last = n.joint;
+                    let (lin, ang) = JointConstraint::row_errors(&six);
+                    worst = worst.max(lin / j.size()).max(ang);
+                    worst_abs = worst_abs.max(lin);
+                }
+                let g = 3 * n.group as usize;
+                let c = |r: &JointRow| if r.projected() { -f64::from(r.c) } else { 0.0 };
+                self.x[idx] = DVec3::new(c(&six[g]), c(&six[g + 1]), c(&six[g + 2]));
+                continue;
+            }
+            let c = Vec3::from(j.position_error(a, b, elapsed));
             let gap = c.length();
             worst = worst.max(gap / j.size());
             worst_abs = worst_abs.max(gap);
@@ -489,19 +611,32 @@ impl JointForest {
     /// explode: the joint-space matrix of a large mass ratio is
     /// ill-conditioned, and the small change of the Jacobian over a substep
     /// is amplified by it.
-    pub(crate) fn post_stabilize(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], masses: &[SolverMass], elapsed: f32) {
-        self.factor(joints, bodies, masses);
+    pub(crate) fn post_stabilize(
+        &mut self,
+        joints: &[JointConstraint],
+        bodies: &mut [SolverState],
+        masses: &[SolverMass],
+        ctx: &StepContext,
+        elapsed: f32,
+    ) {
+        self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Position);
         for _ in 0..NEWTON_STEPS {
             if !self.correct(joints, bodies, elapsed, NEWTON_TOLERANCE) {
-                return;
+                break;
             }
-            self.factor(joints, bodies, masses);
+            self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Position);
+        }
+        // Limits about to be reached and motors join the velocity solves.
+        if self.differs {
+            self.factor(joints, bodies, masses, ctx, elapsed);
         }
     }
 
     /// Solves for the impulses that make every forest joint's velocity row
     /// hold (`J v = −b`, `b` the position bias when `use_bias`, minus any
-    /// drive), and applies them.
+    /// drive, and the motors' terms), and applies them. Bounded rows that
+    /// leave their bounds are released at them and the rest solved again
+    /// (see the module docs).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn solve(
         &mut self,
@@ -519,23 +654,99 @@ impl JointForest {
         if restore {
             self.tree_energy(bodies, masses);
         }
-        for (idx, n) in self.order.iter().enumerate() {
-            let j = &joints[n.joint as usize];
-            let rows = j.velocity_error(&bodies[j.a as usize], &bodies[j.b as usize], ctx, elapsed, use_bias);
-            self.x[idx] = -Vec3::from(rows).as_dvec3();
+        let mut rounds = 0;
+        loop {
+            self.velocity_rhs(joints, bodies, ctx, elapsed, use_bias);
+            self.back_substitute();
+            if self.bounded && self.release(joints, bodies, rounds < ACTIVE_SET_ROUNDS) {
+                rounds += 1;
+                self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Velocity);
+                continue;
+            }
+            break;
         }
-        self.back_substitute();
         self.distribute(joints, &self.x, 1.0, |body, dv, dw| {
             let b = &mut bodies[body as usize];
             b.v += dv;
             b.w += dw;
         });
-        for (n, lambda) in self.order.iter().zip(&self.x) {
-            joints[n.joint as usize].add_impulse(lambda.as_vec3());
+        for (idx, n) in self.order.iter().enumerate() {
+            let l = self.x[idx];
+            let j = &mut joints[n.joint as usize];
+            for r in 0..3 {
+                j.add_slot_impulse(3 * n.group as usize + r, &self.row[idx][r], l[r] as f32);
+            }
         }
         if restore {
             self.restore_energy(bodies, masses, touching);
         }
+    }
+
+    /// `−(J v + b) − γ λ_substep` per node into `x`.
+    fn velocity_rhs(&mut self, joints: &[JointConstraint], bodies: &[SolverState], ctx: &StepContext, elapsed: f32, use_bias: bool) {
+        for (idx, n) in self.order.iter().enumerate() {
+            let j = &joints[n.joint as usize];
+            let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
+            self.x[idx] = match j.row {
+                Row::Rows(_) => {
+                    let e = |r: usize| {
+                        let row = &self.row[idx][r];
+                        if row.kind == RowKind::Off {
+                            return 0.0;
+                        }
+                        let (bias, gamma) = row.bias(ctx, use_bias);
+                        -f64::from(row.velocity(a, b) + bias + gamma * j.substep[3 * n.group as usize + r])
+                    };
+                    DVec3::new(e(0), e(1), e(2))
+                }
+                _ => -Vec3::from(j.velocity_error(a, b, ctx, elapsed, use_bias)).as_dvec3(),
+            };
+        }
+    }
+
+    /// Checks the solution `x` against the bounded rows' bounds (on the
+    /// substep's total impulse). With `may_release`, applies each row that
+    /// left its bounds at the bound, releases it from the solves and
+    /// returns whether any was (the caller refactors and solves again);
+    /// otherwise clamps `x` where it left them.
+    fn release(&mut self, joints: &mut [JointConstraint], bodies: &mut [SolverState], may_release: bool) -> bool {
+        let mut any = false;
+        for idx in 0..self.order.len() {
+            let n = self.order[idx];
+            for r in 0..3 {
+                let row = self.row[idx][r];
+                if !matches!(row.kind, RowKind::Limit | RowKind::Motor { .. }) {
+                    continue;
+                }
+                let slot = 3 * n.group as usize + r;
+                let j = &mut joints[n.joint as usize];
+                let before = j.substep[slot];
+                let (lo, hi) = row.bounds();
+                let total = before + self.x[idx][r] as f32;
+                if (lo..=hi).contains(&total) {
+                    continue;
+                }
+                let delta = total.clamp(lo, hi) - before;
+                if !may_release {
+                    self.x[idx][r] = f64::from(delta);
+                    continue;
+                }
+                any = true;
+                self.released[idx][r] = true;
+                j.add_slot_impulse(slot, &row, delta);
+                let w = &self.rows[idx].w;
+                let l = f64::from(delta);
+                for (end, body) in [(0, j.a), (1, j.b)] {
+                    if Some(body) == n.up || body == n.down {
+                        let (lin, ang) = &w[end];
+                        let b = &mut bodies[body as usize];
+                        b.v += (lin.col(r) * l).as_vec3();
+                        b.w += (ang.col(r) * l).as_vec3();
+                    }
+                }
+            }
+        }
+        any
     }
 
     /// Each tree's kinetic energy `½ vᵀ M v` into `self.energy`.
@@ -559,7 +770,10 @@ impl JointForest {
     /// loss is below 1% (larger ones are not curvature but an inconsistent
     /// velocity being made consistent, which must lose energy).
     fn restore_energy(&mut self, bodies: &mut [SolverState], masses: &[SolverMass], touching: &[bool]) {
-        for (t, &before) in self.tree_first.windows(2).zip(&self.energy) {
+        for (k, (t, &before)) in self.tree_first.windows(2).zip(&self.energy).enumerate() {
+            if self.driven.get(k).copied().unwrap_or(false) {
+                continue;
+            }
             let tree = &self.tree_bodies[t[0] as usize..t[1] as usize];
             let after: f64 = tree.iter().map(|&i| kinetic_energy(&bodies[i as usize], &masses[i as usize])).sum();
             let touches = tree.iter().any(|&i| touching.get(i as usize).copied().unwrap_or(true));

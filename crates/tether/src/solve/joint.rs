@@ -1,4 +1,5 @@
-//! Joint constraints: the seed's distance constraint and a ball joint.
+//! Joint constraints: the seed's distance constraint, ball joints (with
+//! optional swing and twist limits), hinges, sliders and welds.
 //!
 //! **Distance.** With world anchors `x₁ = p₁ + r₁`, `x₂ = p₂ + r₂`,
 //! `d = x₂ − x₁` and `n = d/|d|`, the constraint `C = |d| − L` has
@@ -25,23 +26,182 @@
 //! matrix, `J = (−1, [r₁], 1, −[r₂])`, and the constraint mass is the 3×3
 //! `K = (m₁⁻¹ + m₂⁻¹) 1 − [r₁] I₁⁻¹ [r₁] − [r₂] I₂⁻¹ [r₂]`; `λ = −K⁻¹(JV + b)`.
 //!
+//! **Rows.** Every other kind is a set of 1-D rows of one form,
+//! `Ċ = l·(v₂ − v₁) + a₁·ω₁ + a₂·ω₂` (a [`JointRow`]), in six slots:
+//!
+//! | kind | 0 1 2 | 3 4 5 |
+//! |---|---|---|
+//! | ball | `x₂ − x₁` along the world axes | swing limit, twist limit, — |
+//! | hinge | `x₂ − x₁` | `b·t₁`, `b·t₂` (axes aligned), angle limit or motor |
+//! | slider | `t₁·d`, `t₂·d`, translation limit or motor | relative rotation |
+//! | fixed | `x₂ − x₁` | relative rotation |
+//!
+//! with `t₁, t₂` A's joint axes perpendicular to its main axis `a`, `b` B's
+//! main axis and `d = x₂ − x₁`. A row along an axis `t` that turns with A
+//! has `Ċ = t·(v₂ − v₁) + (r₂ × t)·ω₂ − ((r₁ + d) × t)·ω₁`; the alignment
+//! row `b·t` has `Ċ = (b × t)·(ω₂ − ω₁)`; the relative rotation
+//! `θ = log(q₂ q₁⁻¹)` of the two joint frames has `θ̇ ≈ ω₂ − ω₁`, exact at
+//! `θ = 0` (the Newton projection converges on it all the same). A hinge's
+//! angle and a ball's twist are the twist of B's joint frame relative to
+//! A's about the main axis, `2 atan2(q_x, q_w)` of `q₁⁻¹ q₂`; the swing is
+//! the angle between the main axes, with rate `n·(ω₂ − ω₁)` about
+//! `n = a × b / |a × b|`.
+//!
+//! A limit row acts only where the joint would pass the limit within the
+//! substep (`C + h Ċ < 0`, with `C` the distance inside the limit), and
+//! then pushes only: speculatively, it lets the joint close the gap `C` in
+//! this substep and no more (`b = C/h`). A motor row is the implicit spring
+//! and damper of [`Motor`](crate::Motor): integrating `f = k(x* − x) +
+//! c(v* − ẋ)` at the end of the substep gives, for the substep's impulse
+//! `λ = h f`,
+//!
+//! ```text
+//! (m_c⁻¹ + γ) λ = −(Ċ + β (x − x*) − c′ v*),
+//! γ = 1/(h (h k + c)),   β = k/(h k + c),   c′ = c/(h k + c)
+//! ```
+//!
+//! clamped to `|λ| ≤ h f_max`: a velocity motor is `k = 0, c = ∞` (the
+//! seed's `b = −v*`), a servo `k = ∞`.
+//!
 //! Anchors are re-rotated every substep by the body's rotation so far, so the
 //! Jacobian follows the bodies as they turn.
 
+use super::contact::rotation_vector;
 use super::lane::Velocity;
 use super::row::Row as Row1;
 use super::state::{apply_impulse, SolverMass, SolverState};
 use super::{Soft, StepContext};
 use crate::body::Body;
-use crate::joint::{Joint, JointKind, Softness};
+use crate::joint::{Joint, JointKind, Motor, Softness};
 use crate::math::skew;
-use crate::{BodyHandle, Mat3, Vec3};
-use glam::{DMat3, DVec3};
+use crate::{BodyHandle, Mat3, Quat, Vec3};
+use glam::DVec3;
 
+/// What a joint's kind needs at solve time.
 #[derive(Copy, Clone, Debug)]
 pub(super) enum Row {
-    Distance { length: f32, drive_rate: f32, spring: Option<Soft>, impulse: f32 },
-    Ball { impulse: Vec3 },
+    Distance { length: f32, drive_rate: f32, spring: Option<Soft> },
+    /// An unlimited ball joint: three locked rows, solved as one 3×3 block.
+    Ball,
+    /// Every other kind, as rows (see the module's table).
+    Rows(RowSet),
+}
+
+/// The kind-specific data of a joint solved as rows.
+#[derive(Copy, Clone, Debug)]
+pub(super) enum RowSet {
+    LimitedBall { swing: Option<f32>, twist: Option<(f32, f32)> },
+    Hinge { limits: Option<(f32, f32)>, motor: Option<Motor> },
+    Slider { limits: Option<(f32, f32)>, motor: Option<Motor> },
+    Fixed,
+}
+
+impl RowSet {
+    /// Whether the joint has limits or a motor (rows with bounds).
+    pub(super) fn bounded(&self) -> bool {
+        match self {
+            RowSet::LimitedBall { .. } => true,
+            RowSet::Hinge { limits, motor } | RowSet::Slider { limits, motor } => limits.is_some() || motor.is_some(),
+            RowSet::Fixed => false,
+        }
+    }
+}
+
+/// What a row does.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub(super) enum RowKind {
+    /// Unused this substep: no impulse.
+    #[default]
+    Off,
+    /// Holds `C = 0`.
+    Locked,
+    /// Keeps `C >= 0` (pushes only).
+    Limit,
+    /// A drive: the implicit spring and damper of the module docs.
+    Motor { gamma: f32, beta: f32, target: f32, damping_share: f32, target_velocity: f32, max: f32, servo: bool },
+}
+
+/// One row at the current poses: `Ċ = lin·(v_B − v_A) + ang_a·ω_A + ang_b·ω_B`
+/// and its position error `C` (for a limit, the distance inside it; for a
+/// motor, the joint's position `x`).
+#[derive(Copy, Clone, Debug, Default)]
+pub(super) struct JointRow {
+    pub(super) lin: DVec3,
+    pub(super) ang_a: DVec3,
+    pub(super) ang_b: DVec3,
+    pub(super) c: f32,
+    pub(super) kind: RowKind,
+}
+
+impl JointRow {
+    /// `Ċ` for the two bodies' velocities.
+    #[inline]
+    pub(super) fn velocity(&self, a: &SolverState, b: &SolverState) -> f32 {
+        let v = self.lin.dot((b.v - a.v).as_dvec3()) + self.ang_a.dot(a.w.as_dvec3()) + self.ang_b.dot(b.w.as_dvec3());
+        v as f32
+    }
+
+    /// The velocity target as `Ċ + b = −γ λ`: `(b, γ)`, with `b` the
+    /// position bias (when `use_bias`) or a motor's terms.
+    pub(super) fn bias(&self, ctx: &StepContext, use_bias: bool) -> (f32, f32) {
+        match self.kind {
+            RowKind::Off => (0.0, 0.0),
+            RowKind::Locked => (if use_bias { ctx.joint_soft.bias_rate * self.c } else { 0.0 }, 0.0),
+            RowKind::Limit => {
+                if self.c > 0.0 {
+                    (self.c * ctx.inv_h, 0.0)
+                } else if use_bias {
+                    (ctx.joint_soft.bias_rate * self.c, 0.0)
+                } else {
+                    (0.0, 0.0)
+                }
+            }
+            RowKind::Motor { gamma, beta, target, damping_share, target_velocity, servo, .. } => {
+                let error = self.c - target;
+                let position = if servo {
+                    if use_bias {
+                        ctx.joint_soft.bias_rate * error
+                    } else {
+                        0.0
+                    }
+                } else {
+                    beta * error
+                };
+                (position - damping_share * target_velocity, gamma)
+            }
+        }
+    }
+
+    /// Bounds on the substep's total impulse of the row.
+    pub(super) fn bounds(&self) -> (f32, f32) {
+        match self.kind {
+            RowKind::Limit => (0.0, f32::INFINITY),
+            RowKind::Motor { max, .. } => (-max, max),
+            _ => (f32::NEG_INFINITY, f32::INFINITY),
+        }
+    }
+
+    /// Whether the Newton projection holds this row: locked rows, and
+    /// limits already passed.
+    pub(super) fn projected(&self) -> bool {
+        match self.kind {
+            RowKind::Locked => true,
+            RowKind::Limit => self.c < 0.0,
+            _ => false,
+        }
+    }
+
+    fn set(lin: Vec3, ang_a: Vec3, ang_b: Vec3, c: f32, kind: RowKind) -> JointRow {
+        JointRow { lin: lin.as_dvec3(), ang_a: ang_a.as_dvec3(), ang_b: ang_b.as_dvec3(), c, kind }
+    }
+
+    /// The row negated (a limit from above).
+    fn negated(mut self) -> JointRow {
+        self.lin = -self.lin;
+        self.ang_a = -self.ang_a;
+        self.ang_b = -self.ang_b;
+        self
+    }
 }
 
 /// A joint ready for solving.
@@ -54,7 +214,70 @@ pub(crate) struct JointConstraint {
     r_b: Vec3,
     /// `center_b − center_a` at the step start.
     delta_center: Vec3,
+    /// The joint frames, world frame, at the step start.
+    frame_a: Quat,
+    frame_b: Quat,
     pub(super) row: Row,
+    /// The iterative solver's accumulated impulse per row slot.
+    pub(super) impulse: [f32; 6],
+    /// The impulse per row slot this substep (the direct solver's, for
+    /// bounds and soft rows).
+    pub(super) substep: [f32; 6],
+    /// Linear and angular impulse on B over the step so far.
+    pub(super) total: (Vec3, Vec3),
+}
+
+/// `q` with a non-negative scalar part (the same rotation).
+fn positive(q: Quat) -> Quat {
+    if q.w < 0.0 {
+        -q
+    } else {
+        q
+    }
+}
+
+/// The twist about x of the rotation `q`: `2 atan2(q_x, q_w)`, in (−π, π].
+fn twist_angle(q: Quat) -> f32 {
+    let q = positive(q);
+    2.0 * q.x.atan2(q.w)
+}
+
+/// A joint position `x` against a range: the row `ẋ` (`lin`, `ang_a`,
+/// `ang_b` of `ẋ`) as a limit on the nearer side, if the joint would pass it
+/// within the substep at its current rate `rate`, else `None`. A range of
+/// zero width is a locked row.
+fn limit_row(x: f32, (lo, hi): (f32, f32), row: JointRow, rate: f32, h: f32) -> Option<JointRow> {
+    if hi - lo <= 1e-6 {
+        return Some(JointRow { c: x - lo, kind: RowKind::Locked, ..row });
+    }
+    let (c, c_rate, upper) = if x - lo < hi - x { (x - lo, rate, false) } else { (hi - x, -rate, true) };
+    if c + h * c_rate >= 0.0 {
+        return None;
+    }
+    let r = JointRow { c, kind: RowKind::Limit, ..row };
+    Some(if upper { r.negated() } else { r })
+}
+
+/// The motor row's kind for substep `h`.
+fn motor_kind(m: &Motor, h: f32) -> RowKind {
+    let (k, c) = (m.stiffness, m.damping);
+    let max = m.max_force * h;
+    if k.is_infinite() {
+        return RowKind::Motor { gamma: 0.0, beta: 0.0, target: m.target_position, damping_share: 1.0, target_velocity: m.target_velocity, max, servo: true };
+    }
+    if c.is_infinite() {
+        return RowKind::Motor { gamma: 0.0, beta: 0.0, target: 0.0, damping_share: 1.0, target_velocity: m.target_velocity, max, servo: false };
+    }
+    let denominator = h * k + c;
+    RowKind::Motor {
+        gamma: 1.0 / (h * denominator),
+        beta: k / denominator,
+        target: m.target_position,
+        damping_share: c / denominator,
+        target_velocity: m.target_velocity,
+        max,
+        servo: false,
+    }
 }
 
 impl JointConstraint {
@@ -66,6 +289,11 @@ impl JointConstraint {
         (r_a, r_b, self.delta_center + (b.dp - a.dp) + r_b - r_a)
     }
 
+    /// The joint frames at the current poses.
+    fn frames(&self, a: &SolverState, b: &SolverState) -> (Quat, Quat) {
+        (a.dq * self.frame_a, b.dq * self.frame_b)
+    }
+
     /// The rest length at `elapsed` into the step and its rate of change
     /// (a driven length stops at zero).
     fn rest_length(length: f32, drive_rate: f32, elapsed: f32) -> (f32, f32) {
@@ -74,6 +302,133 @@ impl JointConstraint {
             (l, drive_rate)
         } else {
             (0.0, 0.0)
+        }
+    }
+
+    /// How many 3-row groups the direct solver gives this joint.
+    pub(super) fn groups(&self) -> usize {
+        match self.row {
+            Row::Distance { .. } | Row::Ball => 1,
+            Row::Rows(_) => 2,
+        }
+    }
+
+    /// The joint's position along its free axis: a hinge's angle (rad), a
+    /// slider's translation (m), a limited ball's twist; with its rate.
+    pub(super) fn coordinate(&self, a: &SolverState, b: &SolverState) -> Option<(f32, f32)> {
+        let (fa, fb) = self.frames(a, b);
+        let axis = fa * Vec3::X;
+        match self.row {
+            Row::Rows(RowSet::Hinge { .. } | RowSet::LimitedBall { .. }) => {
+                Some((twist_angle(fa.inverse() * fb), axis.dot(b.w - a.w)))
+            }
+            Row::Rows(RowSet::Slider { .. }) => {
+                let (r_a, r_b, d) = self.geometry(a, b);
+                let rate = axis.dot(b.point_velocity(r_b) - a.point_velocity(r_a + d)) + d.dot(a.w.cross(axis));
+                Some((axis.dot(d), rate))
+            }
+            _ => None,
+        }
+    }
+
+    /// The rows of the joint at the current poses (slot layout in the
+    /// module docs), for a substep of `h`. Limits that will not be reached
+    /// within it are [`RowKind::Off`]; with `h = 0`, every limit already
+    /// passed is a row, and there are no motor rows (for measuring).
+    pub(super) fn rows(&self, a: &SolverState, b: &SolverState, h: f32, elapsed: f32) -> [JointRow; 6] {
+        let mut rows = [JointRow::default(); 6];
+        let (r_a, r_b, d) = self.geometry(a, b);
+        let point_rows = |rows: &mut [JointRow; 6]| {
+            let (ra, rb) = (r_a.as_dvec3(), r_b.as_dvec3());
+            for (k, e) in [DVec3::X, DVec3::Y, DVec3::Z].into_iter().enumerate() {
+                rows[k] = JointRow { lin: e, ang_a: -ra.cross(e), ang_b: rb.cross(e), c: d[k], kind: RowKind::Locked };
+            }
+        };
+        match self.row {
+            Row::Distance { length, drive_rate, .. } => {
+                let n = d.normalize_or_zero().as_dvec3();
+                let (ra, rb) = (r_a.as_dvec3(), r_b.as_dvec3());
+                let len = d.length();
+                let c = if len < 1e-6 { 0.0 } else { len - Self::rest_length(length, drive_rate, elapsed).0 };
+                rows[0] = JointRow { lin: n, ang_a: -ra.cross(n), ang_b: rb.cross(n), c, kind: RowKind::Locked };
+            }
+            Row::Ball => point_rows(&mut rows),
+            Row::Rows(set) => {
+                let (fa, fb) = self.frames(a, b);
+                let (axis, t1, t2) = (fa * Vec3::X, fa * Vec3::Y, fa * Vec3::Z);
+                let axis_b = fb * Vec3::X;
+                // A row of the relative rotation `log(q_B q_A⁻¹)`.
+                let rotation_rows = |rows: &mut [JointRow; 6]| {
+                    let theta = rotation_vector(positive(fb * fa.inverse()));
+                    for (k, e) in [Vec3::X, Vec3::Y, Vec3::Z].into_iter().enumerate() {
+                        rows[3 + k] = JointRow::set(Vec3::ZERO, -e, e, theta[k], RowKind::Locked);
+                    }
+                };
+                // A row along an axis `t` turning with A.
+                let along = |t: Vec3, kind: RowKind| JointRow::set(t, -(r_a + d).cross(t), r_b.cross(t), t.dot(d), kind);
+                let twist_row = JointRow::set(Vec3::ZERO, -axis, axis, 0.0, RowKind::Off);
+                match set {
+                    RowSet::LimitedBall { swing, twist } => {
+                        point_rows(&mut rows);
+                        if let Some(cone) = swing {
+                            let n = axis.cross(axis_b);
+                            let sin = n.length();
+                            let angle = sin.atan2(axis.dot(axis_b));
+                            if sin > 1e-6 {
+                                let n = n / sin;
+                                // C = cone − θ, Ċ = −n·(ω_B − ω_A).
+                                let row = JointRow::set(Vec3::ZERO, n, -n, cone - angle, RowKind::Limit);
+                                if row.c + h * row.velocity(a, b) < 0.0 {
+                                    rows[3] = row;
+                                }
+                            }
+                        }
+                        if let Some(range) = twist {
+                            let mid = (axis + axis_b).normalize_or_zero();
+                            let row = JointRow::set(Vec3::ZERO, -mid, mid, 0.0, RowKind::Off);
+                            let x = twist_angle(fa.inverse() * fb);
+                            if let Some(r) = limit_row(x, range, row, row.velocity(a, b), h) {
+                                rows[4] = r;
+                            }
+                        }
+                    }
+                    RowSet::Hinge { limits, motor } => {
+                        point_rows(&mut rows);
+                        for (k, t) in [t1, t2].into_iter().enumerate() {
+                            let n = axis_b.cross(t);
+                            rows[3 + k] = JointRow::set(Vec3::ZERO, -n, n, axis_b.dot(t), RowKind::Locked);
+                        }
+                        let x = twist_angle(fa.inverse() * fb);
+                        rows[5] = Self::free_row(x, twist_row, limits, motor, a, b, h);
+                    }
+                    RowSet::Slider { limits, motor } => {
+                        rows[0] = along(t1, RowKind::Locked);
+                        rows[1] = along(t2, RowKind::Locked);
+                        let row = along(axis, RowKind::Off);
+                        rows[2] = Self::free_row(row.c, row, limits, motor, a, b, h);
+                        rotation_rows(&mut rows);
+                    }
+                    RowSet::Fixed => {
+                        point_rows(&mut rows);
+                        rotation_rows(&mut rows);
+                    }
+                }
+            }
+        }
+        rows
+    }
+
+    /// The row on a hinge's or slider's free axis: its limit where it
+    /// would be passed this substep, else its motor, else nothing.
+    fn free_row(x: f32, row: JointRow, limits: Option<(f32, f32)>, motor: Option<Motor>, a: &SolverState, b: &SolverState, h: f32) -> JointRow {
+        if let Some(range) = limits {
+            if let Some(r) = limit_row(x, range, row, row.velocity(a, b), h) {
+                return r;
+            }
+        }
+        match motor {
+            Some(m) if h > 0.0 => JointRow { c: x, kind: motor_kind(&m, h), ..row },
+            _ => row,
         }
     }
 
@@ -100,17 +455,17 @@ impl JointConstraint {
                 let (rest, rate) = Self::rest_length(length, drive_rate, elapsed);
                 [(d / len).dot(dv) + bias_rate * (len - rest) - rate, 0.0, 0.0]
             }
-            Row::Ball { .. } => (dv + d * bias_rate).to_array(),
+            Row::Ball => (dv + d * bias_rate).to_array(),
+            Row::Rows(_) => unreachable!("row joints are solved row by row"),
         }
     }
 
     /// A length to measure the joint's error against: the rest length of a
-    /// distance joint, the anchors' lever arms of a ball joint (at least
-    /// 1 mm).
+    /// distance joint, the anchors' lever arms otherwise (at least 1 mm).
     pub(super) fn size(&self) -> f32 {
         let size = match self.row {
             Row::Distance { length, .. } => length,
-            Row::Ball { .. } => self.r_a.length() + self.r_b.length(),
+            _ => self.r_a.length() + self.r_b.length(),
         };
         size.max(1e-3)
     }
@@ -126,44 +481,49 @@ impl JointConstraint {
                 }
                 [len - Self::rest_length(length, drive_rate, elapsed).0, 0.0, 0.0]
             }
-            Row::Ball { .. } => d.to_array(),
+            Row::Ball => d.to_array(),
+            Row::Rows(_) => unreachable!("row joints are measured row by row"),
         }
     }
 
-    /// The Jacobian, transposed: for each body its linear and angular
-    /// blocks `Jᵀ` (3×3, column `k` = row `k` of `J`; a distance joint has one
-    /// row, and zero columns 1 and 2), as `[(lin_a, ang_a), (lin_b, ang_b)]`.
-    pub(super) fn jacobian_t(&self, a: &SolverState, b: &SolverState) -> [(DMat3, DMat3); 2] {
-        let (r_a, r_b, d) = self.geometry(a, b);
-        let (r_a, r_b) = (r_a.as_dvec3(), r_b.as_dvec3());
-        match self.row {
-            Row::Distance { .. } => {
-                let n = d.normalize_or_zero().as_dvec3();
-                let col0 = |v: DVec3| DMat3::from_cols(v, DVec3::ZERO, DVec3::ZERO);
-                [(col0(-n), col0(-r_a.cross(n))), (col0(n), col0(r_b.cross(n)))]
+    /// The error of a set of rows: linear (m, the rows with a linear part)
+    /// and angular (rad), each the length of its rows' `C`, limits counting
+    /// only where passed.
+    pub(super) fn row_errors(rows: &[JointRow]) -> (f32, f32) {
+        let (mut lin, mut ang) = (0.0f32, 0.0f32);
+        for r in rows {
+            let c = match r.kind {
+                RowKind::Locked => r.c,
+                RowKind::Limit => r.c.min(0.0),
+                _ => 0.0,
+            };
+            if r.lin == DVec3::ZERO {
+                ang += c * c;
+            } else {
+                lin += c * c;
             }
-            Row::Ball { .. } => {
-                // Row k: e_k·(v_b + ω_b × r_b − v_a − ω_a × r_a), and
-                // e_k·(ω × r) = (r × e_k)·ω: the angular block of Jᵀ is [r]×.
-                let skew = |r: DVec3| DMat3::from_cols(r.cross(DVec3::X), r.cross(DVec3::Y), r.cross(DVec3::Z));
-                [(-DMat3::IDENTITY, -skew(r_a)), (DMat3::IDENTITY, skew(r_b))]
-            }
         }
+        (lin.sqrt(), ang.sqrt())
     }
 
-    /// The number of rows: 1 for distance, 3 for ball.
-    pub(super) fn rows(&self) -> usize {
-        match self.row {
-            Row::Distance { .. } => 1,
-            Row::Ball { .. } => 3,
+    /// Adds `λ` to the substep's impulse of one slot and to the step's
+    /// totals on B.
+    pub(super) fn add_slot_impulse(&mut self, slot: usize, row: &JointRow, lambda: f32) {
+        if lambda == 0.0 || row.kind == RowKind::Off {
+            return;
         }
+        self.substep[slot] += lambda;
+        self.add_total(row, lambda);
     }
 
-    /// Adds to the accumulated impulse (first component only for distance).
-    pub(super) fn add_impulse(&mut self, lambda: Vec3) {
-        match &mut self.row {
-            Row::Distance { impulse, .. } => *impulse += lambda.x,
-            Row::Ball { impulse } => *impulse += lambda,
+    /// Adds a row's impulse to the step's totals on B: linear for rows with
+    /// a linear part, angular for the others.
+    fn add_total(&mut self, row: &JointRow, lambda: f32) {
+        let l = f64::from(lambda);
+        if row.lin == DVec3::ZERO {
+            self.total.1 += (row.ang_b * l).as_vec3();
+        } else {
+            self.total.0 += (row.lin * l).as_vec3();
         }
     }
 }
@@ -181,47 +541,103 @@ pub(crate) fn prepare(
         let b = resolve(j.body_b);
         let bb = &bodies[b];
         let r_b = bb.rotation * (j.local_anchor_b - bb.local_com);
-        let (a, r_a, center_a) = match j.body_a {
+        let (a, r_a, center_a, rotation_a) = match j.body_a {
             Some(h) => {
                 let a = resolve(h);
                 let ba = &bodies[a];
-                (a, ba.rotation * (j.local_anchor_a - ba.local_com), ba.center)
+                (a, ba.rotation * (j.local_anchor_a - ba.local_com), ba.center, ba.rotation)
             }
-            None => (world_body, Vec3::ZERO, j.local_anchor_a),
+            None => (world_body, Vec3::ZERO, j.local_anchor_a, Quat::IDENTITY),
         };
         let row = match j.kind {
-            JointKind::Distance { length, softness, drive_rate, impulse } => Row::Distance {
+            JointKind::Distance { length, softness, drive_rate } => Row::Distance {
                 length,
                 drive_rate,
                 spring: match softness {
                     Softness::Rigid => None,
                     Softness::Spring { hertz, damping_ratio } => Some(Soft::new(hertz, damping_ratio, ctx.h)),
                 },
-                impulse: if ctx.warm_starting { impulse } else { 0.0 },
             },
-            JointKind::Ball { impulse } => Row::Ball { impulse: if ctx.warm_starting { impulse } else { Vec3::ZERO } },
+            JointKind::Ball { swing: None, twist: None } => Row::Ball,
+            JointKind::Ball { swing, twist } => Row::Rows(RowSet::LimitedBall { swing, twist }),
+            JointKind::Hinge { limits, motor } => Row::Rows(RowSet::Hinge { limits, motor }),
+            JointKind::Slider { limits, motor } => Row::Rows(RowSet::Slider { limits, motor }),
+            JointKind::Fixed => Row::Rows(RowSet::Fixed),
         };
-        out.push(JointConstraint { a: a as u32, b: b as u32, r_a, r_b, delta_center: bb.center - center_a, row });
+        out.push(JointConstraint {
+            a: a as u32,
+            b: b as u32,
+            r_a,
+            r_b,
+            delta_center: bb.center - center_a,
+            frame_a: (rotation_a * j.frame_a).normalize(),
+            frame_b: (bb.rotation * j.frame_b).normalize(),
+            row,
+            impulse: if ctx.warm_starting { j.impulse } else { [0.0; 6] },
+            substep: [0.0; 6],
+            total: (Vec3::ZERO, Vec3::ZERO),
+        });
     }
+}
+
+/// `Jᵀλ` of one row applied to its two bodies.
+#[inline]
+fn apply_row(row: &JointRow, lambda: f32, a: &mut SolverState, b: &mut SolverState, ma: &SolverMass, mb: &SolverMass) {
+    let l = f64::from(lambda);
+    let lin = (row.lin * l).as_vec3();
+    a.v -= lin * ma.inv_mass;
+    b.v += lin * mb.inv_mass;
+    a.w += ma.inv_i * (row.ang_a * l).as_vec3();
+    b.w += mb.inv_i * (row.ang_b * l).as_vec3();
+}
+
+/// `J_i M⁻¹ J_kᵀ` of two rows of one joint.
+#[inline]
+fn coupling(ri: &JointRow, rk: &JointRow, ma: &SolverMass, mb: &SolverMass) -> f64 {
+    let (ia, ib) = (ma.inv_i.as_dmat3(), mb.inv_i.as_dmat3());
+    ri.lin.dot(rk.lin) * f64::from(ma.inv_mass + mb.inv_mass) + ri.ang_a.dot(ia * rk.ang_a) + ri.ang_b.dot(ib * rk.ang_b)
 }
 
 /// Re-applies the accumulated impulses of the iterative joints. Joints the
 /// direct solver takes are not warm started: its solve is exact from any
 /// starting velocity, and an impulse applied along last substep's Jacobian
 /// would leave a part the projection cannot remove.
-pub(crate) fn warm_start(joints: &[JointConstraint], in_forest: &[bool], states: &mut [SolverState], masses: &[SolverMass]) {
-    for (k, j) in joints.iter().enumerate() {
+pub(crate) fn warm_start(
+    joints: &mut [JointConstraint],
+    in_forest: &[bool],
+    states: &mut [SolverState],
+    masses: &[SolverMass],
+    ctx: &StepContext,
+    elapsed: f32,
+) {
+    for (k, j) in joints.iter_mut().enumerate() {
         if in_forest.get(k).copied().unwrap_or(false) {
             continue;
         }
         let (mut a, mut b) = (states[j.a as usize], states[j.b as usize]);
+        let (ma, mb) = (&masses[j.a as usize], &masses[j.b as usize]);
         let (r_a, r_b, d) = j.geometry(&a, &b);
         let impulse = match j.row {
-            Row::Distance { impulse, .. } => d.normalize_or_zero() * impulse,
-            Row::Ball { impulse } => impulse,
+            Row::Distance { .. } => d.normalize_or_zero() * j.impulse[0],
+            Row::Ball => Vec3::from_slice(&j.impulse[..3]),
+            Row::Rows(_) => {
+                if j.impulse.iter().any(|&l| l != 0.0) {
+                    let rows = j.rows(&a, &b, ctx.h, elapsed);
+                    let impulse = j.impulse;
+                    for (row, &l) in rows.iter().zip(&impulse) {
+                        if row.kind != RowKind::Off && l != 0.0 {
+                            apply_row(row, l, &mut a, &mut b, ma, mb);
+                            j.add_total(row, l);
+                        }
+                    }
+                    write_back(states, masses, j, a, b);
+                }
+                continue;
+            }
         };
-        apply_impulse(&mut a, &masses[j.a as usize], -impulse, r_a);
-        apply_impulse(&mut b, &masses[j.b as usize], impulse, r_b);
+        j.total.0 += impulse;
+        apply_impulse(&mut a, ma, -impulse, r_a);
+        apply_impulse(&mut b, mb, impulse, r_b);
         write_back(states, masses, j, a, b);
     }
 }
@@ -249,7 +665,7 @@ pub(crate) fn solve(
         let (r_a, r_b, d) = j.geometry(&a, &b);
         let dv = b.point_velocity(r_b) - a.point_velocity(r_a);
         match &mut j.row {
-            Row::Distance { length, drive_rate, spring, impulse } => {
+            Row::Distance { length, drive_rate, spring } => {
                 let len = d.length();
                 if len < 1e-6 {
                     // No direction: the seed's Normalise() of a zero vector.
@@ -270,20 +686,84 @@ pub(crate) fn solve(
                 let (mut va, mut vb) = (velocity(&a), velocity(&b));
                 let jv = row.velocity(n.into(), &va, &vb);
                 errors.add(c.abs(), c.abs() / j_size, (jv + bias).abs());
-                let lambda = row.impulse(jv, bias, soft.mass_scale, soft.impulse_scale, *impulse);
-                *impulse += lambda;
+                let lambda = row.impulse(jv, bias, soft.mass_scale, soft.impulse_scale, j.impulse[0]);
+                j.impulse[0] += lambda;
+                j.total.0 += n * lambda;
                 row.apply(n.into(), ma.inv_mass, mb.inv_mass, &mut va, &mut vb, lambda);
                 (a.v, a.w, b.v, b.w) = (va.v.into(), va.w.into(), vb.v.into(), vb.w.into());
             }
-            Row::Ball { impulse } => {
+            Row::Ball => {
                 let soft = if use_bias { ctx.joint_soft } else { Soft::RIGID };
                 let bias = d * soft.bias_rate;
                 errors.add(d.length(), d.length() / j_size, (dv + bias).length());
                 let k = point_mass_matrix(ma, mb, r_a, r_b);
-                let lambda = -(k.inverse() * (dv + bias)) * soft.mass_scale - *impulse * soft.impulse_scale;
-                *impulse += lambda;
+                let impulse = Vec3::from_slice(&j.impulse[..3]);
+                let lambda = -(k.inverse() * (dv + bias)) * soft.mass_scale - impulse * soft.impulse_scale;
+                (impulse + lambda).write_to_slice(&mut j.impulse[..3]);
+                j.total.0 += lambda;
                 apply_impulse(&mut a, ma, -lambda, r_a);
                 apply_impulse(&mut b, mb, lambda, r_b);
+            }
+            Row::Rows(_) => {
+                let rows = j.rows(&a, &b, ctx.h, elapsed);
+                let (lin, ang) = JointConstraint::row_errors(&rows);
+                let mut residual = 0.0f32;
+                // The locked rows together: λ = −K⁻¹(JV + b), softened.
+                let soft = if use_bias { ctx.joint_soft } else { Soft::RIGID };
+                let locked: Vec<usize> = (0..6).filter(|&k| rows[k].kind == RowKind::Locked).collect();
+                let mut lambda = [0.0f32; 6];
+                if !locked.is_empty() {
+                    let n = locked.len();
+                    let mut kmat = [[0.0f64; 6]; 6];
+                    let mut rhs = [0.0f64; 6];
+                    for (p, &i) in locked.iter().enumerate() {
+                        for (q, &k) in locked.iter().enumerate() {
+                            kmat[p][q] = coupling(&rows[i], &rows[k], ma, mb);
+                        }
+                        let (bias, _) = rows[i].bias(ctx, use_bias);
+                        let e = rows[i].velocity(&a, &b) + bias;
+                        residual = residual.max(e.abs());
+                        rhs[p] = -f64::from(e);
+                    }
+                    solve_dense(&mut kmat, &mut rhs, n);
+                    for (p, &i) in locked.iter().enumerate() {
+                        lambda[i] = rhs[p] as f32 * soft.mass_scale - j.impulse[i] * soft.impulse_scale;
+                        apply_row(&rows[i], lambda[i], &mut a, &mut b, ma, mb);
+                    }
+                }
+                // Limits and motors one at a time, clamped on the
+                // accumulated impulse.
+                for i in 0..6 {
+                    let row = &rows[i];
+                    match row.kind {
+                        RowKind::Off => j.impulse[i] = 0.0,
+                        RowKind::Locked => {}
+                        RowKind::Limit | RowKind::Motor { .. } => {
+                            let m = coupling(row, row, ma, mb) as f32;
+                            let (bias, gamma) = row.bias(ctx, use_bias);
+                            let e = row.velocity(&a, &b) + bias;
+                            if row.kind == RowKind::Limit {
+                                residual = residual.max((-e).max(0.0));
+                            }
+                            let delta = -(e + gamma * j.impulse[i]) / (m + gamma).max(f32::MIN_POSITIVE);
+                            let (lo, hi) = row.bounds();
+                            let total = (j.impulse[i] + delta).clamp(lo, hi);
+                            lambda[i] = total - j.impulse[i];
+                            apply_row(row, lambda[i], &mut a, &mut b, ma, mb);
+                        }
+                    }
+                }
+                for i in 0..6 {
+                    if rows[i].kind != RowKind::Off {
+                        j.impulse[i] += lambda[i];
+                    }
+                }
+                for (row, &l) in rows.iter().zip(&lambda) {
+                    if l != 0.0 && row.kind != RowKind::Off {
+                        j.add_total(row, l);
+                    }
+                }
+                errors.add(lin, (lin / j_size).max(ang), residual);
             }
         }
         write_back(states, masses, j, a, b);
@@ -291,11 +771,50 @@ pub(crate) fn solve(
     errors
 }
 
+/// Solves `K x = rhs` for the leading `n × n` block of a symmetric positive
+/// semi-definite `K` (Cholesky; a pivot that is not positive, from a
+/// degenerate row, gets a tiny positive one so the row gets no impulse to
+/// speak of). `rhs` becomes `x`.
+pub(super) fn solve_dense(k: &mut [[f64; 6]; 6], rhs: &mut [f64; 6], n: usize) {
+    let scale = (0..n).map(|i| k[i][i].abs()).fold(1e-300, f64::max);
+    let floor = 1e-12 * scale;
+    for j in 0..n {
+        let mut d = k[j][j];
+        for p in 0..j {
+            d -= k[j][p] * k[j][p];
+        }
+        let l = if d > floor { d.sqrt() } else { floor.sqrt() };
+        k[j][j] = l;
+        for i in j + 1..n {
+            let mut s = k[i][j];
+            for p in 0..j {
+                s -= k[i][p] * k[j][p];
+            }
+            k[i][j] = s / l;
+        }
+    }
+    for i in 0..n {
+        let mut s = rhs[i];
+        for p in 0..i {
+            s -= k[i][p] * rhs[p];
+        }
+        rhs[i] = s / k[i][i];
+    }
+    for i in (0..n).rev() {
+        let mut s = rhs[i];
+        for p in i + 1..n {
+            s -= k[p][i] * rhs[p];
+        }
+        rhs[i] = s / k[i][i];
+    }
+}
+
+
 /// Stores a joint's two bodies after an impulse, skipping any body nothing
 /// can push (fixed, kinematic, the world anchor), which an impulse must
 /// never touch: `0 × ∞` is NaN, and a fixed body's state is shared.
 #[inline]
-fn write_back(states: &mut [SolverState], masses: &[SolverMass], j: &JointConstraint, a: SolverState, b: SolverState) {
+pub(super) fn write_back(states: &mut [SolverState], masses: &[SolverMass], j: &JointConstraint, a: SolverState, b: SolverState) {
     if masses[j.a as usize].inv_mass > 0.0 {
         states[j.a as usize] = a;
     }
@@ -305,8 +824,8 @@ fn write_back(states: &mut [SolverState], masses: &[SolverMass], j: &JointConstr
 }
 
 /// The largest errors a pass over joints met: position (m), position
-/// relative to the joint's size, and velocity (m/s), each before the pass
-/// corrected it.
+/// relative to the joint's size (or the angle, rad, where larger), and
+/// velocity (m/s), each before the pass corrected it.
 #[derive(Copy, Clone, Debug, Default, PartialEq)]
 pub(crate) struct Errors {
     pub(crate) position: f32,
@@ -334,16 +853,73 @@ fn point_mass_matrix(a: &SolverMass, b: &SolverMass, r_a: Vec3, r_b: Vec3) -> Ma
     Mat3::from_diagonal(Vec3::splat(a.inv_mass + b.inv_mass)) - ca * a.inv_i * ca - cb * b.inv_i * cb
 }
 
-/// Saves impulses and advances driven rest lengths.
-pub(crate) fn store(constraints: &[JointConstraint], joints: &mut [Joint], ctx: &StepContext) {
-    for (c, j) in constraints.iter().zip(joints) {
-        match (&c.row, &mut j.kind) {
-            (Row::Distance { impulse, .. }, JointKind::Distance { impulse: saved, length, drive_rate, .. }) => {
-                *saved = *impulse;
-                *length = (*length + *drive_rate * ctx.dt).max(0.0);
-            }
-            (Row::Ball { impulse }, JointKind::Ball { impulse: saved }) => *saved = *impulse,
-            _ => unreachable!("constraints are prepared from these joints, in order"),
+/// Saves impulses and step totals, and advances driven rest lengths. A
+/// joint the direct solver took keeps its last substep's impulse (what it
+/// would be warm started with, should it become iterative).
+pub(crate) fn store(constraints: &[JointConstraint], in_forest: &[bool], joints: &mut [Joint], ctx: &StepContext) {
+    for (k, (c, j)) in constraints.iter().zip(joints).enumerate() {
+        j.impulse = if in_forest.get(k).copied().unwrap_or(false) { c.substep } else { c.impulse };
+        j.step_impulse = c.total;
+        if let JointKind::Distance { length, drive_rate, .. } = &mut j.kind {
+            *length = (*length + *drive_rate * ctx.dt).max(0.0);
         }
     }
+}
+
+/// Starts a substep: the direct solver's per-substep impulses from zero.
+pub(crate) fn begin_substep(constraints: &mut [JointConstraint]) {
+    for c in constraints {
+        c.substep = [0.0; 6];
+    }
+}
+
+/// A joint's free coordinate and rate at the poses of a finished step
+/// (`body_a` `None` for the world), for the public accessors.
+pub(crate) fn joint_coordinate(j: &Joint, a: Option<&Body>, b: &Body) -> Option<(f32, f32)> {
+    let state = |body: Option<&Body>| match body {
+        Some(x) => SolverState { v: x.linear_velocity, w: x.angular_velocity, dp: Vec3::ZERO, dq: Quat::IDENTITY },
+        None => SolverState::REST,
+    };
+    let c = snapshot_constraint(j, a, b)?;
+    c.coordinate(&state(a), &state(Some(b)))
+}
+
+/// The errors of a joint at the poses of a finished step: linear (m) and
+/// angular (rad), as the solver measures them.
+pub(crate) fn joint_errors(j: &Joint, a: Option<&Body>, b: &Body) -> (f32, f32) {
+    let rest = SolverState::REST;
+    let Some(c) = snapshot_constraint(j, a, b) else {
+        return (0.0, 0.0);
+    };
+    JointConstraint::row_errors(&c.rows(&rest, &rest, 0.0, 0.0))
+}
+
+/// A constraint built from a joint at its bodies' current poses.
+fn snapshot_constraint(j: &Joint, a: Option<&Body>, b: &Body) -> Option<JointConstraint> {
+    let r_b = b.rotation * (j.local_anchor_b - b.local_com);
+    let (r_a, center_a, rotation_a) = match a {
+        Some(x) => (x.rotation * (j.local_anchor_a - x.local_com), x.center, x.rotation),
+        None => (Vec3::ZERO, j.local_anchor_a, Quat::IDENTITY),
+    };
+    let row = match j.kind {
+        JointKind::Distance { length, drive_rate, .. } => Row::Distance { length, drive_rate, spring: None },
+        JointKind::Ball { swing: None, twist: None } => Row::Ball,
+        JointKind::Ball { swing, twist } => Row::Rows(RowSet::LimitedBall { swing, twist }),
+        JointKind::Hinge { limits, motor } => Row::Rows(RowSet::Hinge { limits, motor }),
+        JointKind::Slider { limits, motor } => Row::Rows(RowSet::Slider { limits, motor }),
+        JointKind::Fixed => Row::Rows(RowSet::Fixed),
+    };
+    Some(JointConstraint {
+        a: 0,
+        b: 0,
+        r_a,
+        r_b,
+        delta_center: b.center - center_a,
+        frame_a: (rotation_a * j.frame_a).normalize(),
+        frame_b: (b.rotation * j.frame_b).normalize(),
+        row,
+        impulse: [0.0; 6],
+        substep: [0.0; 6],
+        total: (Vec3::ZERO, Vec3::ZERO),
+    })
 }

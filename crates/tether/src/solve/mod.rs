@@ -30,6 +30,7 @@ mod row;
 mod soft;
 mod state;
 
+pub(crate) use joint::{joint_coordinate, joint_errors};
 pub(crate) use soft::Soft;
 
 use crate::body::{world_inv_inertia, Body};
@@ -238,7 +239,7 @@ impl Solver {
         // The direct solver's factorisation follows the poses: made here,
         // and again each time positions move.
         if direct {
-            self.forest.factor(&self.joints, &self.states, &self.masses);
+            self.forest.factor(&self.joints, &self.states, &self.masses, ctx, 0.0);
         }
         self.contacts.prepare(ctx, contact_set, bodies, &self.states, &self.masses);
 
@@ -255,9 +256,13 @@ impl Solver {
         for substep in 0..ctx.substeps {
             self.integrate_velocities(ctx, bodies);
             lap(&mut t, &mut times.integrate);
+            let elapsed = ctx.h * (substep + 1) as f32;
+            if has_joints {
+                joint::begin_substep(&mut self.joints);
+            }
             if ctx.warm_starting {
                 if has_joints {
-                    joint::warm_start(&self.joints, &self.forest.in_forest, &mut self.states, &self.masses);
+                    joint::warm_start(&mut self.joints, &self.forest.in_forest, &mut self.states, &self.masses, ctx, elapsed);
                 }
                 if has_contacts {
                     self.contacts.warm_start(&mut self.states);
@@ -267,14 +272,13 @@ impl Solver {
             if has_contacts && substep == 0 {
                 self.contacts.collide(&mut self.states, ctx);
             }
-            let elapsed = ctx.h * (substep + 1) as f32;
             for _ in 0..ctx.iterations {
                 self.solve_pass(ctx, elapsed, true, direct, has_contacts);
             }
             lap(&mut t, &mut times.solve);
             self.integrate_positions(ctx, has_joints);
             if direct {
-                self.forest.post_stabilize(&self.joints, &mut self.states, &self.masses, elapsed);
+                self.forest.post_stabilize(&self.joints, &mut self.states, &self.masses, ctx, elapsed);
             }
             if has_contacts {
                 for (theta, s) in self.theta.iter_mut().zip(&self.states) {
@@ -311,7 +315,7 @@ impl Solver {
             self.contacts.store(contact_set);
         }
         if has_joints {
-            joint::store(&self.joints, joints, ctx);
+            joint::store(&self.joints, &self.forest.in_forest, joints, ctx);
         }
         self.write_back(bodies);
         lap(&mut t, &mut times.store);

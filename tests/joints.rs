@@ -1,0 +1,363 @@
+//! Hinges, sliders, welds and limited ball joints: each holds what it locks,
+//! keeps its limits, and its motor does what it says. Every tolerance is
+//! stated where it is asserted; the long runs are 10 s.
+
+use std::f32::consts::{FRAC_PI_2, PI};
+use tether::{
+    BallJointDesc, BodyDesc, BodyHandle, FixedJointDesc, HingeJointDesc, JointHandle, JointType, Motor, Quat, Shape,
+    SliderJointDesc, Vec3, World, WorldConfig,
+};
+
+const DT: f32 = 1.0 / 60.0;
+const G: f32 = 9.81;
+
+fn world() -> World {
+    World::new(WorldConfig::default()).unwrap()
+}
+
+fn zero_g() -> World {
+    World::new(WorldConfig { gravity: Vec3::ZERO, ..WorldConfig::default() }).unwrap()
+}
+
+fn rod(w: &mut World, half_length: f32, mass: f32, at: Vec3) -> BodyHandle {
+    let shape = Shape::Cuboid { half_extents: Vec3::new(half_length, 0.05, 0.05) };
+    w.add_body(&BodyDesc::dynamic(shape).mass(mass).position(at)).unwrap()
+}
+
+/// The largest linear (m) and angular (rad) violation over `seconds`.
+fn run(w: &mut World, joints: &[JointHandle], seconds: f32, mut each: impl FnMut(&World, usize)) -> (f32, f32) {
+    let (mut lin, mut ang) = (0.0f32, 0.0f32);
+    for step in 0..(seconds / DT).round() as usize {
+        w.step(DT).unwrap();
+        for &j in joints {
+            lin = lin.max(w.joint_violation(j).unwrap());
+            ang = ang.max(w.joint_angular_violation(j).unwrap());
+        }
+        each(w, step);
+    }
+    (lin, ang)
+}
+
+/// A rod hinged at one end to the world about z, released horizontal: the
+/// axis stays aligned within 1e-4 rad and the anchor within 1e-4 m for
+/// 10 s, the motion stays in the hinge's plane, and the swing keeps its
+/// energy (the top of the swing stays within 2% of horizontal).
+#[test]
+fn a_hinge_keeps_its_axis_and_anchor() {
+    let mut w = world();
+    let body = rod(&mut w, 0.5, 1.0, Vec3::new(0.5, 2.0, 0.0));
+    let j = w
+        .add_joint(HingeJointDesc::new(None, body, Vec3::new(0.0, 2.0, 0.0), Vec3::new(-0.5, 0.0, 0.0), Vec3::Z, Vec3::Z))
+        .unwrap();
+    assert_eq!(w.joint_type(j).unwrap(), JointType::Hinge);
+    let mut highest_late = f32::MIN;
+    let (lin, ang) = run(&mut w, &[j], 10.0, |w, step| {
+        let b = w.body(body).unwrap();
+        assert!(b.position.z.abs() < 1e-4, "left the hinge's plane: z = {}", b.position.z);
+        if step > 480 {
+            highest_late = highest_late.max(b.position.y);
+        }
+    });
+    assert!(lin < 1e-4 && ang < 1e-4, "anchor {lin:e} m, axis {ang:e} rad");
+    assert!(highest_late > 2.0 - 0.02 * 0.5, "the swing lost energy: top at {highest_late}");
+}
+
+/// A compound pendulum's small-swing period is `2π √(I_pivot / (m g d))`;
+/// for a uniform rod of length L hinged at its end, `I_pivot = m L²/3`
+/// (thin rod; the 0.1 m square section adds `m (0.1² )/12`) and `d = L/2`.
+/// The measured period (between downward zero crossings of the angular
+/// velocity) agrees within 0.5%, and the hinge angle (0 where the joint
+/// was added, hanging) tracks the rod's within 1e-4 rad.
+#[test]
+fn a_hinged_pendulum_has_the_closed_form_period() {
+    let mut w = world();
+    let (half, m) = (0.5f32, 2.0f32);
+    let body = rod(&mut w, half, m, Vec3::new(0.0, 2.0 - half, 0.0));
+    // The rod hangs down from the pivot: turn it so its long axis is -y.
+    w.set_rotation(body, Quat::from_rotation_z(FRAC_PI_2)).unwrap();
+    let j = w
+        .add_joint(HingeJointDesc::new(None, body, Vec3::new(0.0, 2.0, 0.0), Vec3::new(half, 0.0, 0.0), Vec3::Z, Vec3::Z))
+        .unwrap();
+    let amplitude = 0.05f32;
+    // Swing out by `amplitude` about the pivot.
+    let pivot = Vec3::new(0.0, 2.0, 0.0);
+    let turn = Quat::from_rotation_z(amplitude);
+    w.set_rotation(body, turn * Quat::from_rotation_z(FRAC_PI_2)).unwrap();
+    w.set_position(body, pivot + turn * Vec3::new(0.0, -half, 0.0)).unwrap();
+    let length = 2.0 * half;
+    let inertia = m * length * length / 3.0 + m * (0.1f32 * 0.1) / 12.0;
+    let expected = 2.0 * PI * (inertia / (m * G * half)).sqrt();
+    let mut crossings = Vec::new();
+    let mut last = (0.0f32, 0.0f32);
+    let mut t = 0.0f32;
+    for _ in 0..(10.0 / DT) as usize {
+        w.step(DT).unwrap();
+        t += DT;
+        let (angle, rate) = w.joint_position(j).unwrap().unwrap();
+        // The hinge angle is the rod's turn since the joint was added.
+        let b = w.body(body).unwrap();
+        let rod_angle = (b.position.x - pivot.x).atan2(pivot.y - b.position.y);
+        assert!((angle - rod_angle).abs() < 1e-4, "angle {angle} vs the rod's {rod_angle}");
+        if last.1 > 0.0 && rate <= 0.0 {
+            crossings.push(t - DT * rate / (rate - last.1));
+        }
+        last = (angle, rate);
+    }
+    assert!(crossings.len() >= 5, "{crossings:?}");
+    let periods: Vec<f32> = crossings.windows(2).map(|p| p[1] - p[0]).collect();
+    let mean = periods.iter().sum::<f32>() / periods.len() as f32;
+    assert!((mean / expected - 1.0).abs() < 5e-3, "period {mean} s, closed form {expected} s");
+}
+
+/// A hinge limited to ±0.5 rad, released at 0 with gravity pulling it far
+/// past: the angle stays within the limits to 1e-3 rad for 10 s, and it
+/// does reach them.
+#[test]
+fn hinge_limits_hold() {
+    let mut w = world();
+    let body = rod(&mut w, 0.5, 1.0, Vec3::new(0.5, 2.0, 0.0));
+    let desc = HingeJointDesc::new(None, body, Vec3::new(0.0, 2.0, 0.0), Vec3::new(-0.5, 0.0, 0.0), Vec3::Z, Vec3::Z)
+        .limits(-0.5, 0.5);
+    let j = w.add_joint(desc).unwrap();
+    let mut lowest = f32::MAX;
+    let (lin, ang) = run(&mut w, &[j], 10.0, |w, _| {
+        let (angle, _) = w.joint_position(j).unwrap().unwrap();
+        assert!((-0.5 - 1e-3..=0.5 + 1e-3).contains(&angle), "angle {angle} outside ±0.5");
+        lowest = lowest.min(angle);
+    });
+    assert!(lowest < -0.5 + 1e-2, "never reached the limit: lowest {lowest}");
+    assert!(lin < 1e-4 && ang < 1e-3, "anchor {lin:e} m, axis and limit {ang:e} rad");
+}
+
+/// A wheel on a velocity motor reaches its target speed within 0.1% and
+/// holds it; with a torque limit it accelerates no faster than
+/// `τ_max / I` (1% margin) and reports at most `τ_max dt` of impulse.
+#[test]
+fn a_velocity_motor_reaches_its_speed_within_its_torque() {
+    let mut w = zero_g();
+    let wheel = w.add_body(&BodyDesc::dynamic(Shape::Sphere { radius: 0.5 }).mass(2.0)).unwrap();
+    let inertia = 0.4 * 2.0 * 0.25;
+    let j = w
+        .add_joint(HingeJointDesc::new(None, wheel, Vec3::ZERO, Vec3::ZERO, Vec3::Z, Vec3::Z).motor(Motor::velocity(5.0)))
+        .unwrap();
+    for _ in 0..60 {
+        w.step(DT).unwrap();
+    }
+    let (_, rate) = w.joint_position(j).unwrap().unwrap();
+    assert!((rate - 5.0).abs() < 5e-3, "rate {rate}");
+    assert!((w.body(wheel).unwrap().angular_velocity.z - 5.0).abs() < 5e-3);
+    // Torque-limited: from rest toward 20 rad/s at 0.5 N·m.
+    let max_torque = 0.5;
+    w.set_joint_motor(j, Some(Motor::velocity(20.0).max_force(max_torque))).unwrap();
+    let before = w.body(wheel).unwrap().angular_velocity.z;
+    w.step(DT).unwrap();
+    let after = w.body(wheel).unwrap().angular_velocity.z;
+    let expected = max_torque * DT / inertia;
+    assert!((after - before - expected).abs() < 0.01 * expected, "Δω {} vs τ dt / I = {expected}", after - before);
+    let (_, angular) = w.joint_impulse(j).unwrap();
+    assert!(angular.length() <= max_torque * DT * 1.001, "impulse {angular}");
+}
+
+/// A servo holds an arm at its target angle against gravity within 1e-3
+/// rad; a spring motor (no gravity) settles at its target within 1e-3 rad
+/// and oscillates at `√(k/I)` before it does.
+#[test]
+fn angle_motors_settle_at_their_target() {
+    let mut w = world();
+    let arm = rod(&mut w, 0.5, 1.0, Vec3::new(0.5, 2.0, 0.0));
+    let j = w
+        .add_joint(
+            HingeJointDesc::new(None, arm, Vec3::new(0.0, 2.0, 0.0), Vec3::new(-0.5, 0.0, 0.0), Vec3::Z, Vec3::Z)
+                .motor(Motor::position(0.6)),
+        )
+        .unwrap();
+    let (lin, _) = run(&mut w, &[j], 10.0, |_, _| {});
+    let (angle, rate) = w.joint_position(j).unwrap().unwrap();
+    assert!((angle - 0.6).abs() < 1e-3 && rate.abs() < 1e-3, "servo at {angle} rad, {rate} rad/s");
+    assert!(lin < 1e-4, "anchor {lin:e}");
+
+    let mut w = zero_g();
+    let wheel = w.add_body(&BodyDesc::dynamic(Shape::Sphere { radius: 0.5 }).mass(2.0)).unwrap();
+    let inertia = 0.4f32 * 2.0 * 0.25;
+    let (k, c) = (2.0f32, 0.2f32);
+    let j = w
+        .add_joint(HingeJointDesc::new(None, wheel, Vec3::ZERO, Vec3::ZERO, Vec3::Z, Vec3::Z).motor(Motor::position(1.0).spring(k, c)))
+        .unwrap();
+    // Damped angular frequency √(k/I − (c/2I)²): the first peak comes at
+    // half its period.
+    let omega = (k / inertia - (c / (2.0 * inertia)).powi(2)).sqrt();
+    let mut peak = (0.0f32, 0.0f32);
+    let mut t = 0.0;
+    for _ in 0..(20.0 / DT) as usize {
+        w.step(DT).unwrap();
+        t += DT;
+        let (angle, _) = w.joint_position(j).unwrap().unwrap();
+        if t < PI / omega * 1.5 && angle > peak.1 {
+            peak = (t, angle);
+        }
+    }
+    assert!((peak.0 - PI / omega).abs() < 0.03 * PI / omega, "first peak at {} s, expected {} s", peak.0, PI / omega);
+    let (angle, _) = w.joint_position(j).unwrap().unwrap();
+    assert!((angle - 1.0).abs() < 1e-3, "settled at {angle}");
+}
+
+/// A 1 kg, 1 m beam welded to the world at one end carries a 1,000 kg
+/// block welded at the other: both welds hold within 1e-3 m and 1e-3 rad
+/// for 10 s, and the world weld's impulse per step is the load's
+/// weight times dt (1%).
+#[test]
+fn a_weld_holds_a_thousand_times_its_weight() {
+    let mut w = world();
+    let beam = rod(&mut w, 0.5, 1.0, Vec3::new(0.5, 2.0, 0.0));
+    let load = w
+        .add_body(&BodyDesc::dynamic(Shape::Cuboid { half_extents: Vec3::splat(0.1) }).mass(1000.0).position(Vec3::new(1.1, 2.0, 0.0)))
+        .unwrap();
+    let root = w.add_joint(FixedJointDesc::new(None, beam, Vec3::new(0.0, 2.0, 0.0), Vec3::new(-0.5, 0.0, 0.0))).unwrap();
+    let tip = w.add_joint(FixedJointDesc::new(Some(beam), load, Vec3::new(0.5, 0.0, 0.0), Vec3::new(-0.1, 0.0, 0.0))).unwrap();
+    let (lin, ang) = run(&mut w, &[root, tip], 10.0, |_, _| {});
+    assert!(lin < 1e-3 && ang < 1e-3, "welds off by {lin:e} m, {ang:e} rad");
+    let (linear, _) = w.joint_impulse(root).unwrap();
+    let weight = 1001.0 * G * DT;
+    assert!((linear.y - weight).abs() < 0.01 * weight, "the weld carries {} N·s per step, the weight is {weight}", linear.y);
+}
+
+/// A box on a slider along a 30° slope of the world: it stays on the line
+/// (1e-4 m) without turning (1e-4 rad), slides down with `a = g sin 30°`
+/// as the substepped integrator moves a body under constant acceleration
+/// (after N substeps of h, `x = a h² N(N+1)/2`; 0.1%), and stops at its
+/// far limit within 1e-3 m.
+#[test]
+fn a_slider_slides_along_its_axis_to_its_limit() {
+    let mut w = world();
+    let slope = Quat::from_rotation_z(-PI / 6.0);
+    let axis = slope * Vec3::X;
+    let start = Vec3::new(0.0, 5.0, 0.0);
+    let body = w.add_body(&BodyDesc::dynamic(Shape::Cuboid { half_extents: Vec3::splat(0.2) }).mass(3.0).position(start)).unwrap();
+    let j = w.add_joint(SliderJointDesc::new(None, body, start, Vec3::ZERO, axis).limits(0.0, 2.0)).unwrap();
+    let h = DT / w.config().substeps as f32;
+    let (lin, ang) = run(&mut w, &[j], 10.0, |w, step| {
+        let (x, _) = w.joint_position(j).unwrap().unwrap();
+        assert!((-1e-3..=2.0 + 1e-3).contains(&x), "translation {x}");
+        let n = ((step + 1) * w.config().substeps as usize) as f32;
+        let expected = G * 0.5 * h * h * n * (n + 1.0) / 2.0;
+        if expected < 1.5 {
+            assert!((x - expected).abs() < 1e-3 * expected, "after {n} substeps: {x} m, expected {expected}");
+        }
+    });
+    assert!(lin < 1e-4 && ang < 1e-4, "off the line by {lin:e} m, turned {ang:e} rad");
+    let (x, v) = w.joint_position(j).unwrap().unwrap();
+    assert!((x - 2.0).abs() < 1e-3 && v.abs() < 1e-2, "rests at {x} m moving {v} m/s");
+}
+
+/// A capsule limb on a ball joint with a 0.4 rad swing cone and ±0.3 rad
+/// twist, spun and swung hard: the swing never passes the cone and the
+/// twist never leaves its range, by more than 1e-3 rad, over 10 s.
+#[test]
+fn ball_joint_cone_and_twist_limits_hold() {
+    let mut w = world();
+    let limb = w
+        .add_body(&BodyDesc::dynamic(Shape::Capsule { half_height: 0.3, radius: 0.08 }).position(Vec3::new(0.0, 1.6, 0.0)))
+        .unwrap();
+    // Anchor at the top of the limb: the default axis points from it to the
+    // limb's centre, straight down.
+    let desc = BallJointDesc::new(None, limb, Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.0, 0.4, 0.0))
+        .swing_limit(0.4)
+        .twist_limits(-0.3, 0.3);
+    let j = w.add_joint(desc).unwrap();
+    w.set_linear_velocity(limb, Vec3::new(3.0, 0.0, 1.0)).unwrap();
+    w.set_angular_velocity(limb, Vec3::new(0.0, 8.0, 0.0)).unwrap();
+    let mut widest = 0.0f32;
+    let (lin, ang) = run(&mut w, &[j], 10.0, |w, _| {
+        let b = w.body(limb).unwrap();
+        let axis = b.rotation * Vec3::NEG_Y;
+        let swing = axis.angle_between(Vec3::NEG_Y);
+        widest = widest.max(swing);
+        assert!(swing < 0.4 + 1e-3, "swing {swing}");
+    });
+    assert!(widest > 0.39, "never reached the cone: {widest}");
+    assert!(lin < 1e-4 && ang < 1e-3, "anchor {lin:e} m, limits passed by {ang:e} rad");
+}
+
+/// A hinged chain whose last link closes a loop back to the world (a
+/// four-bar linkage) is solved by the iterative solver: it still holds
+/// within 1% of a link.
+#[test]
+fn a_four_bar_linkage_holds_on_the_iterative_path() {
+    let mut w = world();
+    let left = rod(&mut w, 0.5, 1.0, Vec3::new(0.0, 1.5, 0.0));
+    let right = rod(&mut w, 0.5, 1.0, Vec3::new(2.0, 1.5, 0.0));
+    let top = rod(&mut w, 1.0, 1.0, Vec3::new(1.0, 2.0, 0.0));
+    for b in [left, right] {
+        w.set_rotation(b, Quat::from_rotation_z(FRAC_PI_2)).unwrap();
+    }
+    let hinge = |a: Option<BodyHandle>, b, la, lb| HingeJointDesc::new(a, b, la, lb, Vec3::Z, Vec3::Z);
+    let joints = [
+        w.add_joint(hinge(None, left, Vec3::new(0.0, 1.0, 0.0), Vec3::new(-0.5, 0.0, 0.0))).unwrap(),
+        w.add_joint(hinge(None, right, Vec3::new(2.0, 1.0, 0.0), Vec3::new(-0.5, 0.0, 0.0))).unwrap(),
+        w.add_joint(hinge(Some(left), top, Vec3::new(0.5, 0.0, 0.0), Vec3::new(-1.0, 0.0, 0.0))).unwrap(),
+        w.add_joint(hinge(Some(right), top, Vec3::new(0.5, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0))).unwrap(),
+    ];
+    w.set_linear_velocity(top, Vec3::new(2.0, 0.0, 0.0)).unwrap();
+    let (lin, ang) = run(&mut w, &joints, 10.0, |_, _| {});
+    assert!(lin < 0.01 && ang < 0.01, "loop off by {lin} m, {ang} rad");
+}
+
+/// A world with every new joint kind restores from its snapshot and steps
+/// on bit for bit.
+#[test]
+fn new_joints_survive_a_snapshot() {
+    let mut w = world();
+    let a = rod(&mut w, 0.5, 1.0, Vec3::new(0.5, 2.0, 0.0));
+    let b = rod(&mut w, 0.5, 1.0, Vec3::new(1.5, 2.0, 0.0));
+    let c = rod(&mut w, 0.5, 1.0, Vec3::new(2.5, 2.0, 0.0));
+    let d = rod(&mut w, 0.5, 1.0, Vec3::new(3.5, 2.0, 0.0));
+    let motor = Motor::position(0.3).spring(20.0, 1.0).max_force(50.0);
+    w.add_joint(HingeJointDesc::new(None, a, Vec3::new(0.0, 2.0, 0.0), Vec3::new(-0.5, 0.0, 0.0), Vec3::Z, Vec3::Z).motor(motor))
+        .unwrap();
+    w.add_joint(SliderJointDesc::new(Some(a), b, Vec3::new(0.5, 0.0, 0.0), Vec3::new(-0.5, 0.0, 0.0), Vec3::X).limits(-0.1, 0.1))
+        .unwrap();
+    w.add_joint(BallJointDesc::new(Some(b), c, Vec3::new(0.5, 0.0, 0.0), Vec3::new(-0.5, 0.0, 0.0)).swing_limit(0.5)).unwrap();
+    w.add_joint(FixedJointDesc::new(Some(c), d, Vec3::new(0.5, 0.0, 0.0), Vec3::new(-0.5, 0.0, 0.0))).unwrap();
+    for _ in 0..30 {
+        w.step(DT).unwrap();
+    }
+    let mut restored = World::restore(&w.snapshot()).unwrap();
+    for _ in 0..60 {
+        w.step(DT).unwrap();
+        restored.step(DT).unwrap();
+    }
+    for h in [a, b, c, d] {
+        assert_eq!(w.body(h).unwrap(), restored.body(h).unwrap());
+    }
+}
+
+/// Bad joint parameters are refused, naming the argument, and add nothing.
+#[test]
+fn bad_joint_parameters_are_refused() {
+    let mut w = world();
+    let body = rod(&mut w, 0.5, 1.0, Vec3::ZERO);
+    let hinge = HingeJointDesc::new(None, body, Vec3::ZERO, Vec3::ZERO, Vec3::Z, Vec3::Z);
+    let refused = |w: &mut World, desc: tether::JointDesc, argument: &str| {
+        let err = w.add_joint(desc).unwrap_err();
+        assert!(err.to_string().contains(argument), "{err} should name {argument}");
+        assert_eq!(w.joint_count(), 0);
+    };
+    refused(&mut w, HingeJointDesc { local_axis_a: Vec3::ZERO, ..hinge }.into(), "axis_a");
+    refused(&mut w, hinge.limits(0.5, -0.5).into(), "limits");
+    refused(&mut w, hinge.limits(-4.0, 0.0).into(), "limits");
+    refused(&mut w, hinge.motor(Motor::velocity(f32::NAN)).into(), "motor_velocity");
+    refused(&mut w, hinge.motor(Motor::velocity(1.0).max_force(-1.0)).into(), "motor_max_force");
+    refused(&mut w, hinge.motor(Motor::position(1.0).spring(-1.0, 0.0)).into(), "motor_stiffness");
+    refused(&mut w, hinge.motor(Motor::position(1.0).spring(0.0, 0.0)).into(), "motor_damping");
+    refused(&mut w, BallJointDesc::new(None, body, Vec3::ZERO, Vec3::X).swing_limit(0.0).into(), "cone_limit");
+    refused(&mut w, BallJointDesc::new(None, body, Vec3::ZERO, Vec3::X).twist_limits(1.0, 0.0).into(), "twist_limits");
+    refused(&mut w, SliderJointDesc::new(None, body, Vec3::ZERO, Vec3::ZERO, Vec3::X).limits(1.0, 0.0).into(), "limits");
+    let fixed = FixedJointDesc { local_rotation_a: Some(Quat::from_xyzw(0.0, 0.0, 0.0, 0.0)), ..FixedJointDesc::new(None, body, Vec3::ZERO, Vec3::ZERO) };
+    refused(&mut w, fixed.into(), "rotation_a");
+    // A motor on a weld, or an invalid one, changes nothing.
+    let j = w.add_joint(FixedJointDesc::new(None, body, Vec3::ZERO, Vec3::ZERO)).unwrap();
+    assert!(w.set_joint_motor(j, Some(Motor::velocity(1.0))).is_err());
+    let h = w.add_joint(hinge).unwrap();
+    assert!(w.set_joint_motor(h, Some(Motor::velocity(f32::INFINITY))).is_err());
+    assert_eq!(w.joint_motor(h).unwrap(), None);
+}
