@@ -117,9 +117,59 @@ class World:
         anchor_a: Optional[_Vec3] = None,
         anchor_b: Optional[_Vec3] = None,
         *,
+        cone_limit: Optional[float] = None,
+        twist_limits: Optional[tuple[float, float]] = None,
+        axis_b: Optional[_Vec3] = None,
         collide_connected: bool = False,
     ) -> Constraint:
-        """Makes two anchors (body-local) coincide."""
+        """Makes two anchors (body-local) coincide; optionally a swing cone and a twist range, rad."""
+    def add_hinge_constraint(
+        self,
+        a: Optional[Body],
+        b: Body,
+        anchor_a: _Vec3,
+        anchor_b: _Vec3,
+        axis_a: _Vec3,
+        axis_b: _Vec3,
+        *,
+        limits: Optional[tuple[float, float]] = None,
+        motor_velocity: Optional[float] = None,
+        motor_target: Optional[float] = None,
+        motor_max_torque: Optional[float] = None,
+        motor_stiffness: Optional[float] = None,
+        motor_damping: Optional[float] = None,
+        collide_connected: bool = False,
+    ) -> Constraint:
+        """A revolute joint about axis_a (in a) and axis_b (in b), with optional angle limits and motor."""
+    def add_slider_constraint(
+        self,
+        a: Optional[Body],
+        b: Body,
+        anchor_a: _Vec3,
+        anchor_b: _Vec3,
+        axis_a: _Vec3,
+        *,
+        limits: Optional[tuple[float, float]] = None,
+        motor_velocity: Optional[float] = None,
+        motor_target: Optional[float] = None,
+        motor_max_force: Optional[float] = None,
+        motor_stiffness: Optional[float] = None,
+        motor_damping: Optional[float] = None,
+        collide_connected: bool = False,
+    ) -> Constraint:
+        """A prismatic joint along axis_a (in a), with optional translation limits and motor."""
+    def add_fixed_constraint(
+        self,
+        a: Optional[Body],
+        b: Body,
+        anchor_a: _Vec3,
+        anchor_b: _Vec3,
+        *,
+        rotation_a: Optional[_Quat] = None,
+        rotation_b: Optional[_Quat] = None,
+        collide_connected: bool = False,
+    ) -> Constraint:
+        """A weld: all six degrees of freedom locked."""
     def remove_body(self, body: Body) -> None:
         """Removes a body and the constraints attached to it."""
     def remove_constraint(self, constraint: Constraint) -> None:
@@ -234,7 +284,38 @@ class Constraint:
         """Unique in its World, in add order."""
     @property
     def kind(self) -> str:
-        """"distance" or "ball"."""
+        """"distance", "ball", "hinge", "slider" or "fixed"."""
+    @property
+    def angle(self) -> Optional[float]:
+        """A hinge's angle, rad; None for other kinds."""
+    @property
+    def angular_velocity(self) -> Optional[float]:
+        """A hinge's angular velocity, rad/s; None for other kinds."""
+    @property
+    def translation(self) -> Optional[float]:
+        """A slider's translation, m; None for other kinds."""
+    @property
+    def velocity(self) -> Optional[float]:
+        """A slider's velocity, m/s; None for other kinds."""
+    @property
+    def impulse(self) -> float:
+        """Size of the linear impulse over the last step, N s."""
+    @property
+    def angular_impulse(self) -> float:
+        """Size of the rotational rows' angular impulse over the last step, N m s."""
+    @property
+    def angular_violation(self) -> float:
+        """How far the rotation is from satisfied, rad."""
+    def set_motor(
+        self,
+        *,
+        velocity: Optional[float] = None,
+        target: Optional[float] = None,
+        max_force: Optional[float] = None,
+        stiffness: Optional[float] = None,
+        damping: Optional[float] = None,
+    ) -> None:
+        """Sets, changes or removes a hinge's or slider's motor."""
     @property
     def body_a(self) -> Optional[Body]:
         """The first Body, or None for the world."""

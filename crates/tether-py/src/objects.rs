@@ -7,7 +7,7 @@ use crate::convert::{core_err, quat, tuple3, tuple4, vec3, Tuple3, Tuple4, BODY_
 use crate::world::{describe_shape, kind_name, shape_kind, PyWorld};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use tether::{BodyHandle, BodyKind, BodyState, JointHandle, Shape};
+use tether::{BodyHandle, BodyKind, BodyState, JointHandle, JointType, Shape};
 
 /// A body of a World, returned by World.add_*. Its state is read and written
 /// through properties (tuples of floats); a Body of a removed body, or of
@@ -210,6 +210,23 @@ impl PyConstraint {
         f(&w, h)
     }
 
+    fn with_mut<R>(&self, py: Python<'_>, f: impl FnOnce(&mut PyWorld, JointHandle) -> PyResult<R>) -> PyResult<R> {
+        let mut w = self.world.bind(py).try_borrow_mut().map_err(busy)?;
+        let h = w.live_joint(self)?;
+        f(&mut w, h)
+    }
+
+    /// The free coordinate and its rate, when the joint is of `kind`.
+    fn position(&self, py: Python<'_>, kind: JointType) -> PyResult<Option<(f64, f64)>> {
+        self.with(py, |w, h| {
+            if w.core.joint_type(h).map_err(|e| core_err(e, &[]))? != kind {
+                return Ok(None);
+            }
+            let p = w.core.joint_position(h).map_err(|e| core_err(e, &[]))?;
+            Ok(p.map(|(x, v)| (f64::from(x), f64::from(v))))
+        })
+    }
+
     fn body(
         &self,
         py: Python<'_>,
@@ -235,12 +252,88 @@ impl PyConstraint {
         self.id
     }
 
-    /// "distance" or "ball".
+    /// "distance", "ball", "hinge", "slider" or "fixed".
     #[getter]
     fn kind(&self, py: Python<'_>) -> PyResult<&'static str> {
-        self.with(py, |w, h| {
-            Ok(if w.core.joint_length(h).map_err(|e| core_err(e, &[]))?.is_some() { "distance" } else { "ball" })
-        })
+        self.with(py, |w, h| Ok(w.core.joint_type(h).map_err(|e| core_err(e, &[]))?.name()))
+    }
+
+    /// A hinge's angle in rad, in (-pi, pi], of b relative to a about the
+    /// axis, 0 at the pose where it was added; None for other kinds.
+    #[getter]
+    fn angle(&self, py: Python<'_>) -> PyResult<Option<f64>> {
+        Ok(self.position(py, JointType::Hinge)?.map(|p| p.0))
+    }
+
+    /// A hinge's angular velocity about its axis, rad/s (b relative to a);
+    /// None for other kinds.
+    #[getter]
+    fn angular_velocity(&self, py: Python<'_>) -> PyResult<Option<f64>> {
+        Ok(self.position(py, JointType::Hinge)?.map(|p| p.1))
+    }
+
+    /// A slider's translation in metres, axis . (anchor_b - anchor_a);
+    /// None for other kinds.
+    #[getter]
+    fn translation(&self, py: Python<'_>) -> PyResult<Option<f64>> {
+        Ok(self.position(py, JointType::Slider)?.map(|p| p.0))
+    }
+
+    /// A slider's velocity along its axis, m/s; None for other kinds.
+    #[getter]
+    fn velocity(&self, py: Python<'_>) -> PyResult<Option<f64>> {
+        Ok(self.position(py, JointType::Slider)?.map(|p| p.1))
+    }
+
+    /// The size of the linear impulse (N s) the constraint exerted over the
+    /// last step call's last step; divide by dt for the force (to break a
+    /// joint pulled too hard, say).
+    #[getter]
+    fn impulse(&self, py: Python<'_>) -> PyResult<f64> {
+        self.with(py, |w, h| Ok(f64::from(w.core.joint_impulse(h).map_err(|e| core_err(e, &[]))?.0.length())))
+    }
+
+    /// The size of the angular impulse (N m s) of the constraint's
+    /// rotational rows (axis alignment, limits, motor) over the last step;
+    /// divide by dt for the torque. 0 for distance and plain ball joints.
+    #[getter]
+    fn angular_impulse(&self, py: Python<'_>) -> PyResult<f64> {
+        self.with(py, |w, h| Ok(f64::from(w.core.joint_impulse(h).map_err(|e| core_err(e, &[]))?.1.length())))
+    }
+
+    /// How far the rotation is from satisfied, in rad: a hinge's axis
+    /// misalignment, a slider's or weld's relative turn, how far past an
+    /// angle limit. 0 for distance and unlimited ball joints.
+    #[getter]
+    fn angular_violation(&self, py: Python<'_>) -> PyResult<f64> {
+        self.with(py, |w, h| Ok(f64::from(w.core.joint_angular_violation(h).map_err(|e| core_err(e, &[]))?)))
+    }
+
+    /// Sets, changes or (with no arguments) removes the motor of a hinge or
+    /// slider, from the next step on; the arguments mean what they do in
+    /// add_hinge_constraint (max_force, default no limit, is the torque
+    /// limit for a hinge).
+    /// Raises ValueError for other kinds or a bad motor, changing nothing.
+    #[pyo3(signature = (*, velocity = None, target = None, max_force = None, stiffness = None, damping = None))]
+    fn set_motor(
+        &self,
+        py: Python<'_>,
+        velocity: Option<f64>,
+        target: Option<f64>,
+        max_force: Option<f64>,
+        stiffness: Option<f64>,
+        damping: Option<f64>,
+    ) -> PyResult<()> {
+        let max_force = max_force.unwrap_or(f64::INFINITY);
+        let motor = crate::world::motor_from(velocity, target, max_force, stiffness, damping, "max_force")?;
+        let renames: &[(&str, &str)] = &[
+            ("motor_velocity", "velocity"),
+            ("motor_target", "target"),
+            ("motor_max_force", "max_force"),
+            ("motor_stiffness", "stiffness"),
+            ("motor_damping", "damping"),
+        ];
+        self.with_mut(py, |w, h| w.core.set_joint_motor(h, motor).map_err(|e| core_err(e, renames)))
     }
 
     /// The first Body, or None when anchored to the world.
@@ -271,7 +364,9 @@ impl PyConstraint {
     }
 
     /// How far from satisfied, in metres: |distance - length| for a distance
-    /// constraint, the anchors' separation for a ball joint.
+    /// constraint, the anchors' separation for a ball, hinge or weld, the
+    /// anchor's distance from the axis (and past a limit) for a slider.
+    /// Angular errors are angular_violation.
     #[getter]
     fn violation(&self, py: Python<'_>) -> PyResult<f64> {
         self.with(py, |w, h| Ok(f64::from(w.core.joint_violation(h).map_err(|e| core_err(e, &[]))?)))
@@ -297,9 +392,10 @@ impl PyConstraint {
             let r = w.record(h).expect("live joints have records");
             let a = r.body_a.map_or("world".to_string(), |a| format!("Body {}", w.body_ids[&a]));
             let b = w.body_ids[&r.body_b];
+            let kind = w.core.joint_type(h).map_err(|e| core_err(e, &[]))?.name();
             Ok(match w.core.joint_length(h).map_err(|e| core_err(e, &[]))? {
                 Some(l) => format!("distance, {a} to Body {b}, length={l}"),
-                None => format!("ball, {a} to Body {b}"),
+                None => format!("{kind}, {a} to Body {b}"),
             })
         });
         match described {

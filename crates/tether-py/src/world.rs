@@ -16,7 +16,8 @@ use pyo3::types::{PyBytes, PyDict, PyTuple};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use tether::{
-    BallJointDesc, BodyDesc, BodyHandle, BodyKind, DistanceJointDesc, JointHandle, Shape, Softness, Vec3, WorldConfig,
+    BallJointDesc, BodyDesc, BodyHandle, BodyKind, DistanceJointDesc, FixedJointDesc, HingeJointDesc, JointHandle, Motor,
+    Shape, SliderJointDesc, Softness, Vec3, WorldConfig,
 };
 
 /// Every World (and every state a World takes through `__setstate__`) gets a
@@ -29,6 +30,65 @@ fn fresh_uid() -> u64 {
 
 const JOINT_RENAMES: &[(&str, &str)] =
     &[("local_anchor_a", "anchor_a"), ("local_anchor_b", "anchor_b"), ("body_a", "a"), ("body_b", "b")];
+/// A hinge's motor force is a torque.
+pub(crate) const HINGE_RENAMES: &[(&str, &str)] = &[
+    ("local_anchor_a", "anchor_a"),
+    ("local_anchor_b", "anchor_b"),
+    ("body_a", "a"),
+    ("body_b", "b"),
+    ("motor_max_force", "motor_max_torque"),
+];
+
+/// `(lower, upper)` from a pair of floats.
+pub(crate) fn opt_range(obj: Option<&Bound<'_, PyAny>>, argument: &str) -> PyResult<Option<(f32, f32)>> {
+    match obj {
+        None => Ok(None),
+        Some(o) if o.is_none() => Ok(None),
+        Some(o) => {
+            let [lo, hi] = floats::<2>(o, argument)?;
+            Ok(Some((lo as f32, hi as f32)))
+        }
+    }
+}
+
+/// The keyword arguments of a motor, as a [`Motor`]: `velocity` alone is a
+/// velocity motor (rigid unless `damping` is given), `target` a servo
+/// (rigid unless `stiffness` is given; then a spring of that stiffness and
+/// `damping`, default 0, pulling also toward `velocity`, default 0).
+pub(crate) fn motor_from(
+    velocity: Option<f64>,
+    target: Option<f64>,
+    max_force: f64,
+    stiffness: Option<f64>,
+    damping: Option<f64>,
+    max_name: &str,
+) -> PyResult<Option<Motor>> {
+    let f = |x: f64| x as f32;
+    let motor = match (velocity, target) {
+        (None, None) => {
+            for (given, name) in [(stiffness.is_some(), "motor_stiffness"), (damping.is_some(), "motor_damping")] {
+                if given {
+                    return Err(value_error(name, "needs motor_target or motor_velocity"));
+                }
+            }
+            if max_force != f64::INFINITY {
+                return Err(value_error(max_name, "needs motor_target or motor_velocity"));
+            }
+            return Ok(None);
+        }
+        (Some(v), None) => {
+            if stiffness.is_some() {
+                return Err(value_error("motor_stiffness", "needs motor_target: a spring pulls toward a target"));
+            }
+            Motor { damping: damping.map_or(f32::INFINITY, f), ..Motor::velocity(f(v)) }
+        }
+        (v, Some(x)) => match stiffness {
+            None => Motor { target_velocity: f(v.unwrap_or(0.0)), ..Motor::position(f(x)) },
+            Some(k) => Motor { target_velocity: f(v.unwrap_or(0.0)), ..Motor::position(f(x)).spring(f(k), f(damping.unwrap_or(0.0))) },
+        },
+    };
+    Ok(Some(motor.max_force(f(max_force))))
+}
 
 /// What the binding remembers of a constraint.
 #[derive(Clone, Copy, Debug)]
@@ -155,11 +215,24 @@ impl PyWorld {
         b: PyRef<'_, PyBody>,
         make: impl FnOnce(Option<BodyHandle>, BodyHandle) -> PyResult<tether::JointDesc>,
     ) -> PyResult<PyConstraint> {
+        PyWorld::add_joint_renamed(slf, a, b, JOINT_RENAMES, make)
+    }
+
+    /// [`PyWorld::add_joint`] with the core's argument names mapped by
+    /// `renames` (besides the anchors' and bodies').
+    fn add_joint_renamed(
+        slf: &Bound<'_, Self>,
+        a: Option<PyRef<'_, PyBody>>,
+        b: PyRef<'_, PyBody>,
+        renames: &[(&str, &str)],
+        make: impl FnOnce(Option<BodyHandle>, BodyHandle) -> PyResult<tether::JointDesc>,
+    ) -> PyResult<PyConstraint> {
         let mut w = slf.try_borrow_mut()?;
         let ha = a.map(|a| w.live_body(&a)).transpose()?;
         let hb = w.live_body(&b)?;
         let desc = make(ha, hb)?;
-        let handle = w.core.add_joint(desc).map_err(|e| core_err(e, JOINT_RENAMES))?;
+        let all: Vec<(&str, &str)> = JOINT_RENAMES.iter().chain(renames).copied().collect();
+        let handle = w.core.add_joint(desc).map_err(|e| core_err(e, &all))?;
         let record = JointRecord { id: w.next_joint_id, body_a: ha, body_b: hb };
         w.next_joint_id += 1;
         w.joints.insert(handle, record);
@@ -494,19 +567,179 @@ impl PyWorld {
     /// Makes anchor_a on body a and anchor_b on body b (local frames) coincide,
     /// leaving rotation free: a ball-and-socket joint. a=None pins to the world
     /// point anchor_a. Returns a Constraint.
-    #[pyo3(signature = (a, b, anchor_a = None, anchor_b = None, *, collide_connected = false))]
+    ///
+    /// For ragdoll shoulders and hips, cone_limit (rad, in (0, pi]) keeps
+    /// the angle between the two bodies' copies of a twist axis within a
+    /// cone, and twist_limits=(lo, hi) (rad) keeps b's turn about that axis
+    /// relative to a in range. The axis is axis_b in b's frame, by default
+    /// from the anchor toward b's centre of mass as the bodies are now (a
+    /// limb hanging from its joint); the joint starts with no swing or twist.
+    #[pyo3(signature = (
+        a, b, anchor_a = None, anchor_b = None, *, cone_limit = None, twist_limits = None, axis_b = None,
+        collide_connected = false,
+    ))]
+    #[allow(clippy::too_many_arguments)]
     fn add_ball_constraint(
         slf: &Bound<'_, Self>,
         a: Option<PyRef<'_, PyBody>>,
         b: PyRef<'_, PyBody>,
         anchor_a: Option<Bound<'_, PyAny>>,
         anchor_b: Option<Bound<'_, PyAny>>,
+        cone_limit: Option<Bound<'_, PyAny>>,
+        twist_limits: Option<Bound<'_, PyAny>>,
+        axis_b: Option<Bound<'_, PyAny>>,
         collide_connected: bool,
     ) -> PyResult<PyConstraint> {
         let la = opt_vec3(anchor_a.as_ref(), "anchor_a")?.unwrap_or(Vec3::ZERO);
         let lb = opt_vec3(anchor_b.as_ref(), "anchor_b")?.unwrap_or(Vec3::ZERO);
-        PyWorld::add_joint(slf, a, b, |ha, hb| {
+        let cone = opt_real(cone_limit.as_ref(), "cone_limit")?.map(|c| c as f32);
+        let twist = opt_range(twist_limits.as_ref(), "twist_limits")?;
+        let axis = opt_vec3(axis_b.as_ref(), "axis_b")?;
+        PyWorld::add_joint_renamed(slf, a, b, &[("axis", "axis_b")], |ha, hb| {
             let mut d = BallJointDesc::new(ha, hb, la, lb);
+            d.swing_limit = cone;
+            d.twist_limits = twist;
+            d.local_axis_b = axis;
+            d.collide_connected = collide_connected;
+            Ok(d.into())
+        })
+    }
+
+    /// A revolute joint: anchor_a on a and anchor_b on b (local frames)
+    /// coincide and axis_a (in a) stays aligned with axis_b (in b), leaving
+    /// one turn about the axis (a door, a knee, a wheel). a=None hinges on
+    /// the world (anchor_a and axis_a in world coordinates).
+    ///
+    /// limits=(lo, hi) keeps the angle, in rad within [-pi, pi] and measured
+    /// from the pose at which the joint is added, inside the range. A motor
+    /// drives the angle: motor_velocity alone drives the angular velocity
+    /// (rad/s); motor_target holds an angle, rigidly, or as a spring of
+    /// motor_stiffness (N m/rad) and motor_damping (N m s/rad); the torque
+    /// is at most motor_max_torque (N m). Solved exactly with the rest of
+    /// its tree. Returns a Constraint; raises ValueError naming a bad
+    /// argument (a zero axis, lo > hi, a motor with nothing to drive).
+    #[pyo3(signature = (
+        a, b, anchor_a, anchor_b, axis_a, axis_b, *, limits = None, motor_velocity = None, motor_target = None,
+        motor_max_torque = None, motor_stiffness = None, motor_damping = None, collide_connected = false,
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_hinge_constraint(
+        slf: &Bound<'_, Self>,
+        a: Option<PyRef<'_, PyBody>>,
+        b: PyRef<'_, PyBody>,
+        anchor_a: Bound<'_, PyAny>,
+        anchor_b: Bound<'_, PyAny>,
+        axis_a: Bound<'_, PyAny>,
+        axis_b: Bound<'_, PyAny>,
+        limits: Option<Bound<'_, PyAny>>,
+        motor_velocity: Option<Bound<'_, PyAny>>,
+        motor_target: Option<Bound<'_, PyAny>>,
+        motor_max_torque: Option<Bound<'_, PyAny>>,
+        motor_stiffness: Option<Bound<'_, PyAny>>,
+        motor_damping: Option<Bound<'_, PyAny>>,
+        collide_connected: bool,
+    ) -> PyResult<PyConstraint> {
+        let la = vec3(&anchor_a, "anchor_a")?;
+        let lb = vec3(&anchor_b, "anchor_b")?;
+        let xa = vec3(&axis_a, "axis_a")?;
+        let xb = vec3(&axis_b, "axis_b")?;
+        let limits = opt_range(limits.as_ref(), "limits")?;
+        let motor = motor_from(
+            opt_real(motor_velocity.as_ref(), "motor_velocity")?,
+            opt_real(motor_target.as_ref(), "motor_target")?,
+            opt_real(motor_max_torque.as_ref(), "motor_max_torque")?.unwrap_or(f64::INFINITY),
+            opt_real(motor_stiffness.as_ref(), "motor_stiffness")?,
+            opt_real(motor_damping.as_ref(), "motor_damping")?,
+            "motor_max_torque",
+        )?;
+        PyWorld::add_joint_renamed(slf, a, b, HINGE_RENAMES, |ha, hb| {
+            let mut d = HingeJointDesc::new(ha, hb, la, lb, xa, xb);
+            d.limits = limits;
+            d.motor = motor;
+            d.collide_connected = collide_connected;
+            Ok(d.into())
+        })
+    }
+
+    /// A prismatic joint: b keeps its orientation relative to a and
+    /// anchor_b stays on the line through anchor_a along axis_a (in a's
+    /// frame), leaving one translation (a piston, a drawer, a lift).
+    /// a=None slides along a line of the world. The translation is
+    /// axis . (anchor_b - anchor_a) in metres; limits=(lo, hi) keeps it in
+    /// range, and the motor drives it as for a hinge, in m/s, m, N/m,
+    /// N s/m and N (motor_max_force). Returns a Constraint.
+    #[pyo3(signature = (
+        a, b, anchor_a, anchor_b, axis_a, *, limits = None, motor_velocity = None, motor_target = None,
+        motor_max_force = None, motor_stiffness = None, motor_damping = None, collide_connected = false,
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_slider_constraint(
+        slf: &Bound<'_, Self>,
+        a: Option<PyRef<'_, PyBody>>,
+        b: PyRef<'_, PyBody>,
+        anchor_a: Bound<'_, PyAny>,
+        anchor_b: Bound<'_, PyAny>,
+        axis_a: Bound<'_, PyAny>,
+        limits: Option<Bound<'_, PyAny>>,
+        motor_velocity: Option<Bound<'_, PyAny>>,
+        motor_target: Option<Bound<'_, PyAny>>,
+        motor_max_force: Option<Bound<'_, PyAny>>,
+        motor_stiffness: Option<Bound<'_, PyAny>>,
+        motor_damping: Option<Bound<'_, PyAny>>,
+        collide_connected: bool,
+    ) -> PyResult<PyConstraint> {
+        let la = vec3(&anchor_a, "anchor_a")?;
+        let lb = vec3(&anchor_b, "anchor_b")?;
+        let xa = vec3(&axis_a, "axis_a")?;
+        let limits = opt_range(limits.as_ref(), "limits")?;
+        let motor = motor_from(
+            opt_real(motor_velocity.as_ref(), "motor_velocity")?,
+            opt_real(motor_target.as_ref(), "motor_target")?,
+            opt_real(motor_max_force.as_ref(), "motor_max_force")?.unwrap_or(f64::INFINITY),
+            opt_real(motor_stiffness.as_ref(), "motor_stiffness")?,
+            opt_real(motor_damping.as_ref(), "motor_damping")?,
+            "motor_max_force",
+        )?;
+        PyWorld::add_joint(slf, a, b, |ha, hb| {
+            let mut d = SliderJointDesc::new(ha, hb, la, lb, xa);
+            d.limits = limits;
+            d.motor = motor;
+            d.collide_connected = collide_connected;
+            Ok(d.into())
+        })
+    }
+
+    /// A weld: all six degrees of freedom locked. anchor_a and anchor_b
+    /// coincide, and the frames rotation_a (in a) and rotation_b (in b),
+    /// quaternions (x, y, z, w), keep one orientation; rotation_a=None is
+    /// the identity and rotation_b=None keeps the bodies' relative
+    /// orientation at the moment of the call. Returns a Constraint.
+    #[pyo3(signature = (a, b, anchor_a, anchor_b, *, rotation_a = None, rotation_b = None, collide_connected = false))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_fixed_constraint(
+        slf: &Bound<'_, Self>,
+        a: Option<PyRef<'_, PyBody>>,
+        b: PyRef<'_, PyBody>,
+        anchor_a: Bound<'_, PyAny>,
+        anchor_b: Bound<'_, PyAny>,
+        rotation_a: Option<Bound<'_, PyAny>>,
+        rotation_b: Option<Bound<'_, PyAny>>,
+        collide_connected: bool,
+    ) -> PyResult<PyConstraint> {
+        let la = vec3(&anchor_a, "anchor_a")?;
+        let lb = vec3(&anchor_b, "anchor_b")?;
+        let opt_quat = |o: Option<&Bound<'_, PyAny>>, name: &str| -> PyResult<Option<tether::Quat>> {
+            match o {
+                Some(q) if !q.is_none() => Ok(Some(convert::quat(q, name)?)),
+                _ => Ok(None),
+            }
+        };
+        let ra = opt_quat(rotation_a.as_ref(), "rotation_a")?;
+        let rb = opt_quat(rotation_b.as_ref(), "rotation_b")?;
+        PyWorld::add_joint(slf, a, b, |ha, hb| {
+            let mut d = FixedJointDesc::new(ha, hb, la, lb);
+            d.local_rotation_a = ra;
+            d.local_rotation_b = rb;
             d.collide_connected = collide_connected;
             Ok(d.into())
         })

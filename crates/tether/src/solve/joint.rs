@@ -775,6 +775,7 @@ pub(crate) fn solve(
 /// semi-definite `K` (Cholesky; a pivot that is not positive, from a
 /// degenerate row, gets a tiny positive one so the row gets no impulse to
 /// speak of). `rhs` becomes `x`.
+#[allow(clippy::needless_range_loop)]
 pub(super) fn solve_dense(k: &mut [[f64; 6]; 6], rhs: &mut [f64; 6], n: usize) {
     let scale = (0..n).map(|i| k[i][i].abs()).fold(1e-300, f64::max);
     let floor = 1e-12 * scale;
