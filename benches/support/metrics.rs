@@ -225,15 +225,17 @@ pub fn penetration(scene: &Scene, geo: &Geometry, states: &[BodyState]) -> Penet
 }
 
 /// Joint violations at one set of poses, each relative to the joint's link length: anchor
-/// separation for ball joints, stretch beyond the length for distance joints.
+/// separation for ball joints, stretch beyond the length for distance joints. A hinge also
+/// counts the angle (rad) between its two copies of the axis and a cone-limited ball the
+/// swing past its cone, whichever is larger (an angle is an arc relative to its radius).
 pub fn joint_violations<'a>(
     scene: &'a Scene,
     states: &'a [BodyState],
 ) -> impl Iterator<Item = f32> + 'a {
     scene.joints.iter().map(move |j| {
-        let pa = match j.body_a {
-            None => j.anchor_a,
-            Some(a) => states[a].position + states[a].rotation * j.anchor_a,
+        let (pa, rot_a) = match j.body_a {
+            None => (j.anchor_a, glam::Quat::IDENTITY),
+            Some(a) => (states[a].position + states[a].rotation * j.anchor_a, states[a].rotation),
         };
         let b = &states[j.body_b];
         let pb = b.position + b.rotation * j.anchor_b;
@@ -241,9 +243,28 @@ pub fn joint_violations<'a>(
         let err = match j.kind {
             JointKind::Ball => d,
             JointKind::Distance { length } => (d - length).max(0.0),
+            JointKind::Hinge { .. } | JointKind::Cone { .. } => d,
         };
-        err / j.ref_length
+        // atan2 of the cross and dot products: `angle_between`'s acos cannot resolve angles
+        // below about 5e-4 rad in f32.
+        let between = |u: glam::Vec3, v: glam::Vec3| u.cross(v).length().atan2(u.dot(v));
+        let angular = match j.kind {
+            JointKind::Hinge { axis, .. } => between(rot_a * axis, b.rotation * axis),
+            JointKind::Cone { axis, swing, .. } => (between(rot_a * axis, b.rotation * axis) - swing).max(0.0),
+            _ => 0.0,
+        };
+        (err / j.ref_length).max(angular)
     })
+}
+
+/// A hinge's angle (rad) about its axis: the turn of B relative to A since the relative
+/// rotation `rest` (`q_A⁻¹ q_B` at the start).
+fn hinge_angle(axis: glam::Vec3, rest: glam::Quat, rot_a: glam::Quat, rot_b: glam::Quat) -> f32 {
+    let mut q = rot_a.inverse() * rot_b * rest.inverse();
+    if q.w < 0.0 {
+        q = -q;
+    }
+    2.0 * glam::Vec3::new(q.x, q.y, q.z).dot(axis.normalize()).atan2(q.w)
 }
 
 /// Total mechanical energy (J): kinetic (linear and rotational) plus gravitational potential.
@@ -298,6 +319,11 @@ pub struct Metrics {
     pub nan: bool,
     /// First time (s) the penetration fell below the scene's separation threshold.
     pub separation_time: Option<f32>,
+    /// Mean measured swing period against the closed form, relative (period probe only).
+    pub period_error: Option<f32>,
+    /// Largest distance (rad) of a motorised hinge from its static equilibrium at the final
+    /// poses (scenes with hold angles only).
+    pub hold_error: Option<f32>,
     /// The engine returned an error (or panicked) and the run stopped.
     pub error: Option<String>,
 }
@@ -312,6 +338,8 @@ impl Metrics {
             MainMetric::Intrusion => self.intrusion.unwrap_or(f32::NAN),
             MainMetric::MaxSpeed => self.max_speed,
             MainMetric::EnergyDrift => self.energy_drift.unwrap_or(f32::NAN),
+            MainMetric::PeriodError => self.period_error.unwrap_or(f32::NAN),
+            MainMetric::HoldError => self.hold_error.unwrap_or(f32::NAN),
             MainMetric::EnergyLoss => self.energy_final.map_or(f32::NAN, |e| -e),
         }
     }
@@ -346,6 +374,11 @@ pub struct Tracker<'a> {
     geo: &'a Geometry,
     start: Vec<glam::Vec3>,
     energy0: f64,
+    /// Per joint: `q_A⁻¹ q_B` at the start.
+    rest: Vec<glam::Quat>,
+    /// The period probe's last x velocity and the times it crossed zero upward (s).
+    last_vx: f32,
+    crossings: Vec<f32>,
     m: Metrics,
 }
 
@@ -364,6 +397,13 @@ impl<'a> Tracker<'a> {
             geo,
             start: initial.iter().map(|s| s.position).collect(),
             energy0: energy(scene, geo, initial),
+            rest: scene
+                .joints
+                .iter()
+                .map(|j| j.body_a.map_or(glam::Quat::IDENTITY, |a| initial[a].rotation).inverse() * initial[j.body_b].rotation)
+                .collect(),
+            last_vx: 0.0,
+            crossings: Vec::new(),
             m: Metrics {
                 energy_drift: scene.energy_scale.map(|_| 0.0),
                 energy_final: scene.energy_scale.map(|_| 0.0),
@@ -424,6 +464,15 @@ impl<'a> Tracker<'a> {
         for v in joint_violations(scene, states) {
             self.m.max_joint_violation = self.m.max_joint_violation.max(v);
         }
+        if let Some(p) = &scene.period {
+            let vx = states[p.body].linear_velocity.x;
+            if step > 0 && self.last_vx < 0.0 && vx >= 0.0 {
+                // Linear interpolation of the crossing within the step.
+                let t = (step as f32 - vx / (vx - self.last_vx)) * scene.dt;
+                self.crossings.push(t);
+            }
+            self.last_vx = vx;
+        }
         if let Some(scale) = scene.energy_scale {
             let rel = ((energy(scene, self.geo, states) - self.energy0) / scale as f64) as f32;
             self.m.energy_final = Some(rel);
@@ -451,6 +500,26 @@ impl<'a> Tracker<'a> {
             self.m.max_penetration = p.max;
             self.m.mean_penetration = p.mean;
             self.m.max_penetration_run = self.m.max_penetration_run.max(p.max);
+            if let Some(p) = &self.scene.period {
+                self.m.period_error = Some(match (self.crossings.first(), self.crossings.last()) {
+                    (Some(first), Some(last)) if self.crossings.len() >= 2 => {
+                        let mean = (last - first) / (self.crossings.len() - 1) as f32;
+                        (mean / p.expected - 1.0).abs()
+                    }
+                    _ => f32::NAN,
+                });
+            }
+            if !self.scene.hold.is_empty() {
+                let mut worst = 0.0f32;
+                for (k, (j, &target)) in self.scene.joints.iter().zip(&self.scene.hold).enumerate() {
+                    if let (JointKind::Hinge { axis, .. }, false) = (j.kind, target.is_nan()) {
+                        let rot_a = j.body_a.map_or(glam::Quat::IDENTITY, |a| states[a].rotation);
+                        let angle = hinge_angle(axis, self.rest[k], rot_a, states[j.body_b].rotation);
+                        worst = worst.max((angle - target).abs());
+                    }
+                }
+                self.m.hold_error = Some(worst);
+            }
             let n = self.scene.joints.len();
             if n > 0 {
                 self.m.mean_joint_violation =

@@ -4,6 +4,7 @@
 
 use super::engine::{BodyState, Engine, Settings};
 use super::scene::{JointKind, Motion, Scene, ShapeDesc, JOINTED_BODIES_COLLIDE};
+use glam::{Quat, Vec3};
 use rapier3d::prelude::*;
 
 /// rapier's own defaults (`IntegrationParameters::default()`).
@@ -90,6 +91,35 @@ impl RapierEngine {
                     .contacts_enabled(JOINTED_BODIES_COLLIDE)
                     .build()
                     .into(),
+                JointKind::Hinge { axis, limit, motor } => {
+                    let mut h = RevoluteJointBuilder::new(axis)
+                        .local_anchor1(j.anchor_a)
+                        .local_anchor2(j.anchor_b)
+                        .contacts_enabled(JOINTED_BODIES_COLLIDE);
+                    if let Some(l) = limit {
+                        h = h.limits([-l, l]);
+                    }
+                    if let Some(m) = motor {
+                        h = h
+                            .motor_model(MotorModel::ForceBased)
+                            .motor_position(m.target, m.stiffness, m.damping)
+                            .motor_max_force(m.max_torque);
+                    }
+                    h.build().into()
+                }
+                JointKind::Cone { axis, swing, twist } => {
+                    // Frames whose x axis is the twist axis.
+                    let frame = Quat::from_rotation_arc(Vec3::X, axis.normalize());
+                    SphericalJointBuilder::new()
+                        .local_frame1(Pose::from_parts(j.anchor_a, frame))
+                        .local_frame2(Pose::from_parts(j.anchor_b, frame))
+                        .limits(JointAxis::AngX, [-twist, twist])
+                        .limits(JointAxis::AngY, [-swing, swing])
+                        .limits(JointAxis::AngZ, [-swing, swing])
+                        .contacts_enabled(JOINTED_BODIES_COLLIDE)
+                        .build()
+                        .into()
+                }
             };
             world.insert_impulse_joint(a, b, joint);
         }

@@ -1,7 +1,7 @@
 //! The scene catalog: every benchmark scene described once, as engine-neutral data.
 //!
 //! A [`Scene`] lists bodies (shape, mass, pose, velocity, material, fixed or dynamic) and
-//! joints (ball or distance, with their anchors), plus what the metrics need to judge a run:
+//! joints (ball, distance, hinge or cone-limited ball, with their anchors), plus what the metrics need to judge a run:
 //! which bodies should stay at rest, which regions bodies must never leave (tunnelling),
 //! the speed above which the scene counts as exploded, and which error is the scene's main one.
 //! The builders in `rapier_engine.rs` and `tether_engine.rs` turn the same data into each engine.
@@ -45,6 +45,9 @@ pub const SCENE_NAMES: &[&str] = &[
     "free_spin",
     "cradle",
     "tiny_spheres",
+    "hinge_pendulum",
+    "robot_arm",
+    "ragdoll_limits",
 ];
 
 /// Larger versions of catalog scenes, only for the growth pairs: too big for the sweep over
@@ -212,6 +215,40 @@ pub enum JointKind {
     /// The anchor points stay `length` apart (rapier has no two-sided twin: `RopeJoint` with
     /// that maximum length is used, so only stretching is compared).
     Distance { length: f32 },
+    /// A revolute joint about `axis`, the same vector in both bodies' frames (as rapier's
+    /// `RevoluteJoint` takes it; the bodies start equally oriented), optionally limited to a
+    /// symmetric range (rad, so that the two engines' sign conventions cannot differ) and
+    /// driven by a spring motor.
+    Hinge { axis: Vec3, limit: Option<f32>, motor: Option<SpringMotor> },
+    /// A ball joint whose twist `axis` (the same in both frames) stays within `swing` rad of
+    /// the other body's copy, and whose twist about it stays within ±`twist`. rapier: a
+    /// `SphericalJoint` with frames whose x axis is `axis`, limits ±twist on `AngX` and ±swing
+    /// on `AngY` and `AngZ` (a box around the cone, up to √2 × swing at its corners).
+    Cone { axis: Vec3, swing: f32, twist: f32 },
+}
+
+/// A position motor: torque `stiffness (target − θ) − damping θ̇`, at most `max_torque`
+/// (rapier: `motor_position` with `MotorModel::ForceBased`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpringMotor {
+    /// Target angle (rad) from the pose the joint starts in.
+    pub target: f32,
+    /// N·m/rad.
+    pub stiffness: f32,
+    /// N·m·s/rad.
+    pub damping: f32,
+    /// N·m.
+    pub max_torque: f32,
+}
+
+/// A body whose swing period is measured: the time between its x velocity's crossings from
+/// negative to positive, against the closed form `expected` (s).
+#[derive(Clone, Debug)]
+pub struct PeriodProbe {
+    /// The body.
+    pub body: usize,
+    /// The closed-form period (s).
+    pub expected: f32,
 }
 
 /// One joint of a scene.
@@ -272,6 +309,11 @@ pub enum MainMetric {
     MaxSpeed,
     /// Largest |E(t) − E(0)| over the run, relative to the scene's energy scale.
     EnergyDrift,
+    /// Relative error of the measured swing period against the closed form.
+    PeriodError,
+    /// Largest distance (rad) of a motorised hinge from the static equilibrium its motor and
+    /// gravity give, at the final poses.
+    HoldError,
     /// Energy lost by the end of the run, relative to the scene's energy scale.
     EnergyLoss,
 }
@@ -286,6 +328,8 @@ impl MainMetric {
             MainMetric::Intrusion => "projectile intrusion (m)",
             MainMetric::MaxSpeed => "max speed (m/s)",
             MainMetric::EnergyDrift => "energy drift (rel.)",
+            MainMetric::PeriodError => "period error (rel.)",
+            MainMetric::HoldError => "hold error (rad)",
             MainMetric::EnergyLoss => "energy lost (rel.)",
         }
     }
@@ -314,6 +358,11 @@ pub struct Scene {
     pub containment: Vec<Containment>,
     /// Intrusion probe (fast projectile only).
     pub probe: Option<IntrusionProbe>,
+    /// Period probe (the hinged pendulum only).
+    pub period: Option<PeriodProbe>,
+    /// Per joint: the angle (rad) its motor should hold at static equilibrium, for
+    /// [`MainMetric::HoldError`] (`NaN` where there is none).
+    pub hold: Vec<f32>,
     /// Total mechanical energy should be conserved; drift is reported relative to this scale (J).
     pub energy_scale: Option<f32>,
     /// Pairs closer than this (m) count as touching in the mean penetration.
@@ -343,6 +392,8 @@ impl Scene {
             main,
             containment: Vec::new(),
             probe: None,
+            period: None,
+            hold: Vec::new(),
             energy_scale: None,
             touch_tolerance: 0.005,
             penetration_every: 0,
@@ -446,6 +497,9 @@ pub fn scene(name: &str, size: Size) -> Scene {
         "free_spin" => free_spin(if full { 120 } else { 30 }),
         "cradle" => cradle(if full { 120 } else { 60 }),
         "tiny_spheres" => tiny_spheres(if full { 5 } else { 2 }, if full { 300 } else { 90 }),
+        "hinge_pendulum" => hinge_pendulum(if full { 600 } else { 150 }),
+        "robot_arm" => robot_arm(if full { 600 } else { 120 }),
+        "ragdoll_limits" => ragdoll_limits(if full { 10 } else { 2 }, if full { 600 } else { 90 }),
         other => panic!("no scene named {other:?}"),
     }
 }
@@ -453,6 +507,149 @@ pub fn scene(name: &str, size: Size) -> Scene {
 /// Every scene of the catalog at one size (without the [`GROWTH_SCENES`]).
 pub fn catalog(size: Size) -> Vec<Scene> {
     SCENE_NAMES.iter().map(|n| scene(n, size)).collect()
+}
+
+/// The complete elliptic integral of the first kind `K(k)`, by the arithmetic-geometric mean:
+/// `K = π / (2 AGM(1, √(1 − k²)))`.
+fn elliptic_k(k: f64) -> f64 {
+    let (mut a, mut b) = (1.0f64, (1.0 - k * k).sqrt());
+    for _ in 0..30 {
+        (a, b) = (0.5 * (a + b), (a * b).sqrt());
+    }
+    std::f64::consts::PI / (2.0 * a)
+}
+
+/// A 0.1 m, 1 kg ball on a hinge 1 m above it (a rigid pendulum about z), released 1 rad from
+/// the vertical: its period is `4 √(I / (m g L)) K(sin(θ₀/2))` with `I = m L² + 2/5 m r²`.
+fn hinge_pendulum(steps: usize) -> Scene {
+    let mut s = Scene::new("hinge_pendulum", steps, MainMetric::PeriodError);
+    let (radius, mass, length, amplitude) = (0.1f32, 1.0f32, 1.0f32, 1.0f32);
+    let pivot = Vec3::new(0.0, 3.0, 0.0);
+    let at = pivot + length * Vec3::new(amplitude.sin(), -amplitude.cos(), 0.0);
+    let ball = s.push(BodySpec::dynamic(ShapeDesc::Sphere { radius }, mass, at));
+    s.joints.push(JointSpec {
+        kind: JointKind::Hinge { axis: Vec3::Z, limit: None, motor: None },
+        body_a: None,
+        body_b: ball,
+        anchor_a: pivot,
+        anchor_b: pivot - at,
+        ref_length: length,
+    });
+    let g = f64::from(GRAVITY.length());
+    let (m, l, r) = (f64::from(mass), f64::from(length), f64::from(radius));
+    let inertia = m * l * l + 0.4 * m * r * r;
+    let expected = 4.0 * (inertia / (m * g * l)).sqrt() * elliptic_k((f64::from(amplitude) / 2.0).sin());
+    s.period = Some(PeriodProbe { body: ball, expected: expected as f32 });
+    s.energy_scale = Some(mass * GRAVITY.length() * length);
+    s.explode_speed = 20.0;
+    s.description = format!(
+        "a {radius} m, {mass} kg ball on a hinge {length} m above it, released {amplitude} rad from the vertical; \
+         closed-form period {expected:.4} s"
+    );
+    s
+}
+
+/// Six capsule links (0.5 m, 1 kg) standing up from a base: a yaw hinge about y, then five
+/// pitch hinges about z, each on a spring motor (2,000 N·m/rad, 150 N·m·s/rad) toward a
+/// target pose. Gravity bends it: the static equilibrium `k (θᵢ − targetᵢ) = τᵢ(θ)` (gravity's
+/// torque about each pitch axis of the links beyond it) is solved here by fixed-point
+/// iteration, and the hold error is how far each hinge ends from it.
+fn robot_arm(steps: usize) -> Scene {
+    let mut s = Scene::new("robot_arm", steps, MainMetric::HoldError);
+    let (n, length, mass) = (6usize, 0.5f32, 1.0f32);
+    let (stiffness, damping) = (2000.0f32, 150.0f32);
+    let targets = [0.5f32, 0.4, -0.3, 0.5, -0.4, 0.3];
+    let base = Vec3::new(0.0, 0.5, 0.0);
+    for i in 0..n {
+        let centre = base + Vec3::Y * (length * (i as f32 + 0.5));
+        let b = s.push(BodySpec::dynamic(ShapeDesc::Capsule { radius: 0.05, half_height: length / 2.0 - 0.05 }, mass, centre));
+        let axis = if i == 0 { Vec3::Y } else { Vec3::Z };
+        let motor = SpringMotor { target: targets[i], stiffness, damping, max_torque: 1000.0 };
+        let (body_a, anchor_a) = if i == 0 { (None, base) } else { (Some(b - 1), Vec3::Y * (length / 2.0)) };
+        s.joints.push(JointSpec {
+            kind: JointKind::Hinge { axis, limit: None, motor: Some(motor) },
+            body_a,
+            body_b: b,
+            anchor_a,
+            anchor_b: -Vec3::Y * (length / 2.0),
+            ref_length: length,
+        });
+    }
+    // Static equilibrium of the pitch joints in the arm's vertical plane: link j at absolute
+    // angle φⱼ = Σ_{i<=j} θᵢ from the vertical points along (−sin φ, cos φ); gravity's torque
+    // about joint i is −m g Σ_{j>=i} (x of link j's centre − x of joint i).
+    let g = f64::from(GRAVITY.length());
+    let mut theta: Vec<f64> = targets[1..].iter().map(|&t| f64::from(t)).collect();
+    for _ in 0..200 {
+        let mut joints_x = vec![0.0f64; n - 1];
+        let mut centres_x = vec![0.0f64; n - 1];
+        let (mut x, mut phi) = (0.0f64, 0.0f64);
+        for k in 0..n - 1 {
+            phi += theta[k];
+            joints_x[k] = x;
+            centres_x[k] = x - 0.5 * f64::from(length) * phi.sin();
+            x -= f64::from(length) * phi.sin();
+        }
+        let next: Vec<f64> = (0..n - 1)
+            .map(|i| {
+                let torque: f64 = (i..n - 1).map(|j| -f64::from(mass) * g * (centres_x[j] - joints_x[i])).sum();
+                f64::from(targets[i + 1]) + torque / f64::from(stiffness)
+            })
+            .collect();
+        theta = next;
+    }
+    s.hold = std::iter::once(targets[0]).chain(theta.iter().map(|&t| t as f32)).collect();
+    s.explode_speed = 30.0;
+    s.moving_window = (1, 61);
+    s.description = format!(
+        "{n} capsule links ({length} m, {mass} kg) on hinges (a yaw base, then five pitch joints) with spring motors \
+         ({stiffness} N·m/rad, {damping} N·m·s/rad) toward a pose; error: distance from the static equilibrium under gravity"
+    );
+    s
+}
+
+/// Like [`ragdoll_pile`], with limits: hinge knees and elbows (±1.2 rad about the body's
+/// lateral axis) and cone-limited shoulders and hips (0.8 rad swing, ±0.5 rad twist about the
+/// limb), dropped lying down in a pile for 10 s.
+fn ragdoll_limits(count: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("ragdoll_limits", steps, MainMetric::JointViolation);
+    s.push(BodySpec::ground());
+    let (parts, joints) = ragdoll_parts();
+    let middle = Vec3::new(0.0, 0.9, 0.0);
+    for k in 0..count {
+        let turn = Quat::from_rotation_y(k as f32 * 0.37 * PI) * Quat::from_rotation_x(FRAC_PI_2);
+        let base = Vec3::new(0.0, 0.3 + 0.45 * k as f32, 0.0);
+        let first = s.bodies.len();
+        for (shape, centre) in &parts {
+            let p = base + turn * (*centre - middle);
+            s.push(BodySpec::dense(shape.clone(), p).rotated(turn));
+        }
+        for &(a, b, point) in &joints {
+            let kind = match b {
+                // Elbows and knees.
+                5 | 6 | 9 | 10 => JointKind::Hinge { axis: Vec3::X, limit: Some(1.2), motor: None },
+                // Shoulders and hips: the limb hangs down from the joint.
+                3 | 4 | 7 | 8 => JointKind::Cone { axis: Vec3::NEG_Y, swing: 0.8, twist: 0.5 },
+                _ => JointKind::Ball,
+            };
+            s.joints.push(JointSpec {
+                kind,
+                body_a: Some(first + a),
+                body_b: first + b,
+                anchor_a: point - parts[a].1,
+                anchor_b: point - parts[b].1,
+                ref_length: (parts[a].1 - parts[b].1).length(),
+            });
+        }
+    }
+    s.keep_above_ground();
+    s.explode_speed = 30.0;
+    s.moving_window = (5, 65);
+    s.description = format!(
+        "{count} ragdolls of 11 parts with hinge knees and elbows (±1.2 rad) and cone-limited shoulders and hips \
+         (0.8 rad swing, ±0.5 rad twist), dropped lying down in a pile onto the ground, 10 s"
+    );
+    s
 }
 
 /// A small deterministic generator (xorshift) for the jitter of loose grids.

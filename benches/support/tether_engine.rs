@@ -4,7 +4,8 @@
 use super::engine::{BodyState, Engine, Settings};
 use super::scene::{JointKind, Motion, Scene, ShapeDesc, JOINTED_BODIES_COLLIDE};
 use tether::{
-    BallJointDesc, BodyDesc, BodyHandle, DistanceJointDesc, JointDesc, Shape, World, WorldConfig,
+    BallJointDesc, BodyDesc, BodyHandle, DistanceJointDesc, HingeJointDesc, JointDesc, Motor, Shape, World,
+    WorldConfig,
 };
 
 /// tether's own defaults (`WorldConfig::default()`).
@@ -98,6 +99,18 @@ impl TetherEngine {
                 JointKind::Distance { length } => {
                     let mut d = DistanceJointDesc::new(a, b, j.anchor_a, j.anchor_b);
                     d.length = Some(length);
+                    d.collide_connected = JOINTED_BODIES_COLLIDE;
+                    d.into()
+                }
+                JointKind::Hinge { axis, limit, motor } => {
+                    let mut d = HingeJointDesc::new(a, b, j.anchor_a, j.anchor_b, axis, axis);
+                    d.limits = limit.map(|l| (-l, l));
+                    d.motor = motor.map(|m| Motor::position(m.target).spring(m.stiffness, m.damping).max_force(m.max_torque));
+                    d.collide_connected = JOINTED_BODIES_COLLIDE;
+                    d.into()
+                }
+                JointKind::Cone { axis, swing, twist } => {
+                    let mut d = BallJointDesc::new(a, b, j.anchor_a, j.anchor_b).axis(axis).swing_limit(swing).twist_limits(-twist, twist);
                     d.collide_connected = JOINTED_BODIES_COLLIDE;
                     d.into()
                 }

@@ -135,6 +135,10 @@ pub(crate) struct JointForest {
     /// Per node: rows an active set released for the rest of this
     /// substep's solves, at their bound.
     released: Vec<[bool; 3]>,
+    /// Per node: limits the current position projection has held (it
+    /// keeps holding them at the limit, rather than let a limit it put at
+    /// `C = 0` drop out and come back, step after step).
+    sticky: Vec<[bool; 3]>,
     /// Whether the last factorisation holds any bounded row.
     bounded: bool,
     /// Whether the position projection's rows differ from the velocity
@@ -347,6 +351,7 @@ impl JointForest {
         self.rows.resize(n, Rows::default());
         self.row.resize(n, [JointRow::default(); 3]);
         self.released.resize(n, [false; 3]);
+        self.sticky.resize(n, [false; 3]);
         self.driven.resize(self.tree_first.len().saturating_sub(1), false);
         self.differs = self.order.iter().any(|n| matches!(joints[n.joint as usize].row, Row::Rows(set) if set.bounded()));
         self.pivot.resize(n, DMat3::ZERO);
@@ -388,7 +393,11 @@ impl JointForest {
             let mut row = [six[g], six[g + 1], six[g + 2]];
             for (r, x) in row.iter_mut().enumerate() {
                 let keep = match purpose {
-                    Purpose::Position => x.projected(),
+                    Purpose::Position => {
+                        let keep = x.projected() || (x.kind == RowKind::Limit && self.sticky[idx][r]);
+                        self.sticky[idx][r] |= keep && x.kind == RowKind::Limit;
+                        keep
+                    }
                     Purpose::Velocity => x.kind != RowKind::Off && !self.released[idx][r],
                 };
                 gammas[r] = 0.0;
@@ -518,8 +527,17 @@ impl JointForest {
                     worst_abs = worst_abs.max(lin);
                 }
                 let g = 3 * n.group as usize;
-                let c = |r: &JointRow| if r.projected() { -f64::from(r.c) } else { 0.0 };
-                self.x[idx] = DVec3::new(c(&six[g]), c(&six[g + 1]), c(&six[g + 2]));
+                let sticky = self.sticky[idx];
+                let c = |k: usize| {
+                    let r = &six[g + k];
+                    let held = r.projected() || (r.kind == RowKind::Limit && sticky[k]);
+                    if held {
+                        -f64::from(r.c)
+                    } else {
+                        0.0
+                    }
+                };
+                self.x[idx] = DVec3::new(c(0), c(1), c(2));
                 continue;
             }
             let c = Vec3::from(j.position_error(a, b, elapsed));
@@ -532,18 +550,13 @@ impl JointForest {
     }
 
     /// One Newton step `J Δx = −C(x)` along `M⁻¹ Jᵀ` of the current
-    /// factorisation, unless every joint is already within `tolerance` of
-    /// its size. Returns whether it moved anything. A step that would raise
-    /// the largest error is halved until it does not (at most
-    /// [`LINE_SEARCH`] times): far from the manifold the linearisation can
-    /// overshoot, and a chain at dt = 0.1 s whose links move two lengths
-    /// per substep tore without this.
-    fn correct(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], elapsed: f32, tolerance: f32) -> bool {
-        let before = self.measure(joints, bodies, elapsed);
-        self.error = before;
-        if before.1 <= tolerance {
-            return false;
-        }
+    /// factorisation, from the error `before` that [`Self::measure`] just
+    /// found (and its `−C` in `x`). A step that would raise the largest
+    /// error is halved until it does not (at most [`LINE_SEARCH`] times):
+    /// far from the manifold the linearisation can overshoot, and a chain at
+    /// dt = 0.1 s whose links move two lengths per substep tore without
+    /// this.
+    fn correct(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], elapsed: f32, before: (f32, f32)) {
         self.back_substitute();
         self.saved.clear();
         self.saved.extend(self.tree_bodies.iter().map(|&i| (bodies[i as usize].dp, bodies[i as usize].dq)));
@@ -571,7 +584,6 @@ impl JointForest {
             scale *= 0.5;
         }
         self.spare = std::mem::replace(&mut self.x, step);
-        true
     }
 
     /// Post-stabilisation (Cline and Pai, 2003): Newton steps onto the
@@ -619,15 +631,27 @@ impl JointForest {
         ctx: &StepContext,
         elapsed: f32,
     ) {
+        self.sticky.iter_mut().for_each(|s| *s = [false; 3]);
         self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Position);
-        for _ in 0..NEWTON_STEPS {
-            if !self.correct(joints, bodies, elapsed, NEWTON_TOLERANCE) {
+        let mut error = self.measure(joints, bodies, elapsed);
+        let mut stepped = false;
+        for k in 0..NEWTON_STEPS {
+            if error.1 <= NEWTON_TOLERANCE {
+                break;
+            }
+            self.correct(joints, bodies, elapsed, error);
+            stepped = true;
+            error = self.measure(joints, bodies, elapsed);
+            if error.1 <= NEWTON_TOLERANCE || k + 1 == NEWTON_STEPS {
                 break;
             }
             self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Position);
         }
-        // Limits about to be reached and motors join the velocity solves.
-        if self.differs {
+        self.error = error;
+        // The velocity solves' factorisation, at the final poses; with no
+        // limit or motor it is the projection's, already made when nothing
+        // moved.
+        if stepped || self.differs {
             self.factor(joints, bodies, masses, ctx, elapsed);
         }
     }

@@ -242,16 +242,29 @@ fn twist_angle(q: Quat) -> f32 {
     2.0 * q.x.atan2(q.w)
 }
 
+/// The exact rate of [`twist_angle`] of `q = q_A⁻¹ q_B` (`q_A` the joint
+/// frame of A): `ψ̇ = g·(ω_B − ω_A)` with `g` in world coordinates. With
+/// `q̇ = ½ (0, ω′) q` for the relative spin `ω′` in A's frame,
+/// `ψ̇ = 2 (q_w q̇_x − q_x q̇_w)/(q_w² + q_x²)`, which is linear in `ω′`:
+/// `(1, (q_w q_z + q_x q_y)/D, (q_x q_z − q_w q_y)/D)` with `D = q_w² + q_x²`.
+/// (The bisector of the two axes, tried first, is only right without swing:
+/// the Newton projection of a 0.8 rad swing took 3 to 17 steps on it.)
+fn twist_gradient(frame_a: Quat, q: Quat) -> Vec3 {
+    let q = positive(q);
+    let d = (q.w * q.w + q.x * q.x).max(1e-12);
+    frame_a * Vec3::new(1.0, (q.w * q.z + q.x * q.y) / d, (q.x * q.z - q.w * q.y) / d)
+}
+
 /// A joint position `x` against a range: the row `ẋ` (`lin`, `ang_a`,
 /// `ang_b` of `ẋ`) as a limit on the nearer side, if the joint would pass it
-/// within the substep at its current rate `rate`, else `None`. A range of
-/// zero width is a locked row.
+/// within the substep `h` at its current rate `rate`, else `None` (with
+/// `h = 0`, always: for measuring). A range of zero width is a locked row.
 fn limit_row(x: f32, (lo, hi): (f32, f32), row: JointRow, rate: f32, h: f32) -> Option<JointRow> {
     if hi - lo <= 1e-6 {
         return Some(JointRow { c: x - lo, kind: RowKind::Locked, ..row });
     }
     let (c, c_rate, upper) = if x - lo < hi - x { (x - lo, rate, false) } else { (hi - x, -rate, true) };
-    if c + h * c_rate >= 0.0 {
+    if h > 0.0 && c + h * c_rate >= 0.0 {
         return None;
     }
     let r = JointRow { c, kind: RowKind::Limit, ..row };
@@ -333,8 +346,9 @@ impl JointConstraint {
 
     /// The rows of the joint at the current poses (slot layout in the
     /// module docs), for a substep of `h`. Limits that will not be reached
-    /// within it are [`RowKind::Off`]; with `h = 0`, every limit already
-    /// passed is a row, and there are no motor rows (for measuring).
+    /// within it are [`RowKind::Off`]; with `h = 0`, every limit is a row
+    /// (its nearer side; [`JointRow::projected`] once passed), and there are
+    /// no motor rows (for measuring and projecting).
     pub(super) fn rows(&self, a: &SolverState, b: &SolverState, h: f32, elapsed: f32) -> [JointRow; 6] {
         let mut rows = [JointRow::default(); 6];
         let (r_a, r_b, d) = self.geometry(a, b);
@@ -366,7 +380,9 @@ impl JointConstraint {
                 };
                 // A row along an axis `t` turning with A.
                 let along = |t: Vec3, kind: RowKind| JointRow::set(t, -(r_a + d).cross(t), r_b.cross(t), t.dot(d), kind);
-                let twist_row = JointRow::set(Vec3::ZERO, -axis, axis, 0.0, RowKind::Off);
+                let relative = fa.inverse() * fb;
+                let g = twist_gradient(fa, relative);
+                let twist_row = JointRow::set(Vec3::ZERO, -g, g, 0.0, RowKind::Off);
                 match set {
                     RowSet::LimitedBall { swing, twist } => {
                         point_rows(&mut rows);
@@ -378,15 +394,14 @@ impl JointConstraint {
                                 let n = n / sin;
                                 // C = cone − θ, Ċ = −n·(ω_B − ω_A).
                                 let row = JointRow::set(Vec3::ZERO, n, -n, cone - angle, RowKind::Limit);
-                                if row.c + h * row.velocity(a, b) < 0.0 {
+                                if h == 0.0 || row.c + h * row.velocity(a, b) < 0.0 {
                                     rows[3] = row;
                                 }
                             }
                         }
                         if let Some(range) = twist {
-                            let mid = (axis + axis_b).normalize_or_zero();
-                            let row = JointRow::set(Vec3::ZERO, -mid, mid, 0.0, RowKind::Off);
-                            let x = twist_angle(fa.inverse() * fb);
+                            let row = twist_row;
+                            let x = twist_angle(relative);
                             if let Some(r) = limit_row(x, range, row, row.velocity(a, b), h) {
                                 rows[4] = r;
                             }
@@ -398,8 +413,7 @@ impl JointConstraint {
                             let n = axis_b.cross(t);
                             rows[3 + k] = JointRow::set(Vec3::ZERO, -n, n, axis_b.dot(t), RowKind::Locked);
                         }
-                        let x = twist_angle(fa.inverse() * fb);
-                        rows[5] = Self::free_row(x, twist_row, limits, motor, a, b, h);
+                        rows[5] = Self::free_row(twist_angle(relative), twist_row, limits, motor, a, b, h);
                     }
                     RowSet::Slider { limits, motor } => {
                         rows[0] = along(t1, RowKind::Locked);
