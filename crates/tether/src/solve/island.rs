@@ -40,8 +40,9 @@
 //! reached, a slot the kind lacks) are padded with an identity pivot and a
 //! zero right-hand side. Limits and motors are rows of the same solve,
 //! with their bounds kept by an active set: a solve whose limit pulls or
-//! whose motor exceeds its force releases those rows at their bound,
-//! refactors and solves again (at most [`ACTIVE_SET_ROUNDS`] times).
+//! whose motor exceeds its force holds those rows at their bound and
+//! corrects the rest exactly through the same factorisation (at most
+//! [`ACTIVE_SET_ROUNDS`] rounds; see [`JointForest::hold_bounds`]).
 //!
 //! Islands whose joints close a loop stay with the iterative solver, as do
 //! islands with springs (a soft joint has nothing to solve exactly). The
@@ -67,14 +68,18 @@ const NEWTON_TOLERANCE: f32 = 1e-6;
 const LINE_SEARCH: usize = 4;
 /// Relative joint error below which a Newton step is taken whole.
 const LINE_SEARCH_ABOVE: f32 = 1e-2;
-/// Most re-solves of one velocity solve whose bounded rows (limits,
-/// motors) left their bounds.
+/// Distance past a limit (rad, or m for a slider) below which the position
+/// projection stops: a limit the projection passes comes into it one Newton
+/// step late (it is an inequality), and holding limits to the locked rows'
+/// 1e-6 took a ragdoll pile 2.5 steps per substep instead of 1.
+const LIMIT_TOLERANCE: f32 = 1e-4;
+/// Most rounds of the active set of one velocity solve whose bounded rows
+/// (limits, motors) left their bounds.
 const ACTIVE_SET_ROUNDS: usize = 3;
 
 /// What a factorisation is for: the position projection holds the locked
 /// rows and the limits already passed; the velocity solves also hold the
-/// limits about to be reached and the motors, minus the rows an active set
-/// released.
+/// limits about to be reached and the motors.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 enum Purpose {
     Position,
@@ -132,13 +137,27 @@ pub(crate) struct JointForest {
     /// Per node: its three rows as the last factorisation took them
     /// (a row it padded is [`RowKind::Off`]).
     row: Vec<[JointRow; 3]>,
-    /// Per node: rows an active set released for the rest of this
-    /// substep's solves, at their bound.
-    released: Vec<[bool; 3]>,
+    /// Per tree: its nodes, `tree_nodes[t]..tree_nodes[t + 1]` (trees are
+    /// eliminated one after another).
+    tree_nodes: Vec<u32>,
+    /// Scratch of the active set: the rows held at a bound (tree, node,
+    /// row, the value of `λ` there), and per such row `S⁻¹ e_row` over its
+    /// tree's nodes.
+    held: Vec<(u32, u32, u8, f64)>,
+    columns: Vec<Vec<DVec3>>,
+    /// Scratch: `x` before the active set's corrections.
+    unbounded: Vec<DVec3>,
     /// Per node: limits the current position projection has held (it
     /// keeps holding them at the limit, rather than let a limit it put at
     /// `C = 0` drop out and come back, step after step).
     sticky: Vec<[bool; 3]>,
+    /// Per node: whether the last factorisation padded all three of its
+    /// rows (a limited ball whose limits are far): its blocks are the
+    /// identity and zeros, and the factorisation and solves skip it.
+    empty: Vec<bool>,
+    /// The largest distance past a limit the last measure found (rad, or m
+    /// for a slider).
+    limit_error: f32,
     /// Whether the last factorisation holds any bounded row.
     bounded: bool,
     /// Whether the position projection's rows differ from the velocity
@@ -184,6 +203,7 @@ impl JointForest {
         self.pair_first.clear();
         self.tree_bodies.clear();
         self.tree_first.clear();
+        self.tree_nodes.clear();
         self.in_forest.clear();
         self.in_forest.resize(joints.len(), false);
         // Spanning forest, joints in insertion order; every non-dynamic body
@@ -279,6 +299,7 @@ impl JointForest {
                 continue;
             }
             self.tree_first.push(self.tree_bodies.len() as u32);
+            self.tree_nodes.push(self.order.len() as u32);
             visited[root as usize] = true;
             parent_joint[root as usize] = ground_joint.unwrap_or(u32::MAX);
             stack.push((root, 0));
@@ -309,6 +330,7 @@ impl JointForest {
             }
         }
         self.tree_first.push(self.tree_bodies.len() as u32);
+        self.tree_nodes.push(self.order.len() as u32);
         // Later neighbours: the joint's own later nodes, the later siblings
         // around the upper body, then that body's own joint toward the root.
         let nodes_of = |k: u32| {
@@ -350,8 +372,8 @@ impl JointForest {
         let n = self.order.len();
         self.rows.resize(n, Rows::default());
         self.row.resize(n, [JointRow::default(); 3]);
-        self.released.resize(n, [false; 3]);
         self.sticky.resize(n, [false; 3]);
+        self.empty.resize(n, false);
         self.driven.resize(self.tree_first.len().saturating_sub(1), false);
         self.differs = self.order.iter().any(|n| matches!(joints[n.joint as usize].row, Row::Rows(set) if set.bounded()));
         self.pivot.resize(n, DMat3::ZERO);
@@ -365,9 +387,8 @@ impl JointForest {
     }
 
     /// Builds `S = J M⁻¹ Jᵀ` at the current poses for the velocity solves
-    /// and factors it, with no row released.
+    /// and factors it.
     pub(crate) fn factor(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], ctx: &StepContext, elapsed: f32) {
-        self.released.iter_mut().for_each(|r| *r = [false; 3]);
         self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Velocity);
     }
 
@@ -398,7 +419,7 @@ impl JointForest {
                         self.sticky[idx][r] |= keep && x.kind == RowKind::Limit;
                         keep
                     }
-                    Purpose::Velocity => x.kind != RowKind::Off && !self.released[idx][r],
+                    Purpose::Velocity => x.kind != RowKind::Off,
                 };
                 gammas[r] = 0.0;
                 if !keep {
@@ -420,6 +441,7 @@ impl JointForest {
             };
             self.rows[idx] = Rows { jt, w: [w(0, j.a), w(1, j.b)] };
             self.row[idx] = row;
+            self.empty[idx] = row.iter().all(|x| x.kind == RowKind::Off);
             let r = &self.rows[idx];
             let mut s = block(&r.jt[0], &r.w[0]) + block(&r.jt[1], &r.w[1]);
             for (k, x) in row.iter().enumerate() {
@@ -439,7 +461,9 @@ impl JointForest {
             for slot in n.first..n.first + n.count {
                 let k = self.neighbours[slot as usize] as usize;
                 let theirs = &self.rows[k].w;
-                self.off[slot as usize] = if self.order[k].joint == n.joint {
+                self.off[slot as usize] = if self.empty[idx] || self.empty[k] {
+                    DMat3::ZERO
+                } else if self.order[k].joint == n.joint {
                     block(&r.jt[0], &theirs[0]) + block(&r.jt[1], &theirs[1])
                 } else {
                     let u = n.up.expect("a node with neighbours of other joints has an upper body");
@@ -449,6 +473,9 @@ impl JointForest {
         }
         // Block Cholesky, leaves first.
         for idx in 0..self.order.len() {
+            if self.empty[idx] {
+                continue;
+            }
             let n = self.order[idx];
             let l = cholesky(&self.pivot[idx]);
             self.pivot[idx] = l;
@@ -473,23 +500,38 @@ impl JointForest {
 
     /// Solves `S λ = x` in place (`x` per node), with the factorisation.
     fn back_substitute(&mut self) {
-        for idx in 0..self.order.len() {
+        let mut x = std::mem::take(&mut self.x);
+        self.substitute(&mut x, 0, self.order.len());
+        self.x = x;
+    }
+
+    /// Solves `S y = x` in place for the nodes `first..end`, which must be
+    /// whole trees (no node of them has a neighbour outside), `x[k]` being
+    /// node `first + k`'s.
+    fn substitute(&self, x: &mut [DVec3], first: usize, end: usize) {
+        for idx in first..end {
+            if self.empty[idx] {
+                continue;
+            }
             let n = self.order[idx];
-            let y = forward(&self.pivot[idx], self.x[idx]);
-            self.x[idx] = y;
+            let y = forward(&self.pivot[idx], x[idx - first]);
+            x[idx - first] = y;
             for slot in n.first..n.first + n.count {
                 let k = self.neighbours[slot as usize] as usize;
-                self.x[k] -= self.off[slot as usize].transpose() * y;
+                x[k - first] -= self.off[slot as usize].transpose() * y;
             }
         }
-        for idx in (0..self.order.len()).rev() {
+        for idx in (first..end).rev() {
+            if self.empty[idx] {
+                continue;
+            }
             let n = self.order[idx];
-            let mut t = self.x[idx];
+            let mut t = x[idx - first];
             for slot in n.first..n.first + n.count {
                 let k = self.neighbours[slot as usize] as usize;
-                t -= self.off[slot as usize] * self.x[k];
+                t -= self.off[slot as usize] * x[k - first];
             }
-            self.x[idx] = backward(&self.pivot[idx], t);
+            x[idx - first] = backward(&self.pivot[idx], t);
         }
     }
 
@@ -509,10 +551,12 @@ impl JointForest {
     }
 
     /// The largest joint error, absolute (m) and relative to the joint's
-    /// size (or the angle, rad), and `−C` per node into `x` (the rows the
-    /// projection holds).
+    /// size (or the angle, rad), of the locked rows, and `−C` per node into
+    /// `x` (the rows the projection holds); the largest distance past a
+    /// limit into `limit_error`.
     fn measure(&mut self, joints: &[JointConstraint], bodies: &[SolverState], elapsed: f32) -> (f32, f32) {
         let (mut worst_abs, mut worst) = (0.0f32, 0.0f32);
+        self.limit_error = 0.0;
         let mut last = u32::MAX;
         let mut six = [JointRow::default(); 6];
         for (idx, n) in self.order.iter().enumerate() {
@@ -522,9 +566,10 @@ impl JointForest {
                 if n.joint != last {
                     six = j.rows(a, b, 0.0, elapsed);
                     last = n.joint;
-                    let (lin, ang) = JointConstraint::row_errors(&six);
+                    let (lin, ang, limit) = JointConstraint::locked_and_limit_errors(&six);
                     worst = worst.max(lin / j.size()).max(ang);
                     worst_abs = worst_abs.max(lin);
+                    self.limit_error = self.limit_error.max(limit);
                 }
                 let g = 3 * n.group as usize;
                 let sticky = self.sticky[idx];
@@ -634,20 +679,21 @@ impl JointForest {
         self.sticky.iter_mut().for_each(|s| *s = [false; 3]);
         self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Position);
         let mut error = self.measure(joints, bodies, elapsed);
+        let done = |error: (f32, f32), limit: f32| error.1 <= NEWTON_TOLERANCE && limit <= LIMIT_TOLERANCE;
         let mut stepped = false;
         for k in 0..NEWTON_STEPS {
-            if error.1 <= NEWTON_TOLERANCE {
+            if done(error, self.limit_error) {
                 break;
             }
-            self.correct(joints, bodies, elapsed, error);
+            self.correct(joints, bodies, elapsed, error.max_rel(self.limit_error));
             stepped = true;
             error = self.measure(joints, bodies, elapsed);
-            if error.1 <= NEWTON_TOLERANCE || k + 1 == NEWTON_STEPS {
+            if done(error, self.limit_error) || k + 1 == NEWTON_STEPS {
                 break;
             }
             self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Position);
         }
-        self.error = error;
+        self.error = (error.0, error.1.max(self.limit_error));
         // The velocity solves' factorisation, at the final poses; with no
         // limit or motor it is the projection's, already made when nothing
         // moved.
@@ -659,8 +705,8 @@ impl JointForest {
     /// Solves for the impulses that make every forest joint's velocity row
     /// hold (`J v = −b`, `b` the position bias when `use_bias`, minus any
     /// drive, and the motors' terms), and applies them. Bounded rows that
-    /// leave their bounds are released at them and the rest solved again
-    /// (see the module docs).
+    /// leave their bounds are held at them and the rest solved again
+    /// (see [`Self::hold_bounds`]).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn solve(
         &mut self,
@@ -678,16 +724,10 @@ impl JointForest {
         if restore {
             self.tree_energy(bodies, masses);
         }
-        let mut rounds = 0;
-        loop {
-            self.velocity_rhs(joints, bodies, ctx, elapsed, use_bias);
-            self.back_substitute();
-            if self.bounded && self.release(joints, bodies, rounds < ACTIVE_SET_ROUNDS) {
-                rounds += 1;
-                self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Velocity);
-                continue;
-            }
-            break;
+        self.velocity_rhs(joints, bodies, ctx, elapsed, use_bias);
+        self.back_substitute();
+        if self.bounded {
+            self.hold_bounds(joints);
         }
         self.distribute(joints, &self.x, 1.0, |body, dv, dw| {
             let b = &mut bodies[body as usize];
@@ -728,49 +768,97 @@ impl JointForest {
         }
     }
 
-    /// Checks the solution `x` against the bounded rows' bounds (on the
-    /// substep's total impulse). With `may_release`, applies each row that
-    /// left its bounds at the bound, releases it from the solves and
-    /// returns whether any was (the caller refactors and solves again);
-    /// otherwise clamps `x` where it left them.
-    fn release(&mut self, joints: &mut [JointConstraint], bodies: &mut [SolverState], may_release: bool) -> bool {
-        let mut any = false;
-        for idx in 0..self.order.len() {
-            let n = self.order[idx];
-            for r in 0..3 {
-                let row = self.row[idx][r];
-                if !matches!(row.kind, RowKind::Limit | RowKind::Motor { .. }) {
-                    continue;
-                }
-                let slot = 3 * n.group as usize + r;
-                let j = &mut joints[n.joint as usize];
-                let before = j.substep[slot];
-                let (lo, hi) = row.bounds();
-                let total = before + self.x[idx][r] as f32;
-                if (lo..=hi).contains(&total) {
-                    continue;
-                }
-                let delta = total.clamp(lo, hi) - before;
-                if !may_release {
-                    self.x[idx][r] = f64::from(delta);
-                    continue;
-                }
-                any = true;
-                self.released[idx][r] = true;
-                j.add_slot_impulse(slot, &row, delta);
-                let w = &self.rows[idx].w;
-                let l = f64::from(delta);
-                for (end, body) in [(0, j.a), (1, j.b)] {
-                    if Some(body) == n.up || body == n.down {
-                        let (lin, ang) = &w[end];
-                        let b = &mut bodies[body as usize];
-                        b.v += (lin.col(r) * l).as_vec3();
-                        b.w += (ang.col(r) * l).as_vec3();
+    /// The active set of the bounded rows (limits, motors), on the
+    /// substep's total impulse `λ_substep + x`: a row whose solution leaves
+    /// its bounds is held at the bound and the rest solved again, exactly,
+    /// without refactoring: with `E` the held rows and `t` their values,
+    /// `x' = x + Z μ`, `Z = S⁻¹ E`, `(Eᵀ Z) μ = t − Eᵀ x` (one substitution
+    /// per held row, over its tree only, and a small dense solve per tree).
+    /// A held row stays held; after [`ACTIVE_SET_ROUNDS`] rounds whatever
+    /// still leaves its bounds is clamped.
+    fn hold_bounds(&mut self, joints: &[JointConstraint]) {
+        self.held.clear();
+        self.unbounded.clear();
+        self.unbounded.extend_from_slice(&self.x);
+        for round in 0..=ACTIVE_SET_ROUNDS {
+            let before = self.held.len();
+            for idx in 0..self.order.len() {
+                let n = self.order[idx];
+                for r in 0..3 {
+                    let row = self.row[idx][r];
+                    if !matches!(row.kind, RowKind::Limit | RowKind::Motor { .. }) {
+                        continue;
+                    }
+                    let done = joints[n.joint as usize].substep[3 * n.group as usize + r];
+                    let (lo, hi) = row.bounds();
+                    let total = done + self.x[idx][r] as f32;
+                    if (lo..=hi).contains(&total) {
+                        continue;
+                    }
+                    let target = f64::from(total.clamp(lo, hi) - done);
+                    if round == ACTIVE_SET_ROUNDS {
+                        self.x[idx][r] = target;
+                    } else if !self.held.iter().any(|&(_, i, k, _)| i as usize == idx && k as usize == r) {
+                        self.held.push((n.tree, idx as u32, r as u8, target));
                     }
                 }
             }
+            if self.held.len() == before || round == ACTIVE_SET_ROUNDS {
+                return;
+            }
+            for h in before..self.held.len() {
+                let (t, idx, r, _) = self.held[h];
+                let (first, end) = (self.tree_nodes[t as usize] as usize, self.tree_nodes[t as usize + 1] as usize);
+                let mut z = if h < self.columns.len() { std::mem::take(&mut self.columns[h]) } else { Vec::new() };
+                z.clear();
+                z.resize(end - first, DVec3::ZERO);
+                z[idx as usize - first][r as usize] = 1.0;
+                self.substitute(&mut z, first, end);
+                if h < self.columns.len() {
+                    self.columns[h] = z;
+                } else {
+                    self.columns.push(z);
+                }
+            }
+            // Each tree's held rows together, for `apply_held`.
+            let mut order: Vec<usize> = (0..self.held.len()).collect();
+            order.sort_by_key(|&h| (self.held[h].0, self.held[h].1, self.held[h].2));
+            let held: Vec<_> = order.iter().map(|&h| self.held[h]).collect();
+            let mut columns: Vec<Vec<DVec3>> = order.iter().map(|&h| std::mem::take(&mut self.columns[h])).collect();
+            self.held = held;
+            self.columns.truncate(0);
+            self.columns.append(&mut columns);
+            self.x.copy_from_slice(&self.unbounded);
+            self.apply_held();
         }
-        any
+    }
+
+    /// `x = x_unbounded + Z μ` with `μ` from each tree's `(Eᵀ Z) μ = t − Eᵀ x`.
+    fn apply_held(&mut self) {
+        let mut start = 0;
+        while start < self.held.len() {
+            let tree = self.held[start].0;
+            let end = start + self.held[start..].iter().take_while(|h| h.0 == tree).count();
+            let m = end - start;
+            let first = self.tree_nodes[tree as usize] as usize;
+            let at = |z: &[DVec3], h: &(u32, u32, u8, f64)| z[h.1 as usize - first][h.2 as usize];
+            let mut g = vec![0.0f64; m * m];
+            let mut rhs = vec![0.0f64; m];
+            for p in 0..m {
+                let hp = self.held[start + p];
+                for q in 0..m {
+                    g[p * m + q] = at(&self.columns[start + q], &hp);
+                }
+                rhs[p] = hp.3 - self.x[hp.1 as usize][hp.2 as usize];
+            }
+            dense_spd_solve(&mut g, &mut rhs, m);
+            for (q, &mu) in rhs.iter().enumerate() {
+                for (k, z) in self.columns[start + q].iter().enumerate() {
+                    self.x[first + k] += *z * mu;
+                }
+            }
+            start = end;
+        }
     }
 
     /// Each tree's kinetic energy `½ vᵀ M v` into `self.energy`.
@@ -818,6 +906,54 @@ impl JointForest {
 #[inline]
 fn block(jt: &(DMat3, DMat3), w: &(DMat3, DMat3)) -> DMat3 {
     jt.0.transpose() * w.0 + jt.1.transpose() * w.1
+}
+
+/// Solves `G μ = b` for a symmetric positive definite `m × m` `G` (row
+/// major) by Cholesky, in place; a pivot that is not positive gets a tiny
+/// one.
+fn dense_spd_solve(g: &mut [f64], b: &mut [f64], m: usize) {
+    let scale = (0..m).map(|i| g[i * m + i].abs()).fold(1e-300, f64::max);
+    let floor = 1e-12 * scale;
+    for j in 0..m {
+        let mut d = g[j * m + j];
+        for p in 0..j {
+            d -= g[j * m + p] * g[j * m + p];
+        }
+        let l = if d > floor { d.sqrt() } else { floor.sqrt() };
+        g[j * m + j] = l;
+        for i in j + 1..m {
+            let mut s = g[i * m + j];
+            for p in 0..j {
+                s -= g[i * m + p] * g[j * m + p];
+            }
+            g[i * m + j] = s / l;
+        }
+    }
+    for i in 0..m {
+        let mut s = b[i];
+        for p in 0..i {
+            s -= g[i * m + p] * b[p];
+        }
+        b[i] = s / g[i * m + i];
+    }
+    for i in (0..m).rev() {
+        let mut s = b[i];
+        for p in i + 1..m {
+            s -= g[p * m + i] * b[p];
+        }
+        b[i] = s / g[i * m + i];
+    }
+}
+
+/// The larger relative error of a measure and a limit's.
+trait MaxRel {
+    fn max_rel(self, limit: f32) -> Self;
+}
+
+impl MaxRel for (f32, f32) {
+    fn max_rel(self, limit: f32) -> Self {
+        (self.0, self.1.max(limit))
+    }
 }
 
 /// `½ (m v² + ωᵀ I ω)` of one body.

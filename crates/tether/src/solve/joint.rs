@@ -520,6 +520,22 @@ impl JointConstraint {
         (lin.sqrt(), ang.sqrt())
     }
 
+    /// [`Self::row_errors`] with the limits apart: the locked rows' linear
+    /// (m) and angular (rad) error, and the largest distance past a limit
+    /// (rad, or m for a slider's).
+    pub(super) fn locked_and_limit_errors(rows: &[JointRow]) -> (f32, f32, f32) {
+        let (mut lin, mut ang, mut limit) = (0.0f32, 0.0f32, 0.0f32);
+        for r in rows {
+            match r.kind {
+                RowKind::Locked if r.lin == DVec3::ZERO => ang += r.c * r.c,
+                RowKind::Locked => lin += r.c * r.c,
+                RowKind::Limit => limit = limit.max(-r.c),
+                _ => {}
+            }
+        }
+        (lin.sqrt(), ang.sqrt(), limit)
+    }
+
     /// Adds `λ` to the substep's impulse of one slot and to the step's
     /// totals on B.
     pub(super) fn add_slot_impulse(&mut self, slot: usize, row: &JointRow, lambda: f32) {
