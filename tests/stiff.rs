@@ -166,3 +166,31 @@ fn step_errors_agree_with_the_metrics() {
         );
     }
 }
+
+/// A ball on a hinge 1 m above it, released 1 rad out, 10 s: the mean period agrees with
+/// the closed form `4 √(I/(m g L)) K(sin(θ₀/2))` within 1e-3 (the step, 1/60 s, resolves a
+/// crossing to well under that over five periods), and the hinge holds within 1e-4.
+#[test]
+fn hinged_pendulum_keeps_its_period() {
+    let m = run("hinge_pendulum");
+    let error = m.period_error.expect("the scene measures its period");
+    assert!(error <= 1e-3, "period off by {error:.2e}");
+    assert!(m.max_joint_violation <= 1e-4, "hinge opened by {:.2e}", m.max_joint_violation);
+}
+
+/// Six hinges with spring motors hold a pose against gravity: after 10 s each is within
+/// 1e-4 rad of the static equilibrium of its spring and gravity (solved in the scene).
+#[test]
+fn robot_arm_holds_its_equilibrium() {
+    let m = run("robot_arm");
+    let error = m.hold_error.expect("the scene measures its hold error");
+    assert!(error <= 1e-4, "arm {error:.2e} rad from its equilibrium");
+    assert!(m.max_joint_violation <= 1e-4, "hinges opened by {:.2e}", m.max_joint_violation);
+}
+
+/// Ten ragdolls with hinge knees and elbows and cone-limited shoulders and hips, piled for
+/// 10 s: every joint within 1e-3 of its size (anchors) and rad (axes, limits).
+#[test]
+fn limited_ragdolls_hold_for_10_s() {
+    holds("ragdoll_limits", 1e-3);
+}

@@ -560,11 +560,11 @@ fn robot_arm(steps: usize) -> Scene {
     let (stiffness, damping) = (2000.0f32, 150.0f32);
     let targets = [0.5f32, 0.4, -0.3, 0.5, -0.4, 0.3];
     let base = Vec3::new(0.0, 0.5, 0.0);
-    for i in 0..n {
+    for (i, &target) in targets.iter().enumerate() {
         let centre = base + Vec3::Y * (length * (i as f32 + 0.5));
         let b = s.push(BodySpec::dynamic(ShapeDesc::Capsule { radius: 0.05, half_height: length / 2.0 - 0.05 }, mass, centre));
         let axis = if i == 0 { Vec3::Y } else { Vec3::Z };
-        let motor = SpringMotor { target: targets[i], stiffness, damping, max_torque: 1000.0 };
+        let motor = SpringMotor { target, stiffness, damping, max_torque: 1000.0 };
         let (body_a, anchor_a) = if i == 0 { (None, base) } else { (Some(b - 1), Vec3::Y * (length / 2.0)) };
         s.joints.push(JointSpec {
             kind: JointKind::Hinge { axis, limit: None, motor: Some(motor) },
