@@ -361,3 +361,38 @@ fn bad_joint_parameters_are_refused() {
     assert!(w.set_joint_motor(h, Some(Motor::velocity(f32::INFINITY))).is_err());
     assert_eq!(w.joint_motor(h).unwrap(), None);
 }
+
+/// A torque-limited servo lifts a 10 kg, 1 m arm (its weight's torque at the hinge is
+/// `m g L/2 cos θ`) to 0.6 rad within 2 s and then exerts exactly that torque (0.1%); one
+/// limited below the weight's torque cannot hold and exerts its limit (0.1%), no more.
+#[test]
+fn a_torque_limited_servo_lifts_what_it_can_and_no_more() {
+    let arm = |w: &mut World, max: f32| {
+        let body = w
+            .add_body(&BodyDesc::dynamic(Shape::Cuboid { half_extents: Vec3::new(0.5, 0.05, 0.05) }).mass(10.0).position(Vec3::new(0.5, 2.0, 0.0)))
+            .unwrap();
+        let hinge = HingeJointDesc::new(None, body, Vec3::new(0.0, 2.0, 0.0), Vec3::new(-0.5, 0.0, 0.0), Vec3::Z, Vec3::Z)
+            .motor(Motor::position(0.6).max_force(max));
+        w.add_joint(hinge).unwrap()
+    };
+    let mut w = world();
+    let j = arm(&mut w, 100.0);
+    for _ in 0..120 {
+        w.step(DT).unwrap();
+    }
+    let (angle, rate) = w.joint_position(j).unwrap().unwrap();
+    assert!((angle - 0.6).abs() < 1e-3 && rate.abs() < 1e-3, "at {angle} rad, {rate} rad/s");
+    let torque = w.joint_impulse(j).unwrap().1.length() / DT;
+    let weight = 10.0 * G * 0.5 * 0.6f32.cos();
+    assert!((torque - weight).abs() < 1e-3 * weight, "holds with {torque} N·m, the weight's torque is {weight}");
+
+    let mut w = world();
+    let j = arm(&mut w, 20.0);
+    for _ in 0..60 {
+        w.step(DT).unwrap();
+    }
+    let (angle, _) = w.joint_position(j).unwrap().unwrap();
+    assert!(angle < 0.0, "a 20 N·m servo under a 49 N·m load still rose to {angle}");
+    let torque = w.joint_impulse(j).unwrap().1.length() / DT;
+    assert!((torque - 20.0).abs() < 0.02, "exerts {torque} N·m, its limit is 20");
+}

@@ -157,16 +157,13 @@ impl JointRow {
                 }
             }
             RowKind::Motor { gamma, beta, target, damping_share, target_velocity, servo, .. } => {
+                // A servo pulls toward its target at the joints' bias rate
+                // in every pass: it is an actuator, meant to add energy, so
+                // the relax pass keeps its velocity (dropping it, as for a
+                // locked row's drift, stopped a torque-limited servo, whose
+                // relax pass spent the torque undoing the motion).
                 let error = self.c - target;
-                let position = if servo {
-                    if use_bias {
-                        ctx.joint_soft.bias_rate * error
-                    } else {
-                        0.0
-                    }
-                } else {
-                    beta * error
-                };
+                let position = if servo { ctx.joint_soft.bias_rate * error } else { beta * error };
                 (position - damping_share * target_velocity, gamma)
             }
         }
