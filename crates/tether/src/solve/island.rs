@@ -155,6 +155,8 @@ pub(crate) struct JointForest {
     /// rows (a limited ball whose limits are far): its blocks are the
     /// identity and zeros, and the factorisation and solves skip it.
     empty: Vec<bool>,
+    /// Per node: whether none of its rows has a linear part.
+    angular: Vec<bool>,
     /// The largest distance past a limit the last measure found (rad, or m
     /// for a slider).
     limit_error: f32,
@@ -374,6 +376,7 @@ impl JointForest {
         self.row.resize(n, [JointRow::default(); 3]);
         self.sticky.resize(n, [false; 3]);
         self.empty.resize(n, false);
+        self.angular.resize(n, false);
         self.driven.resize(self.tree_first.len().saturating_sub(1), false);
         self.differs = self.order.iter().any(|n| matches!(joints[n.joint as usize].row, Row::Rows(set) if set.bounded()));
         self.pivot.resize(n, DMat3::ZERO);
@@ -442,8 +445,13 @@ impl JointForest {
             self.rows[idx] = Rows { jt, w: [w(0, j.a), w(1, j.b)] };
             self.row[idx] = row;
             self.empty[idx] = row.iter().all(|x| x.kind == RowKind::Off);
+            self.angular[idx] = row.iter().all(|x| x.lin == DVec3::ZERO);
             let r = &self.rows[idx];
-            let mut s = block(&r.jt[0], &r.w[0]) + block(&r.jt[1], &r.w[1]);
+            let mut s = if self.angular[idx] {
+                angular_block(&r.jt[0], &r.w[0]) + angular_block(&r.jt[1], &r.w[1])
+            } else {
+                block(&r.jt[0], &r.w[0]) + block(&r.jt[1], &r.w[1])
+            };
             for (k, x) in row.iter().enumerate() {
                 if x.kind == RowKind::Off {
                     s.col_mut(k)[k] = 1.0;
@@ -461,13 +469,16 @@ impl JointForest {
             for slot in n.first..n.first + n.count {
                 let k = self.neighbours[slot as usize] as usize;
                 let theirs = &self.rows[k].w;
+                // Rows with no linear part (a hinge's alignment, limits about
+                // axes) couple only through the angular blocks.
+                let b = if self.angular[idx] || self.angular[k] { angular_block } else { block };
                 self.off[slot as usize] = if self.empty[idx] || self.empty[k] {
                     DMat3::ZERO
                 } else if self.order[k].joint == n.joint {
-                    block(&r.jt[0], &theirs[0]) + block(&r.jt[1], &theirs[1])
+                    b(&r.jt[0], &theirs[0]) + b(&r.jt[1], &theirs[1])
                 } else {
                     let u = n.up.expect("a node with neighbours of other joints has an upper body");
-                    block(&r.jt[end_of(idx, u)], &theirs[end_of(k, u)])
+                    b(&r.jt[end_of(idx, u)], &theirs[end_of(k, u)])
                 };
             }
         }
@@ -954,6 +965,12 @@ impl MaxRel for (f32, f32) {
     fn max_rel(self, limit: f32) -> Self {
         (self.0, self.1.max(limit))
     }
+}
+
+/// [`block`] of rows with no linear part: only the angular product.
+#[inline]
+fn angular_block(jt: &(DMat3, DMat3), w: &(DMat3, DMat3)) -> DMat3 {
+    jt.1.transpose() * w.1
 }
 
 /// `½ (m v² + ωᵀ I ω)` of one body.
