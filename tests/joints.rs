@@ -396,3 +396,35 @@ fn a_torque_limited_servo_lifts_what_it_can_and_no_more() {
     let torque = w.joint_impulse(j).unwrap().1.length() / DT;
     assert!((torque - 20.0).abs() < 0.02, "exerts {torque} N·m, its limit is 20");
 }
+
+/// The iterative solver (loops, or `direct_joints` off) solves every kind too, as soft
+/// Gauss-Seidel does: a hinged rod with limits and a spring motor, a slider and a weld, 1 m
+/// links swinging for 10 s, hold within 1% of a link and 1e-2 rad (measured: 2.7 mm and
+/// 6.4e-3 rad; the direct solver holds such chains to 1e-6), and at rest the motor exerts
+/// its spring's torque.
+#[test]
+fn the_iterative_solver_holds_every_kind() {
+    let mut w = World::new(WorldConfig { direct_joints: false, ..WorldConfig::default() }).unwrap();
+    let a = rod(&mut w, 0.5, 1.0, Vec3::new(0.5, 2.0, 0.0));
+    let b = rod(&mut w, 0.5, 1.0, Vec3::new(1.5, 2.0, 0.0));
+    let c = rod(&mut w, 0.5, 1.0, Vec3::new(2.5, 2.0, 0.0));
+    let hinge = w
+        .add_joint(
+            HingeJointDesc::new(None, a, Vec3::new(0.0, 2.0, 0.0), Vec3::new(-0.5, 0.0, 0.0), Vec3::Z, Vec3::Z)
+                .limits(-0.8, 0.8)
+                .motor(Motor::position(0.3).spring(400.0, 40.0)),
+        )
+        .unwrap();
+    let slider = w.add_joint(SliderJointDesc::new(Some(a), b, Vec3::new(0.5, 0.0, 0.0), Vec3::new(-0.5, 0.0, 0.0), Vec3::X).limits(0.0, 0.2)).unwrap();
+    let weld = w.add_joint(FixedJointDesc::new(Some(b), c, Vec3::new(0.5, 0.0, 0.0), Vec3::new(-0.5, 0.0, 0.0))).unwrap();
+    let (lin, ang) = run(&mut w, &[hinge, slider, weld], 10.0, |w, _| {
+        let (angle, _) = w.joint_position(hinge).unwrap().unwrap();
+        assert!((-0.8 - 1e-3..=0.8 + 1e-3).contains(&angle), "hinge at {angle}");
+    });
+    assert!(lin < 1e-2 && ang < 1e-2, "iterative joints off by {lin:e} m, {ang:e} rad");
+    // At rest the spring's torque k (target − θ) is what the motor row exerts (1%).
+    let (angle, rate) = w.joint_position(hinge).unwrap().unwrap();
+    let torque = w.joint_impulse(hinge).unwrap().1.z / DT;
+    let spring = 400.0 * (0.3 - angle);
+    assert!(rate.abs() < 1e-3 && (torque - spring).abs() < 0.01 * spring, "at {angle} rad: torque {torque}, spring {spring}");
+}

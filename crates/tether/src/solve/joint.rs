@@ -735,31 +735,11 @@ pub(crate) fn solve(
                 let rows = j.rows(&a, &b, ctx.h, elapsed);
                 let (lin, ang) = JointConstraint::row_errors(&rows);
                 let mut residual = 0.0f32;
-                // The locked rows together: λ = −K⁻¹(JV + b), softened.
-                let soft = if use_bias { ctx.joint_soft } else { Soft::RIGID };
-                let locked: Vec<usize> = (0..6).filter(|&k| rows[k].kind == RowKind::Locked).collect();
                 let mut lambda = [0.0f32; 6];
-                if !locked.is_empty() {
-                    let n = locked.len();
-                    let mut kmat = [[0.0f64; 6]; 6];
-                    let mut rhs = [0.0f64; 6];
-                    for (p, &i) in locked.iter().enumerate() {
-                        for (q, &k) in locked.iter().enumerate() {
-                            kmat[p][q] = coupling(&rows[i], &rows[k], ma, mb);
-                        }
-                        let (bias, _) = rows[i].bias(ctx, use_bias);
-                        let e = rows[i].velocity(&a, &b) + bias;
-                        residual = residual.max(e.abs());
-                        rhs[p] = -f64::from(e);
-                    }
-                    solve_dense(&mut kmat, &mut rhs, n);
-                    for (p, &i) in locked.iter().enumerate() {
-                        lambda[i] = rhs[p] as f32 * soft.mass_scale - j.impulse[i] * soft.impulse_scale;
-                        apply_row(&rows[i], lambda[i], &mut a, &mut b, ma, mb);
-                    }
-                }
-                // Limits and motors one at a time, clamped on the
-                // accumulated impulse.
+                // Limits and motors first, one at a time, clamped on the
+                // accumulated impulse, so that the locked rows have the last
+                // word (the other order let a limit's impulse open a hinge's
+                // anchor by 2.7 cm).
                 for i in 0..6 {
                     let row = &rows[i];
                     match row.kind {
@@ -778,6 +758,35 @@ pub(crate) fn solve(
                             lambda[i] = total - j.impulse[i];
                             apply_row(row, lambda[i], &mut a, &mut b, ma, mb);
                         }
+                    }
+                }
+                // The locked rows together: λ = −K⁻¹(JV + b), softened.
+                let soft = if use_bias { ctx.joint_soft } else { Soft::RIGID };
+                let mut locked = [0usize; 6];
+                let mut n = 0;
+                for (k, row) in rows.iter().enumerate() {
+                    if row.kind == RowKind::Locked {
+                        locked[n] = k;
+                        n += 1;
+                    }
+                }
+                let locked = &locked[..n];
+                if n > 0 {
+                    let mut kmat = [[0.0f64; 6]; 6];
+                    let mut rhs = [0.0f64; 6];
+                    for (p, &i) in locked.iter().enumerate() {
+                        for (q, &k) in locked.iter().enumerate() {
+                            kmat[p][q] = coupling(&rows[i], &rows[k], ma, mb);
+                        }
+                        let (bias, _) = rows[i].bias(ctx, use_bias);
+                        let e = rows[i].velocity(&a, &b) + bias;
+                        residual = residual.max(e.abs());
+                        rhs[p] = -f64::from(e);
+                    }
+                    solve_dense(&mut kmat, &mut rhs, n);
+                    for (p, &i) in locked.iter().enumerate() {
+                        lambda[i] = rhs[p] as f32 * soft.mass_scale - j.impulse[i] * soft.impulse_scale;
+                        apply_row(&rows[i], lambda[i], &mut a, &mut b, ma, mb);
                     }
                 }
                 for i in 0..6 {
