@@ -406,15 +406,22 @@ impl JointForest {
         for idx in 0..self.order.len() {
             let n = self.order[idx];
             let j = &joints[n.joint as usize];
-            if n.joint != last {
-                // Measuring rows (h = 0: limits passed, no motors) for the
-                // projection; the substep's for the velocity solves.
-                let h = if purpose == Purpose::Position { 0.0 } else { h };
-                six = j.rows(&bodies[j.a as usize], &bodies[j.b as usize], h, elapsed);
-                last = n.joint;
-            }
-            let g = 3 * n.group as usize;
-            let mut row = [six[g], six[g + 1], six[g + 2]];
+            let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
+            let mut row = match j.simple_rows(a, b, elapsed) {
+                Some(row) => row,
+                None => {
+                    if n.joint != last {
+                        // Measuring rows (h = 0: limits passed, no motors)
+                        // for the projection; the substep's for the
+                        // velocity solves.
+                        let h = if purpose == Purpose::Position { 0.0 } else { h };
+                        six = j.rows(a, b, h, elapsed);
+                        last = n.joint;
+                    }
+                    let g = 3 * n.group as usize;
+                    [six[g], six[g + 1], six[g + 2]]
+                }
+            };
             for (r, x) in row.iter_mut().enumerate() {
                 let keep = match purpose {
                     Purpose::Position => {

@@ -429,6 +429,29 @@ impl JointConstraint {
         rows
     }
 
+    /// The rows of a distance or unlimited ball joint (one 3-row group, no
+    /// limits, the same for every purpose), as [`Self::rows`] gives them;
+    /// `None` for the other kinds.
+    #[inline]
+    pub(super) fn simple_rows(&self, a: &SolverState, b: &SolverState, elapsed: f32) -> Option<[JointRow; 3]> {
+        let (r_a, r_b, d) = self.geometry(a, b);
+        let (ra, rb) = (r_a.as_dvec3(), r_b.as_dvec3());
+        match self.row {
+            Row::Distance { length, drive_rate, .. } => {
+                let n = d.normalize_or_zero().as_dvec3();
+                let len = d.length();
+                let c = if len < 1e-6 { 0.0 } else { len - Self::rest_length(length, drive_rate, elapsed).0 };
+                let first = JointRow { lin: n, ang_a: -ra.cross(n), ang_b: rb.cross(n), c, kind: RowKind::Locked };
+                Some([first, JointRow::default(), JointRow::default()])
+            }
+            Row::Ball => {
+                let row = |e: DVec3, c: f32| JointRow { lin: e, ang_a: -ra.cross(e), ang_b: rb.cross(e), c, kind: RowKind::Locked };
+                Some([row(DVec3::X, d.x), row(DVec3::Y, d.y), row(DVec3::Z, d.z)])
+            }
+            Row::Rows(_) => None,
+        }
+    }
+
     /// The row on a hinge's or slider's free axis: its limit where it
     /// would be passed this substep, else its motor, else nothing.
     fn free_row(x: f32, row: JointRow, limits: Option<(f32, f32)>, motor: Option<Motor>, a: &SolverState, b: &SolverState, h: f32) -> JointRow {
