@@ -85,9 +85,9 @@ fn other_versions_are_refused_by_name() {
     let (w, _) = world();
     let good = w.snapshot();
     let mut future = good.clone();
-    put_u32(&mut future, 8, 3);
+    put_u32(&mut future, 8, 4);
     let why = refused(&future);
-    assert!(why.contains("format version 3") && why.contains("newer tether"), "{why}");
+    assert!(why.contains("format version 4") && why.contains("newer tether"), "{why}");
     let mut v1 = good.clone();
     v1[..8].copy_from_slice(b"TETHERS1");
     assert!(refused(&v1).contains("format version 1"));

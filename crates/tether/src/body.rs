@@ -247,6 +247,12 @@ impl Body {
         if shape.is_plane() && desc.kind != BodyKind::Fixed {
             return Err(Error::invalid("kind", "a plane is unbounded: only a fixed body may carry one"));
         }
+        if !shape.has_volume() && desc.kind == BodyKind::Dynamic {
+            return Err(Error::invalid(
+                "kind",
+                "a triangle mesh or heightfield has no volume, so no mass: only a fixed or kinematic body may carry one",
+            ));
+        }
         if desc.kind == BodyKind::Fixed && (linear_velocity != Vec3::ZERO || angular_velocity != Vec3::ZERO) {
             return Err(Error::invalid("linear_velocity", "a fixed body cannot move; use a kinematic body"));
         }

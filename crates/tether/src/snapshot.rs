@@ -27,8 +27,9 @@ const MAGIC: &[u8; 8] = b"TETHERSN";
 /// The first format's magic, which had no version field.
 const MAGIC_V1: &[u8; 8] = b"TETHERS1";
 /// The format this tether writes and reads. Bump it with every change of the
-/// payload's layout or meaning.
-pub(crate) const FORMAT_VERSION: u32 = 2;
+/// payload's layout or meaning. Version 3 added triangle meshes and
+/// heightfields and each contact manifold's subshape.
+pub(crate) const FORMAT_VERSION: u32 = 3;
 const HEADER_LEN: usize = 8 + 4 + 8 + 8;
 
 /// FNV-1a, 64 bits: catches every single-byte change and almost every other
@@ -213,6 +214,22 @@ fn write_body(w: &mut Writer, b: &Body) {
             w.u32(points.len() as u32);
             points.iter().for_each(|&p| w.vec3(p));
         }
+        Shape::TriMesh { vertices, triangles, two_sided } => {
+            w.u8(5);
+            w.u32(vertices.len() as u32);
+            vertices.iter().for_each(|&p| w.vec3(p));
+            w.u32(triangles.len() as u32);
+            triangles.iter().flatten().for_each(|&i| w.u32(i));
+            w.u8(*two_sided as u8);
+        }
+        Shape::HeightField { heights, rows, cols, scale } => {
+            w.u8(6);
+            w.u32(*rows as u32);
+            w.u32(*cols as u32);
+            w.u32(heights.len() as u32);
+            heights.iter().for_each(|&h| w.f32(h));
+            w.vec3(*scale);
+        }
     }
     match b.mass_spec {
         MassSpec::Density(d) => {
@@ -249,6 +266,25 @@ fn read_body(r: &mut Reader) -> Result<Body, Error> {
         4 => {
             let n = r.len(12)?;
             Shape::ConvexHull { points: (0..n).map(|_| r.vec3()).collect::<Result<_, _>>()? }
+        }
+        5 => {
+            let n = r.len(12)?;
+            let vertices = (0..n).map(|_| r.vec3()).collect::<Result<_, _>>()?;
+            let n = r.len(12)?;
+            let triangles = (0..n).map(|_| Ok([r.u32()?, r.u32()?, r.u32()?])).collect::<Result<_, Error>>()?;
+            let two_sided = match r.u8()? {
+                0 => false,
+                1 => true,
+                k => return Err(bad(format!("mesh sidedness {k} is neither 0 (one-sided) nor 1 (two-sided)"))),
+            };
+            Shape::TriMesh { vertices, triangles, two_sided }
+        }
+        6 => {
+            let rows = r.u32()? as usize;
+            let cols = r.u32()? as usize;
+            let n = r.len(4)?;
+            let heights = (0..n).map(|_| r.f32()).collect::<Result<_, _>>()?;
+            Shape::HeightField { heights, rows, cols, scale: r.vec3()? }
         }
         k => return Err(Error::BadSnapshot(format!("unknown shape {k}"))),
     };
@@ -383,6 +419,7 @@ impl World {
             w.quat(m.rel_rotation);
             w.u32(m.first);
             w.u32(m.count);
+            w.u32(m.subshape);
         }
         w.u32(self.contacts.points.len() as u32);
         for p in &self.contacts.points {
@@ -429,7 +466,7 @@ impl World {
         world.joint_slots = r.slots()?;
         let n = r.len(8)?;
         world.joints = (0..n).map(|_| read_joint(&mut r, id)).collect::<Result<_, _>>()?;
-        let n = r.len(68)?;
+        let n = r.len(72)?;
         for _ in 0..n {
             world.contacts.manifolds.push(Manifold {
                 a: r.u32()?,
@@ -440,6 +477,7 @@ impl World {
                 rel_rotation: r.quat()?,
                 first: r.u32()?,
                 count: r.u32()?,
+                subshape: r.u32()?,
             });
         }
         let n = r.len(76)?;
@@ -536,21 +574,30 @@ impl World {
 
     /// Refuses a contact cache whose indices or values the narrow phase
     /// could not have produced: manifolds between bodies that exist, in
-    /// order by body pair, whose points tile the point list exactly.
+    /// order by body pair (and, for a mesh or heightfield, by triangle),
+    /// whose points tile the point list exactly.
     fn check_contacts(&self) -> Result<(), Error> {
         let nb = self.bodies.len() as u32;
         let mut next_point = 0u64;
-        let mut last_pair = None;
+        let mut last = None;
         for (i, m) in self.contacts.manifolds.iter().enumerate() {
             let fail = |what: String| Err(bad(format!("contact manifold {i}: {what}")));
             if m.a >= nb || m.b >= nb || m.a == m.b {
                 return fail(format!("bodies {} and {} are not two of the {nb} bodies", m.a, m.b));
             }
             let pair = (m.a.min(m.b), m.a.max(m.b));
-            if last_pair.is_some_and(|last| last >= pair) {
-                return fail("manifolds are not in order by body pair".into());
+            if last.is_some_and(|last| last >= (pair, m.subshape)) {
+                return fail("manifolds are not in order by body pair and triangle".into());
             }
-            last_pair = Some(pair);
+            last = Some((pair, m.subshape));
+            // Only a mesh or heightfield has triangles, and it is body A.
+            let subshape_ok = match self.bodies[m.a as usize].shape.triangle_count() {
+                Some(n) => (m.subshape as usize) < n,
+                None => m.subshape == 0 && !self.bodies[m.b as usize].shape.is_composite(),
+            };
+            if !subshape_ok {
+                return fail(format!("triangle {} is not one of body {}'s", m.subshape, m.a));
+            }
             if u64::from(m.first) != next_point || m.count == 0 {
                 return fail(format!("points {}..+{} do not follow the previous manifold's", m.first, m.count));
             }

@@ -238,7 +238,8 @@ pub struct StepStats {
     pub pairs_tested: usize,
     /// Pairs whose boxes overlapped (narrow-phase candidates).
     pub pairs: usize,
-    /// Pairs with at least one contact point.
+    /// Contact manifolds: one per touching pair of convex shapes, one per
+    /// triangle touched for a triangle mesh or heightfield.
     pub manifolds: usize,
     /// Contact points.
     pub contacts: usize,

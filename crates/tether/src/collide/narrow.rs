@@ -1,12 +1,24 @@
-//! Narrow phase: turns each broad-phase pair into a contact manifold (one
-//! normal, one or more points), and carries the previous step's impulses over
-//! to the points that persist, keyed by the features that touch.
+//! Narrow phase: turns each broad-phase pair into contact manifolds (one
+//! normal, one or more points each), and carries the previous step's impulses
+//! over to the points that persist, keyed by the features that touch.
+//!
+//! A pair of convex shapes has at most one manifold. A pair with a triangle
+//! mesh or a heightfield (always body A, as a plane is) has one per triangle
+//! touched, each with its triangle's index as `subshape`: the triangles whose
+//! bounding boxes meet the other shape's box grown by the contact reach, each
+//! tested as a convex triangle whose contact normals parry keeps inside the
+//! normal cone of its edges (pseudo-normals from the neighbouring triangles),
+//! so a body sliding or rolling across an edge inside a flat or convex
+//! surface gets the face normal, never a bump from the edge.
 
 use super::{sphere_plane, sphere_sphere_or, ContactData};
 use crate::body::Body;
 use crate::{Quat, Shape, Vec3};
+use parry3d::bounding_volume::BoundingVolume;
 use parry3d::math::Pose;
+use parry3d::query::details::NormalConstraints;
 use parry3d::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
+use parry3d::shape::{Triangle, TrianglePseudoNormals};
 
 /// One contact point of a manifold.
 #[derive(Copy, Clone, Debug, PartialEq)]
@@ -30,7 +42,8 @@ pub(crate) struct ManifoldPoint {
     pub(crate) tangent_impulse: Vec3,
 }
 
-/// All contact points between two bodies, sharing one normal.
+/// Contact points between two bodies sharing one normal: all of them for
+/// two convex shapes, those with one triangle for a mesh or heightfield.
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub(crate) struct Manifold {
     /// Dense index of body A.
@@ -49,10 +62,13 @@ pub(crate) struct Manifold {
     pub(crate) first: u32,
     /// Number of points.
     pub(crate) count: u32,
+    /// The triangle of body A (a mesh or heightfield) the points touch; 0
+    /// for two convex shapes.
+    pub(crate) subshape: u32,
 }
 
-/// The manifolds of one step, sorted by body pair; it doubles as the
-/// warm-starting cache for the next.
+/// The manifolds of one step, sorted by body pair and, within a pair, by
+/// subshape; it doubles as the warm-starting cache for the next.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub(crate) struct ContactSet {
     pub(crate) manifolds: Vec<Manifold>,
@@ -75,11 +91,13 @@ const MATCH_TOLERANCE: f32 = 0.05;
 /// `tolerance`. Feature ids alone are not enough: two stacked boxes that yaw
 /// by a hair swap the edges their contact polygon is clipped from, and a
 /// 20-box tower then lost its warm start every few steps and sank 13 cm.
-fn warm_start(old: &[ManifoldPoint], new: &mut [ManifoldPoint], tolerance: f32) {
-    let mut taken = [false; 16];
+/// `taken` marks the old points already handed on (at most 16 are looked
+/// at), so no impulse is given twice.
+fn warm_start(old: &[ManifoldPoint], taken: &mut [bool], new: &mut [ManifoldPoint], tolerance: f32) {
+    let old = &old[..old.len().min(taken.len())];
     let mut found = [false; 16];
     for (k, p) in new.iter_mut().enumerate().take(16) {
-        if let Some(i) = old.iter().take(16).position(|q| q.key == p.key) {
+        if let Some(i) = old.iter().position(|q| q.key == p.key) {
             if !taken[i] {
                 taken[i] = true;
                 found[k] = true;
@@ -94,7 +112,7 @@ fn warm_start(old: &[ManifoldPoint], new: &mut [ManifoldPoint], tolerance: f32) 
         }
         let mut best = None;
         let mut best_d2 = tolerance * tolerance;
-        for (i, q) in old.iter().enumerate().take(16) {
+        for (i, q) in old.iter().enumerate() {
             let d2 = q.local_a.distance_squared(p.local_a);
             if !taken[i] && d2 <= best_d2 {
                 best = Some(i);
@@ -129,6 +147,13 @@ fn uses_parry(a: &Body, b: &Body) -> bool {
 #[derive(Default, Clone)]
 pub(crate) struct NarrowPhase {
     scratch: ContactManifold<(), ()>,
+    /// The triangles of a mesh or heightfield near the other shape.
+    triangles: Vec<(u32, Triangle)>,
+    /// The old points of a composite pair whose triangle no longer touches,
+    /// offered to the new triangles' points (a body moving from one
+    /// triangle to the next keeps its warm start), and which are taken.
+    orphans: Vec<ManifoldPoint>,
+    orphans_taken: Vec<bool>,
 }
 
 /// A direction for two spheres whose centres coincide, different for each
@@ -160,8 +185,10 @@ impl NarrowPhase {
         out.points.clear();
         let mut cursor = 0;
         for &(i, j) in pairs {
-            // A plane is always body A, so the normal is the plane's.
-            let (a, b) = if bodies[j as usize].shape.is_plane() { (j, i) } else { (i, j) };
+            // A plane, mesh or heightfield is always body A, so the normal
+            // is its own (two of them never pair: neither moves).
+            let first_is_b = |s: &Shape| s.is_plane() || s.is_composite();
+            let (a, b) = if first_is_b(&bodies[j as usize].shape) { (j, i) } else { (i, j) };
             let (ba, bb) = (&bodies[a as usize], &bodies[b as usize]);
             // Both lists are sorted by pair: advance through the old one.
             let key = (a.min(b), a.max(b));
@@ -172,51 +199,138 @@ impl NarrowPhase {
                 }
                 cursor += 1;
             }
-            let old = previous.manifolds.get(cursor).filter(|m| m.a == a && m.b == b);
+            let olds_end = cursor
+                + previous.manifolds[cursor..].iter().take_while(|m| m.a == a && m.b == b).count();
+            let olds = &previous.manifolds[cursor..olds_end];
             let inv_rot_a = ba.rotation.inverse();
             let rel_position = inv_rot_a * (bb.center - ba.center);
             let rel_rotation = inv_rot_a * bb.rotation;
             let size = ba.collider.bounding_radius.min(bb.collider.bounding_radius);
-            let first = out.points.len() as u32;
             // Shapes that barely moved relative to each other keep their
-            // manifold: its points ride along with the bodies (parry's
+            // manifolds: their points ride along with the bodies (parry's
             // manifold computation was most of the narrow phase for resting
             // piles). The tolerance is measured from when the points were
             // computed, so the error never accumulates.
-            if let Some(old) = old.filter(|m| {
+            if olds.first().is_some_and(|m| {
                 uses_parry(ba, bb)
                     && (m.rel_position - rel_position).length() <= REUSE_DISTANCE * size
                     && m.rel_rotation.angle_between(rel_rotation) <= REUSE_ANGLE
             }) {
-                let normal = ba.rotation * old.local_normal;
-                for p in previous.points_of(old) {
-                    let point_a = ba.center + ba.rotation * p.local_a;
-                    let point_b = bb.center + bb.rotation * p.local_b;
-                    out.points.push(ManifoldPoint { point_a, point_b, separation: (point_b - point_a).dot(normal), ..*p });
+                for old in olds {
+                    let first = out.points.len() as u32;
+                    let normal = ba.rotation * old.local_normal;
+                    for p in previous.points_of(old) {
+                        let point_a = ba.center + ba.rotation * p.local_a;
+                        let point_b = bb.center + bb.rotation * p.local_b;
+                        out.points.push(ManifoldPoint { point_a, point_b, separation: (point_b - point_a).dot(normal), ..*p });
+                    }
+                    out.manifolds.push(Manifold { a, b, normal, first, ..*old });
                 }
-                out.manifolds.push(Manifold { a, b, normal, first, ..*old });
                 continue;
             }
             let reach = margin + prediction[a as usize] + prediction[b as usize];
-            let Some(normal) = self.collide_pair(ba, bb, reach, &mut out.points) else { continue };
-            let count = out.points.len() as u32 - first;
-            if count == 0 {
-                continue;
-            }
-            if let Some(old) = old {
-                let tolerance = MATCH_TOLERANCE * size;
-                warm_start(previous.points_of(old), &mut out.points[first as usize..], tolerance);
-            }
-            out.manifolds.push(Manifold {
+            let template = Manifold {
                 a,
                 b,
-                normal,
-                local_normal: inv_rot_a * normal,
+                normal: Vec3::ZERO,
+                local_normal: Vec3::ZERO,
                 rel_position,
                 rel_rotation,
-                first,
-                count,
-            });
+                first: 0,
+                count: 0,
+                subshape: 0,
+            };
+            let new_from = out.manifolds.len();
+            if ba.shape.is_composite() {
+                self.collide_composite(ba, bb, reach, template, out);
+            } else {
+                let first = out.points.len() as u32;
+                let Some(normal) = self.collide_pair(ba, bb, reach, &mut out.points) else { continue };
+                let count = out.points.len() as u32 - first;
+                if count == 0 {
+                    continue;
+                }
+                out.manifolds.push(Manifold { normal, local_normal: inv_rot_a * normal, first, count, ..template });
+            }
+            if olds.is_empty() {
+                continue;
+            }
+            let tolerance = MATCH_TOLERANCE * size;
+            let (new_manifolds, new_points) = (&out.manifolds[new_from..], &mut out.points);
+            // Old points of triangles that no longer touch, for the new
+            // triangles (a body crossing from one to the next).
+            self.orphans.clear();
+            for old in olds {
+                if !new_manifolds.iter().any(|m| m.subshape == old.subshape) {
+                    self.orphans.extend_from_slice(previous.points_of(old));
+                }
+            }
+            self.orphans_taken.clear();
+            self.orphans_taken.resize(self.orphans.len().min(64), false);
+            for m in new_manifolds {
+                let new = &mut new_points[m.first as usize..(m.first + m.count) as usize];
+                if let Some(old) = olds.iter().find(|o| o.subshape == m.subshape) {
+                    warm_start(previous.points_of(old), &mut [false; 16], new, tolerance);
+                } else if !self.orphans.is_empty() {
+                    warm_start(&self.orphans, &mut self.orphans_taken, new, tolerance);
+                }
+            }
+        }
+    }
+
+    /// Appends one manifold per triangle of body A (a mesh or heightfield)
+    /// that body B (a convex shape) touches or nearly touches, in triangle
+    /// order.
+    fn collide_composite(&mut self, a: &Body, b: &Body, reach: f32, template: Manifold, out: &mut ContactSet) {
+        let pose_a = Pose::from_parts(a.position(), a.rotation);
+        let pose_b = Pose::from_parts(b.position(), b.rotation);
+        let pos12 = pose_a.inv_mul(&pose_b);
+        // B's box in A's frame, grown by the reach: every triangle a point
+        // of B can meet this step overlaps it.
+        let near = b.collider.shape.compute_aabb(&pos12).loosened(reach);
+        self.triangles.clear();
+        let shape = a.collider.shape.as_ref();
+        if let Some(mesh) = shape.as_trimesh() {
+            let n = mesh.num_triangles() as u32;
+            // The BVH may pad its leaves with ids past the last triangle.
+            self.triangles.extend(mesh.bvh().intersect_aabb(&near).filter(|&id| id < n).map(|id| (id, mesh.triangle(id))));
+        } else if let Some(field) = shape.as_heightfield() {
+            let triangles = &mut self.triangles;
+            field.map_elements_in_local_aabb(&near, &mut |id, t| triangles.push((id, *t)));
+        }
+        // In triangle order, whatever order the search found them in.
+        self.triangles.sort_unstable_by_key(|t| t.0);
+        self.triangles.dedup_by_key(|t| t.0);
+        let inv_rot_a = a.rotation.inverse();
+        for &(id, triangle) in &self.triangles {
+            let cone: Option<TrianglePseudoNormals> = match shape.as_trimesh() {
+                Some(mesh) => mesh.triangle_normal_constraints(id),
+                None => shape.as_heightfield().and_then(|f| f.triangle_normal_constraints(id)),
+            };
+            let m = &mut self.scratch;
+            m.clear();
+            m.local_n1 = Vec3::ZERO;
+            m.local_n2 = Vec3::ZERO;
+            let found = DefaultQueryDispatcher.contact_manifold_convex_convex(
+                &pos12,
+                &triangle,
+                b.collider.shape.as_ref(),
+                cone.as_ref().map(|c| c as &dyn NormalConstraints),
+                None,
+                reach,
+                m,
+            );
+            if found.is_err() || m.points.is_empty() {
+                continue;
+            }
+            let normal = (a.rotation * m.local_n1).normalize_or_zero();
+            if normal == Vec3::ZERO {
+                continue;
+            }
+            let first = out.points.len() as u32;
+            push_parry_points(a, b, &pose_a, &pose_b, m, &mut out.points);
+            let count = out.points.len() as u32 - first;
+            out.manifolds.push(Manifold { normal, local_normal: inv_rot_a * normal, first, count, subshape: id, ..template });
         }
     }
 
@@ -276,20 +390,26 @@ impl NarrowPhase {
                 if normal == Vec3::ZERO {
                     return None;
                 }
-                for p in &m.points {
-                    points.push(ManifoldPoint {
-                        local_a: p.local_p1 - a.local_com,
-                        local_b: p.local_p2 - b.local_com,
-                        point_a: pose_a.transform_point(p.local_p1),
-                        point_b: pose_b.transform_point(p.local_p2),
-                        separation: p.dist,
-                        key: (u64::from(p.fid1.0) << 32) | u64::from(p.fid2.0),
-                        normal_impulse: 0.0,
-                        tangent_impulse: Vec3::ZERO,
-                    });
-                }
+                push_parry_points(a, b, &pose_a, &pose_b, m, points);
                 Some(normal)
             }
         }
+    }
+}
+
+/// Appends the points of a parry manifold between `a` and `b` (at these
+/// poses), keyed by their feature ids.
+fn push_parry_points(a: &Body, b: &Body, pose_a: &Pose, pose_b: &Pose, m: &ContactManifold<(), ()>, points: &mut Vec<ManifoldPoint>) {
+    for p in &m.points {
+        points.push(ManifoldPoint {
+            local_a: p.local_p1 - a.local_com,
+            local_b: p.local_p2 - b.local_com,
+            point_a: pose_a.transform_point(p.local_p1),
+            point_b: pose_b.transform_point(p.local_p2),
+            separation: p.dist,
+            key: (u64::from(p.fid1.0) << 32) | u64::from(p.fid2.0),
+            normal_impulse: 0.0,
+            tangent_impulse: Vec3::ZERO,
+        });
     }
 }
