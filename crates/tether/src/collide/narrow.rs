@@ -216,12 +216,28 @@ impl NarrowPhase {
                     && (m.rel_position - rel_position).length() <= REUSE_DISTANCE * size
                     && m.rel_rotation.angle_between(rel_rotation) <= REUSE_ANGLE
             }) {
+                // On a mesh or heightfield, both points follow B's centre
+                // (A's along the surface) and B's keeps the orientation it
+                // was found at, relative to A. Carried round with a rolling
+                // body instead, B's point turns behind its centre while A's
+                // stays put, and the contact's push, applied between them,
+                // spins the body faster: a ball resting in a heightfield
+                // groove turned 0.4 rad about the vertical rolled off along
+                // it, gaining 5 mm/s in 4.5 s.
+                let composite = ba.shape.is_composite();
+                let rotation_b = if composite { ba.rotation * olds[0].rel_rotation } else { bb.rotation };
                 for old in olds {
                     let first = out.points.len() as u32;
                     let normal = ba.rotation * old.local_normal;
+                    let slide = if composite {
+                        let moved = rel_position - old.rel_position;
+                        moved - old.local_normal * old.local_normal.dot(moved)
+                    } else {
+                        Vec3::ZERO
+                    };
                     for p in previous.points_of(old) {
-                        let point_a = ba.center + ba.rotation * p.local_a;
-                        let point_b = bb.center + bb.rotation * p.local_b;
+                        let point_a = ba.center + ba.rotation * (p.local_a + slide);
+                        let point_b = bb.center + rotation_b * p.local_b;
                         out.points.push(ManifoldPoint { point_a, point_b, separation: (point_b - point_a).dot(normal), ..*p });
                     }
                     out.manifolds.push(Manifold { a, b, normal, first, ..*old });
