@@ -1,8 +1,9 @@
 //! Property and fuzz tests: random worlds driven by random sequences of every
 //! public call, with shrinking (proptest) and a checked-in corpus.
 //!
-//! Each case is a list of operations: add bodies of every shape (sizes 1e-3 to
-//! 1e3 m, masses 1e-3 to 1e6 kg, poses and velocities up to `tether::limits`
+//! Each case is a list of operations: add bodies of every shape (spheres,
+//! boxes, capsules, planes, convex hulls, triangle meshes and heightfields;
+//! sizes 1e-3 to 1e3 m, masses 1e-3 to 1e6 kg, poses and velocities up to `tether::limits`
 //! and, now and then, beyond them), add joints of every kind between random
 //! pairs, remove bodies and joints, set poses and velocities, step with a
 //! random dt, snapshot and restore, and use stale and foreign handles. After
@@ -130,7 +131,39 @@ fn shape() -> impl Strategy<Value = Shape> {
         2 => (size(), prop::collection::vec((-1f32..1.0, -1f32..1.0, -1f32..1.0), 3..10)).prop_map(|(s, pts)| {
             Shape::ConvexHull { points: pts.into_iter().map(|(x, y, z)| Vec3::new(x, y, z) * s).collect() }
         }),
+        2 => mesh(),
+        1 => heightfield(),
     ]
+}
+
+/// A small random triangle mesh: a few vertices (now and then one not
+/// finite or out of range) and triangles between them, mostly of three
+/// distinct vertices; one case in ten keeps its bad triangles (an index out
+/// of range, a repeated one), which must be refused.
+fn mesh() -> impl Strategy<Value = Shape> {
+    let vertex = (value(1.0, 1e6), value(1.0, 1e6), value(1.0, 1e6));
+    (size(), prop::collection::vec(vertex, 3..12), prop::collection::vec((0u32..13, 0u32..13, 0u32..13), 0..10), any::<bool>(), 0u8..10)
+        .prop_map(|(s, pts, tris, two_sided, bad)| {
+            let n = pts.len() as u32;
+            let keep_bad = bad == 0;
+            let triangles = tris
+                .into_iter()
+                .map(|(a, b, c)| if keep_bad { [a, b, c] } else { [a % n, b % n, c % n] })
+                .filter(|t| keep_bad || (t[0] != t[1] && t[1] != t[2] && t[0] != t[2]))
+                .collect();
+            Shape::TriMesh { vertices: pts.into_iter().map(|(x, y, z)| Vec3::new(x, y, z) * s).collect(), triangles, two_sided }
+        })
+}
+
+/// A small random heightfield: 1 to 6 rows and columns (1 is refused), its
+/// heights mostly within a metre or two, the scale of every size.
+fn heightfield() -> impl Strategy<Value = Shape> {
+    (1usize..7, 1usize..7, size(), size(), size())
+        .prop_flat_map(|(rows, cols, sx, sy, sz)| {
+            let n = rows * cols;
+            (Just((rows, cols, Vec3::new(sx, sy, sz))), prop::collection::vec(value(1.0, 1e6), n.saturating_sub(1)..=n))
+        })
+        .prop_map(|((rows, cols, scale), heights)| Shape::HeightField { heights, rows, cols, scale })
 }
 
 fn body_desc() -> impl Strategy<Value = BodyDesc> {
@@ -143,8 +176,10 @@ fn body_desc() -> impl Strategy<Value = BodyDesc> {
     ];
     (kind, shape(), position(), rotation(), velocity(), velocity(), mass, 0f32..1.5, prop_oneof![20 => 0f32..1.0, 1 => Just(2.0)])
         .prop_map(|(kind, shape, p, q, v, w, mass, friction, restitution)| {
-            // Planes are fixed (a moving plane is refused; a few stay so).
+            // Planes are fixed, meshes and heightfields fixed or kinematic
+            // (a moving plane or a dynamic mesh is refused; a few stay so).
             let kind = if shape.is_plane() && p.x > -12.0 { BodyKind::Fixed } else { kind };
+            let kind = if !shape.has_volume() && kind == BodyKind::Dynamic && p.x > -12.0 { BodyKind::Fixed } else { kind };
             let mut d = match kind {
                 BodyKind::Dynamic => BodyDesc::dynamic(shape),
                 BodyKind::Fixed => BodyDesc::fixed(shape),
@@ -217,6 +252,8 @@ static STEPS: AtomicU64 = AtomicU64::new(0);
 static QUARANTINED: AtomicU64 = AtomicU64::new(0);
 static MOST_BODIES: AtomicU64 = AtomicU64::new(0);
 static MOST_JOINTS: AtomicU64 = AtomicU64::new(0);
+/// Triangle meshes and heightfields added (not refused).
+static STATIC_GEOMETRY: AtomicU64 = AtomicU64::new(0);
 
 /// The state of one case.
 struct Harness {
@@ -289,6 +326,9 @@ impl Harness {
                 // Keep cases cheap: at most TETHER_FUZZ_MAX_BODIES (default 24).
                 if self.bodies.len() < max_bodies() {
                     w.add_body(desc)?;
+                    if !desc.shape.has_volume() && !desc.shape.is_plane() {
+                        STATIC_GEOMETRY.fetch_add(1, Ordering::Relaxed);
+                    }
                 }
             }
             Op::RemoveBody(i) => {
@@ -474,13 +514,14 @@ fn random_call_sequences_keep_every_invariant() {
     let ran = OPS.load(Ordering::Relaxed) - start;
     println!(
         "fuzz: seed {seed}, {cases} cases, {ran} operations in {:.1} s ({} refused, {} steps, {} bodies quarantined, \
-         up to {} bodies and {} joints)",
+         up to {} bodies and {} joints, {} meshes and heightfields added)",
         t0.elapsed().as_secs_f64(),
         REFUSED.load(Ordering::Relaxed),
         STEPS.load(Ordering::Relaxed),
         QUARANTINED.load(Ordering::Relaxed),
         MOST_BODIES.load(Ordering::Relaxed),
         MOST_JOINTS.load(Ordering::Relaxed),
+        STATIC_GEOMETRY.load(Ordering::Relaxed),
     );
     if cases >= 500 {
         assert!(ran >= 100_000, "the seeded run should have at least 100,000 operations, ran {ran}");
