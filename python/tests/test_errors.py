@@ -48,6 +48,7 @@ def refused(w: tether.World, call: Callable[[], object], exc: type[Exception], a
 
 
 BAD_NUMBERS = [NAN, INF, -INF]
+SQUARE = [(0, 0, 0), (0, 0, 1), (1, 0, 1), (1, 0, 0)]
 
 ADD_CASES: list[tuple[str, dict[str, Any], str]] = [
     # (method, keyword arguments, the argument the message must name)
@@ -70,6 +71,18 @@ ADD_CASES: list[tuple[str, dict[str, Any], str]] = [
     ("add_sphere", {"radius": 0.5, "gravity_scale": NAN}, "gravity_scale"),
     *[("add_plane", {"normal": n}, "normal") for n in ((0, 0, 0), (NAN, 1, 0), (0, 1))],
     *[("add_plane", {"normal": (0, 1, 0), "offset": o}, "offset") for o in BAD_NUMBERS],
+    # Static geometry: out-of-range indices, degenerate triangles, non-finite values, bad shapes.
+    *[("add_mesh", {"vertices": SQUARE, "triangles": t}, "triangles") for t in ([(0, 1, 4)], [(0, 1, -1)], [(0, 1, 1)], [(0, 2, 2)], [], [(0, 1)])],
+    ("add_mesh", {"vertices": [(0, 0, 0), (1, 0, 0), (2, 0, 0)], "triangles": [(0, 1, 2)]}, "triangles"),
+    *[("add_mesh", {"vertices": v, "triangles": [(0, 1, 2)]}, "vertices") for v in ([(0, 0, 0), (1, 0, 0), (0, 0, NAN)], [(0, 0, 0), (INF, 0, 0), (0, 0, 1)], [(0, 0), (1, 0), (0, 1)])],
+    ("add_mesh", {"vertices": SQUARE, "triangles": [(0, 1, 2)], "velocity": (1, 0, 0)}, "velocity"),
+    ("add_mesh", {"vertices": SQUARE, "triangles": [(0, 1, 2)], "friction": -1.0}, "friction"),
+    *[("add_heightfield", {"heights": h, "scale": (1, 1, 1)}, "heights") for h in (np.zeros(4), np.zeros((1, 4)), np.zeros((4, 1)), [[0, NAN], [0, 0]], [[0, 1], [INF, 0]], np.zeros((2, 2, 2)))],
+    *[("add_heightfield", {"heights": np.zeros((2, 2)), "scale": s}, "scale") for s in ((1, 0, 1), (-1, 1, 1), (1, 1, NAN), (1, 1))],
+    ("add_heightfield", {"heights": np.zeros((2, 2)), "scale": (1, 1, 1), "rotation": (0, 0, 0, 0)}, "rotation"),
+    # Text where numbers belong: numpy cannot convert it (a ValueError, as set_positions gives).
+    ("add_mesh", {"vertices": [("a", 0, 0)], "triangles": [(0, 1, 2)]}, "vertices"),
+    ("add_heightfield", {"heights": [["x", 0], [0, 0]], "scale": (1, 1, 1)}, "heights"),
 ]
 
 
@@ -85,6 +98,8 @@ TYPE_CASES: list[tuple[str, dict[str, Any], str]] = [
     ("add_sphere", {"radius": 0.5, "velocity": (1, "x", 0)}, "velocity"),
     ("add_sphere", {"radius": "big"}, "radius"),
     ("add_box", {"half_extents": None}, "half_extents"),
+    ("add_mesh", {"vertices": SQUARE, "triangles": [(0, 1.0, 2)]}, "triangles"),
+    ("add_mesh", {"vertices": SQUARE, "triangles": "abc"}, "triangles"),
 ]
 
 

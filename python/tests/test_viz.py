@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 import tether
-from tether.viz import Recorder, convex_hull_faces
+from tether.viz import Recorder, convex_hull_faces, heightfield_mesh
 
 REQUIRE = os.environ.get("TETHER_REQUIRE_EXTRAS") == "1"
 
@@ -278,6 +278,66 @@ def test_the_replay_draws_the_bodies_in_headless_chromium(tmp_path: pathlib.Path
     clock = re.search(r'<span id="clock">([^<]*)</span>', dom)
     assert clock, "no clock in the dumped page"
     assert re.fullmatch(r"t = 1\.000 s\s+21 / 31", clock.group(1)), clock.group(1)
+
+
+def terrain_world(*, kinematic_mesh: bool = True, heightfield: bool = True) -> tether.World:
+    """A heightfield hill and a mesh ramp (kinematic: drawn in colour), balls on them."""
+    w = tether.World()
+    if heightfield:
+        x = np.linspace(-1, 1, 9)
+        hill = 0.8 * np.exp(-3 * (x[None, :] ** 2 + x[:, None] ** 2))
+        w.add_heightfield(hill, (4, 1, 4), position=(-1.5, 0, 0))
+    if kinematic_mesh:
+        ramp = [(0, 0, -1), (0, 0, 1), (2, 1, 1), (2, 1, -1)]
+        w.add_mesh(ramp, [(0, 1, 2), (0, 2, 3)], position=(0.5, 0, 0), kinematic=True)
+    w.add_sphere(radius=0.1, position=(-1.5, 1.2, 0.1))
+    return w
+
+
+def test_heightfield_mesh_is_the_grid_tether_collides_with() -> None:
+    heights = np.array([[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]])
+    vertices, faces = heightfield_mesh(heights, (4, 0.5, 2))
+    # Grid point [i, j] at x = (j / (cols - 1) - 1/2) sx, z = (i / (rows - 1) - 1/2) sz.
+    np.testing.assert_allclose(vertices[1], (0, 0.5, -1))
+    np.testing.assert_allclose(vertices[5], (2, 2.5, 1))
+    assert faces.shape == (4, 3)
+    for a, b, c in faces:
+        assert np.cross(vertices[b] - vertices[a], vertices[c] - vertices[a])[1] > 0, "wound counter-clockwise from above"
+    # A ball dropped on cell (0, 0)'s first triangle rolls down it touching
+    # the plane of that triangle as drawn.
+    w = tether.World()
+    w.add_heightfield(heights, (4, 0.5, 2))
+    ball = w.add_sphere(radius=0.05, position=(-1.5, 0.8, -0.6))
+    w.step(steps=24)
+    assert len(w.contacts()) == 1
+    a, b, c = vertices[faces[0]]
+    n = np.cross(b - a, c - a)
+    n /= np.linalg.norm(n)
+    assert (np.asarray(ball.position) - a) @ n == pytest.approx(0.05, abs=2e-3)
+
+
+def test_meshes_and_heightfields_are_in_the_replay_and_drawn(tmp_path: pathlib.Path) -> None:
+    rec = Recorder(terrain_world())
+    rec.record(steps=10, every=5)
+    scene = rec._scene()
+    field, ramp = scene["bodies"]["0"], scene["bodies"]["1"]
+    assert (field["shape"], ramp["shape"]) == ("heightfield", "mesh")
+    assert len(field["faces"]) == 2 * 8 * 8 and len(field["vertices"]) == 81
+    assert ramp["faces"] == [[0, 1, 2], [0, 2, 3]] and len(ramp["vertices"]) == 4
+    html = rec.save_html(tmp_path / "terrain.html")
+    text = html.read_text()
+    assert '"shape":"mesh"' in text and '"shape":"heightfield"' in text
+    # Drawn: the kinematic ramp in colour, the grey hill changes the picture.
+    screenshot(html, tmp_path / "terrain.png", frame=0)
+    img = read_png(tmp_path / "terrain.png")[:-50]
+    assert coloured(img).mean() > 0.004, f"the ramp covers only {coloured(img).mean():.2%} of the picture"
+    alone = Recorder(terrain_world(kinematic_mesh=False))
+    bare = Recorder(terrain_world(kinematic_mesh=False, heightfield=False))
+    for r, name in ((alone, "hill"), (bare, "bare")):
+        r.capture()
+        screenshot(r.save_html(tmp_path / f"{name}.html"), tmp_path / f"{name}.png", frame=0)
+    hill, nothing = (read_png(tmp_path / f"{n}.png")[:-50].astype(int) for n in ("hill", "bare"))
+    assert (np.abs(hill - nothing).max(axis=2) > 30).mean() > 0.02, "the heightfield is not drawn"
 
 
 def test_plot_draws_the_measures(tmp_path: pathlib.Path) -> None:

@@ -97,6 +97,35 @@ class World:
         **options: Unpack[_BodyOptions],
     ) -> Body:
         """Adds the convex hull of points."""
+    def add_mesh(
+        self,
+        vertices: Union[Sequence[_Vec3], npt.NDArray[Any]],
+        triangles: Union[Sequence[Sequence[int]], npt.NDArray[Any]],
+        *,
+        position: Optional[_Vec3] = None,
+        rotation: Optional[_Quat] = None,
+        velocity: Optional[_Vec3] = None,
+        angular_velocity: Optional[_Vec3] = None,
+        kinematic: bool = False,
+        friction: Optional[float] = None,
+        restitution: Optional[float] = None,
+        two_sided: bool = True,
+    ) -> Body:
+        """Adds a fixed (or kinematic) triangle mesh: vertices (N, 3), triangles (M, 3) indices."""
+    def add_heightfield(
+        self,
+        heights: Union[Sequence[Sequence[float]], npt.NDArray[Any]],
+        scale: _Vec3,
+        *,
+        position: Optional[_Vec3] = None,
+        rotation: Optional[_Quat] = None,
+        velocity: Optional[_Vec3] = None,
+        angular_velocity: Optional[_Vec3] = None,
+        kinematic: bool = False,
+        friction: Optional[float] = None,
+        restitution: Optional[float] = None,
+    ) -> Body:
+        """Adds a fixed (or kinematic) heightfield: heights (rows, cols) over sx by sz metres, times sy."""
     def add_distance_constraint(
         self,
         a: Optional[Body],
@@ -209,7 +238,7 @@ class Body:
         """"dynamic", "fixed" or "kinematic"."""
     @property
     def shape(self) -> str:
-        """"sphere", "box", "capsule", "plane" or "convex_hull"."""
+        """"sphere", "box", "capsule", "plane", "convex_hull", "mesh" or "heightfield"."""
     @property
     def geometry(self) -> dict[str, Any]:
         """The shape's dimensions."""

@@ -14,7 +14,8 @@
 `save_html` writes one self-contained file: its JavaScript (a small WebGL
 renderer written for it, no library) and the recording are inlined, and it
 loads nothing from the network. Every body is drawn with its true shape
-(sphere, box, capsule, convex hull, plane), constraints as lines between
+(sphere, box, capsule, convex hull, plane, triangle mesh, heightfield),
+constraints as lines between
 their anchors, and the page has an orbit camera
 (drag to turn, right-drag or shift-drag to pan, wheel to zoom), play and
 pause (button or space bar), a time slider and a speed control. The address
@@ -38,7 +39,7 @@ import numpy.typing as npt
 
 import tether
 
-__all__ = ["Frame", "Recorder", "convex_hull_faces", "QUANTITIES"]
+__all__ = ["Frame", "Recorder", "convex_hull_faces", "heightfield_mesh", "QUANTITIES"]
 
 #: What `Recorder.series` and `Recorder.plot` know, with their units.
 QUANTITIES = {
@@ -134,6 +135,33 @@ def convex_hull_faces(points: Union[Sequence[Sequence[float]], npt.NDArray[Any]]
     return faces
 
 
+def heightfield_mesh(
+    heights: Union[Sequence[Sequence[float]], npt.NDArray[Any]], scale: Sequence[float]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
+    """The triangles tether collides with for a heightfield: (vertices (rows·cols,
+    3) in the body frame, triangles (2·(rows − 1)·(cols − 1), 3) of indices into
+    them, wound counter-clockwise seen from above). Grid point [i, j] is at
+    x = (j / (cols − 1) − ½)·sx, z = (i / (rows − 1) − ½)·sz, y = heights[i, j]·sy,
+    and each cell is split along the diagonal from [i + 1, j] to [i, j + 1]."""
+    h = np.asarray(heights, dtype=np.float64)
+    rows, cols = h.shape
+    sx, sy, sz = (float(c) for c in scale)
+    x = (np.arange(cols) / (cols - 1) - 0.5) * sx
+    z = (np.arange(rows) / (rows - 1) - 0.5) * sz
+    xx, zz = np.meshgrid(x, z)
+    vertices = np.stack([xx.ravel(), (h * sy).ravel(), zz.ravel()], axis=1)
+    i, j = np.meshgrid(np.arange(rows - 1), np.arange(cols - 1), indexing="ij")
+    p00, p10, p01, p11 = (i * cols + j), ((i + 1) * cols + j), (i * cols + j + 1), ((i + 1) * cols + j + 1)
+    first = np.stack([p00, p10, p01], axis=-1).reshape(-1, 3)
+    second = np.stack([p10, p11, p01], axis=-1).reshape(-1, 3)
+    return vertices, np.concatenate([first, second]).astype(np.int64)
+
+
+def _json_geometry(geometry: dict[str, Any]) -> dict[str, Any]:
+    """A Body's geometry with tuples and arrays as lists (JSON's arrays)."""
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else list(v) if isinstance(v, tuple) else v) for k, v in geometry.items()}
+
+
 def _inertia_body(shape: str, g: dict[str, Any], mass: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """(principal moments diagonal in the body frame about the centre of
     mass, centre of mass in the body frame) of a uniform solid."""
@@ -206,7 +234,7 @@ class Recorder:
         ids = tuple(b.id for b in bodies)
         for b in bodies:
             if b.id not in self.bodies:
-                geometry = {k: (list(v) if isinstance(v, tuple) else v) for k, v in b.geometry.items()}
+                geometry = _json_geometry(b.geometry)
                 self.bodies[b.id] = {"shape": b.shape, "kind": b.kind, "geometry": geometry, "mass": b.mass}
                 if b.kind == "dynamic":
                     self._inertia[b.id] = _inertia_body(b.shape, b.geometry, b.mass)
@@ -324,6 +352,16 @@ class Recorder:
             entry: dict[str, Any] = {"shape": b["shape"], "kind": b["kind"], "geometry": b["geometry"]}
             if b["shape"] == "convex_hull":
                 entry["faces"] = [list(f) for f in convex_hull_faces(b["geometry"]["points"])]
+            elif b["shape"] == "mesh":
+                # The triangles are drawn as given; the geometry need not repeat them.
+                g = b["geometry"]
+                entry["geometry"] = {"two_sided": g["two_sided"]}
+                entry["vertices"], entry["faces"] = g["vertices"], g["triangles"]
+            elif b["shape"] == "heightfield":
+                g = b["geometry"]
+                vertices, faces = heightfield_mesh(g["heights"], g["scale"])
+                entry["geometry"] = {"scale": g["scale"]}
+                entry["vertices"], entry["faces"] = vertices.tolist(), faces.tolist()
             shapes[str(bid)] = entry
         layouts: list[list[int]] = []
         layout_of: dict[tuple[int, ...], int] = {}
@@ -491,7 +529,8 @@ _SCRIPT = r"""
     const g = b.geometry;
     radius[id] = b.shape === "sphere" ? g.radius : b.shape === "box" ? Math.hypot(...g.half_extents)
       : b.shape === "capsule" ? g.radius + g.half_height
-      : b.shape === "convex_hull" ? Math.max(...g.points.map((q) => Math.hypot(...q))) : 0;
+      : b.shape === "convex_hull" ? Math.max(...g.points.map((q) => Math.hypot(...q)))
+      : b.vertices ? b.vertices.reduce((m, q) => Math.max(m, Math.hypot(...q)), 0) : 0;
   }
   for (let f = 0; f < frameCount; f++) {
     const ids = data.layouts[data.frameLayout[f]];
@@ -566,6 +605,11 @@ _SCRIPT = r"""
     else if (b.shape === "capsule") mesh = sphereMesh(g.radius, g.half_height, 8);
     else if (b.shape === "box") mesh = boxMesh(g.half_extents);
     else if (b.shape === "convex_hull") mesh = hullMesh(g.points, b.faces);
+    else if (b.shape === "mesh" || b.shape === "heightfield") {
+      // Flat-shaded triangles, lit from either side; checkered like the ground.
+      mesh = hullMesh(b.vertices, b.faces);
+      checker = 1;
+    }
     else if (b.shape === "plane") {
       // A square of the plane around the scene, in the body frame (the plane through its origin).
       const n = norm(g.normal);
@@ -579,7 +623,7 @@ _SCRIPT = r"""
       mesh = { p: new Float32Array(P), n: new Float32Array(N) };
       checker = 1;
     }
-    if (b.shape === "plane") color = [0.62, 0.64, 0.67];
+    if (b.shape === "plane" || b.shape === "heightfield" || (b.shape === "mesh" && b.kind === "fixed")) color = [0.62, 0.64, 0.67];
     else if (b.kind === "fixed") color = [0.48, 0.50, 0.54];
     else color = palette[dynamicIndex++ % palette.length];
     meshes[id] = { ...upload(mesh), color, checker, shape: b.shape };

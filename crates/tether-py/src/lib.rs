@@ -5,13 +5,15 @@
 //! World identities, and releases the GIL while stepping.
 //!
 //! Layout: `convert` (arguments and errors), `world` (`tether.World`),
-//! `bodies` (its `add_*` methods and their shared options), `batch` (its
+//! `bodies` (its `add_*` methods and their shared options), `geometry`
+//! (`add_mesh`, `add_heightfield`: static geometry), `batch` (its
 //! array setters and flat state), `many` (`tether.step_many`), `objects`
 //! (`Body`, `Constraint`, `Contact`), `snapshot` (the pickle format).
 
 mod batch;
 mod bodies;
 mod convert;
+mod geometry;
 mod many;
 mod objects;
 mod snapshot;

@@ -5,6 +5,8 @@
 
 use crate::convert::{core_err, quat, tuple3, tuple4, vec3, Tuple3, Tuple4, BODY_RENAMES};
 use crate::world::{describe_shape, kind_name, shape_kind, PyWorld};
+use numpy::ndarray::Array2;
+use numpy::PyArray2;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tether::{BodyHandle, BodyKind, BodyState, JointHandle, Shape};
@@ -125,31 +127,52 @@ impl PyBody {
         Ok(kind_name(self.state(py)?.kind))
     }
 
-    /// "sphere", "box", "capsule", "plane" or "convex_hull".
+    /// "sphere", "box", "capsule", "plane", "convex_hull", "mesh" or
+    /// "heightfield".
     #[getter]
     fn shape(&self, py: Python<'_>) -> PyResult<&'static str> {
         self.with(py, |w, h| Ok(shape_kind(w.core.shape(h).map_err(|e| core_err(e, &[]))?)))
     }
 
     /// The shape's dimensions as a dict: radius (sphere), half_extents (box),
-    /// radius and half_height (capsule), normal (plane), points (convex hull).
+    /// radius and half_height (capsule), normal (plane), points (convex
+    /// hull); vertices (float64 array (N, 3)), triangles (int64 array
+    /// (M, 3)) and two_sided (mesh); heights (float64 array (rows, cols))
+    /// and scale (heightfield). Arrays are copies.
     #[getter]
     fn geometry<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let shape = self.with(py, |w, h| Ok(w.core.shape(h).map_err(|e| core_err(e, &[]))?.clone()))?;
-        let d = PyDict::new(py);
-        match shape {
-            Shape::Sphere { radius } => d.set_item("radius", f64::from(radius))?,
-            Shape::Cuboid { half_extents } => d.set_item("half_extents", tuple3(half_extents))?,
-            Shape::Plane { normal } => d.set_item("normal", tuple3(normal))?,
-            Shape::Capsule { radius, half_height } => {
-                d.set_item("radius", f64::from(radius))?;
-                d.set_item("half_height", f64::from(half_height))?;
+        self.with(py, |w, h| {
+            let shape = w.core.shape(h).map_err(|e| core_err(e, &[]))?;
+            let d = PyDict::new(py);
+            match shape {
+                Shape::Sphere { radius } => d.set_item("radius", f64::from(*radius))?,
+                Shape::Cuboid { half_extents } => d.set_item("half_extents", tuple3(*half_extents))?,
+                Shape::Plane { normal } => d.set_item("normal", tuple3(*normal))?,
+                Shape::Capsule { radius, half_height } => {
+                    d.set_item("radius", f64::from(*radius))?;
+                    d.set_item("half_height", f64::from(*half_height))?;
+                }
+                Shape::ConvexHull { points } => {
+                    d.set_item("points", points.iter().map(|&p| tuple3(p)).collect::<Vec<_>>())?
+                }
+                Shape::TriMesh { vertices, triangles, two_sided } => {
+                    let v: Vec<f64> = vertices.iter().flat_map(|p| p.to_array()).map(f64::from).collect();
+                    let t: Vec<i64> = triangles.iter().flatten().map(|&i| i64::from(i)).collect();
+                    let v = Array2::from_shape_vec((vertices.len(), 3), v).expect("N rows of 3");
+                    let t = Array2::from_shape_vec((triangles.len(), 3), t).expect("M rows of 3");
+                    d.set_item("vertices", PyArray2::from_owned_array(py, v))?;
+                    d.set_item("triangles", PyArray2::from_owned_array(py, t))?;
+                    d.set_item("two_sided", *two_sided)?;
+                }
+                Shape::HeightField { heights, rows, cols, scale } => {
+                    let grid = heights.iter().map(|&x| f64::from(x)).collect();
+                    let grid = Array2::from_shape_vec((*rows, *cols), grid).expect("rows × cols heights");
+                    d.set_item("heights", PyArray2::from_owned_array(py, grid))?;
+                    d.set_item("scale", tuple3(*scale))?;
+                }
             }
-            Shape::ConvexHull { points } => {
-                d.set_item("points", points.iter().map(|&p| tuple3(p)).collect::<Vec<_>>())?
-            }
-        }
-        Ok(d)
+            Ok(d)
+        })
     }
 
     /// Coulomb friction coefficient.

@@ -136,9 +136,14 @@ impl PyWorld {
     }
 
     pub(crate) fn add_body(slf: &Bound<'_, Self>, desc: PyResult<BodyDesc>) -> PyResult<PyBody> {
-        let desc = desc?;
+        PyWorld::add_body_named(slf, desc?, BODY_RENAMES)
+    }
+
+    /// Adds a body; `renames` maps the core's argument names in errors to
+    /// the calling method's.
+    pub(crate) fn add_body_named(slf: &Bound<'_, Self>, desc: BodyDesc, renames: &[(&str, &str)]) -> PyResult<PyBody> {
         let mut w = slf.try_borrow_mut()?;
-        let handle = w.core.add_body(&desc).map_err(|e| core_err(e, BODY_RENAMES))?;
+        let handle = w.core.add_body(&desc).map_err(|e| core_err(e, renames))?;
         let id = w.next_body_id;
         w.next_body_id += 1;
         w.body_ids.insert(handle, id);
@@ -245,6 +250,8 @@ pub(crate) fn shape_kind(shape: &Shape) -> &'static str {
         Shape::Plane { .. } => "plane",
         Shape::Capsule { .. } => "capsule",
         Shape::ConvexHull { .. } => "convex_hull",
+        Shape::TriMesh { .. } => "mesh",
+        Shape::HeightField { .. } => "heightfield",
     }
 }
 
@@ -255,6 +262,15 @@ pub(crate) fn describe_shape(shape: &Shape) -> String {
         Shape::Plane { normal: n } => format!("plane normal=({}, {}, {})", n.x, n.y, n.z),
         Shape::Capsule { radius, half_height } => format!("capsule radius={radius} half_height={half_height}"),
         Shape::ConvexHull { points } => format!("convex_hull of {} points", points.len()),
+        Shape::TriMesh { vertices, triangles, two_sided } => format!(
+            "mesh of {} vertices and {} triangles ({})",
+            vertices.len(),
+            triangles.len(),
+            if *two_sided { "two-sided" } else { "one-sided" }
+        ),
+        Shape::HeightField { rows, cols, scale: s, .. } => {
+            format!("heightfield {rows} × {cols} scale=({}, {}, {})", s.x, s.y, s.z)
+        }
     }
 }
 

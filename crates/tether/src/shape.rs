@@ -277,7 +277,7 @@ fn trimesh(vertices: &[Vec3], triangles: &[[u32; 3]], two_sided: bool) -> Result
         if let Some(&bad) = t.iter().find(|&&i| i as usize >= n) {
             return Err(Error::invalid(
                 "triangles",
-                format!("triangle {k} {t:?} refers to vertex {bad}, but there are only {n} vertices"),
+                format!("triangle {k} {t:?} refers to vertex {bad}, but the mesh has {n} vertices (0 to {})", n - 1),
             ));
         }
         let [a, b, c] = t.map(|i| vertices[i as usize].as_dvec3());
