@@ -524,3 +524,21 @@ fn bad_meshes_and_heightfields_are_refused_by_name() {
 }
 
 
+
+/// A box lying across many triangles of a flat mesh has the contact a plane
+/// gives it: one manifold of four points (its corners), not one per triangle
+/// with the points along every shared edge repeated.
+#[test]
+fn a_box_on_a_flat_mesh_has_one_manifold_of_four_points() {
+    for ground in [BodyDesc::fixed(grid(40, 0.25, false)), BodyDesc::fixed(terrain(41, 10.0, |_, _| 0.0))] {
+        let mut w = world_with(&ground);
+        let cube = w.add_body(&BodyDesc::dynamic(Shape::Cuboid { half_extents: Vec3::new(0.6, 0.2, 0.45) }).position(Vec3::new(0.1, 0.2, 0.07)).rotation(Quat::from_rotation_y(0.3))).unwrap();
+        steps(&mut w, 30);
+        assert_eq!(w.stats().manifolds, 1, "{:?}", w.stats());
+        assert_eq!(w.contacts().len(), 4);
+        for c in w.contacts() {
+            let corner = w.body(cube).unwrap().rotation.inverse() * (c.point - w.body(cube).unwrap().position);
+            assert!((corner.x.abs() - 0.6).abs() < 1e-3 && (corner.z.abs() - 0.45).abs() < 1e-3, "not at a corner: {corner}");
+        }
+    }
+}

@@ -129,6 +129,8 @@ fn catalog_sizes() {
     assert_eq!(dynamic("mass_ratio"), 11);
     assert_eq!(dynamic("deep_overlap"), 50);
     assert_eq!(dynamic("long_chain"), 500);
+    assert_eq!(dynamic("mesh_bowl"), 200);
+    assert_eq!(dynamic("terrain"), 100);
     let big = support::scene("big_dt", Size::Full);
     assert_eq!((big.dt, big.dynamic_count()), (0.1, 100));
     assert_eq!(
@@ -336,4 +338,52 @@ fn tiny_and_huge() {
         m.max_penetration,
         0.001,
     );
+}
+
+/// 25 boxes poured into the triangle-mesh bowl: none goes through it, and the settled heap
+/// overlaps by at most 1 cm (5 % of a box).
+#[test]
+fn mesh_bowl() {
+    let (_, m) = tether_small("mesh_bowl");
+    assert!(!m.tunnelled && !m.exploded, "{m:?}");
+    assert_below("mesh_bowl", "max penetration (m)", m.max_penetration, 0.01);
+}
+
+/// Balls and boxes on the heightfield valley's slopes: none goes through the terrain, and
+/// the overlap at the end is at most 1 cm (3 % of a ball's radius).
+#[test]
+fn terrain() {
+    let (_, m) = tether_small("terrain");
+    assert!(!m.tunnelled && !m.exploded, "{m:?}");
+    assert_below("terrain", "max penetration (m)", m.max_penetration, 0.01);
+}
+
+/// The bowl mesh is a closed-up hemisphere: 6 n² triangles, each vertex on the sphere, every
+/// triangle facing the centre (wound counter-clockwise seen from inside), and every edge shared
+/// by two triangles but the rim's.
+#[test]
+fn bowl_mesh_is_a_hemisphere() {
+    use std::collections::HashMap;
+    let support::scene::ShapeDesc::TriMesh { vertices, triangles } = support::scene::bowl_mesh(3.0, 8) else {
+        panic!("a mesh")
+    };
+    assert_eq!(triangles.len(), 6 * 8 * 8);
+    let centre = glam::Vec3::new(0.0, 3.0, 0.0);
+    for v in &vertices {
+        assert!((v.distance(centre) - 3.0).abs() < 1e-5);
+    }
+    let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in &triangles {
+        let [a, b, c] = t.map(|i| vertices[i as usize]);
+        let n = (b - a).cross(c - a);
+        assert!(n.length() > 1e-4, "degenerate triangle {t:?}");
+        assert!(n.dot(centre - (a + b + c) / 3.0) > 0.0, "triangle {t:?} faces away from the centre");
+        for k in 0..3 {
+            let (p, q) = (t[k], t[(k + 1) % 3]);
+            *edges.entry((p.min(q), p.max(q))).or_default() += 1;
+        }
+    }
+    let rim = edges.values().filter(|&&n| n == 1).count();
+    assert!(edges.values().all(|&n| n <= 2));
+    assert_eq!(rim, 6 * 8, "only the rim's edges are open");
 }

@@ -8,7 +8,10 @@ use super::scene::{JointKind, MainMetric, Scene, ShapeDesc};
 use glam::{Mat3, Vec3};
 use parry3d::math::Pose;
 use parry3d::query;
-use parry3d::shape::{Ball, Capsule, Cuboid, HalfSpace, Shape};
+use parry3d::shape::{
+    Ball, Capsule, Cuboid, HalfSpace, HeightField, HeightFieldFlags, Shape, TriMesh, TriMeshFlags,
+};
+use parry3d::utils::Array2;
 use std::collections::HashSet;
 
 /// What the metrics need to know about a scene's bodies, built once per scene.
@@ -29,14 +32,35 @@ impl Geometry {
         let mut shapes: Vec<Box<dyn Shape>> = Vec::new();
         let mut inertia = Vec::new();
         for b in &scene.bodies {
-            let shape: Box<dyn Shape> = match b.shape {
-                ShapeDesc::Sphere { radius } => Box::new(Ball::new(radius)),
-                ShapeDesc::Cuboid { half_extents } => Box::new(Cuboid::new(half_extents)),
+            let shape: Box<dyn Shape> = match &b.shape {
+                ShapeDesc::Sphere { radius } => Box::new(Ball::new(*radius)),
+                ShapeDesc::Cuboid { half_extents } => Box::new(Cuboid::new(*half_extents)),
                 ShapeDesc::Capsule {
                     radius,
                     half_height,
-                } => Box::new(Capsule::new_y(half_height, radius)),
+                } => Box::new(Capsule::new_y(*half_height, *radius)),
                 ShapeDesc::Plane { normal } => Box::new(HalfSpace::new(normal.normalize())),
+                ShapeDesc::TriMesh {
+                    vertices,
+                    triangles,
+                } => Box::new(
+                    TriMesh::with_flags(
+                        vertices.clone(),
+                        triangles.clone(),
+                        TriMeshFlags::FIX_INTERNAL_EDGES_TWO_SIDED,
+                    )
+                    .expect("catalog meshes are valid"),
+                ),
+                ShapeDesc::HeightField {
+                    heights,
+                    rows,
+                    cols,
+                    scale,
+                } => Box::new(HeightField::with_flags(
+                    height_grid(heights, *rows, *cols),
+                    *scale,
+                    HeightFieldFlags::FIX_INTERNAL_EDGES,
+                )),
             };
             let tensor = if b.is_dynamic() {
                 let mp = shape.mass_properties(1.0);
@@ -65,6 +89,11 @@ impl Geometry {
             jointed,
         }
     }
+}
+
+/// A catalog heightfield's heights (row after row) as parry's column-major grid.
+pub fn height_grid(heights: &[f32], rows: usize, cols: usize) -> Array2<f32> {
+    Array2::from_fn(rows, cols, |i, j| heights[i * cols + j])
 }
 
 /// Penetration over all pairs of bodies at one set of poses.
@@ -127,7 +156,10 @@ fn support(shape: &ShapeDesc, s: &BodyState, dir: Vec3) -> Vec3 {
             radius,
             half_height,
         } => Vec3::Y * half_height.copysign(local.y) + local.normalize_or_zero() * radius,
-        ShapeDesc::Plane { .. } => Vec3::ZERO,
+        // Planes, meshes and heightfields are fixed: never measured against one another.
+        ShapeDesc::Plane { .. } | ShapeDesc::TriMesh { .. } | ShapeDesc::HeightField { .. } => {
+            Vec3::ZERO
+        }
     };
     s.position + s.rotation * p
 }

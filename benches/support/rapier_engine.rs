@@ -22,14 +22,34 @@ pub struct RapierEngine {
 }
 
 fn shape_of(shape: &ShapeDesc) -> SharedShape {
-    match *shape {
-        ShapeDesc::Sphere { radius } => SharedShape::ball(radius),
+    match shape {
+        ShapeDesc::Sphere { radius } => SharedShape::ball(*radius),
         ShapeDesc::Cuboid { half_extents: h } => SharedShape::cuboid(h.x, h.y, h.z),
         ShapeDesc::Capsule {
             radius,
             half_height,
-        } => SharedShape::capsule_y(half_height, radius),
+        } => SharedShape::capsule_y(*half_height, *radius),
         ShapeDesc::Plane { normal } => SharedShape::halfspace(normal.normalize()),
+        // rapier's own internal-edge fixing, as tether uses parry's.
+        ShapeDesc::TriMesh {
+            vertices,
+            triangles,
+        } => SharedShape::trimesh_with_flags(
+            vertices.clone(),
+            triangles.clone(),
+            TriMeshFlags::FIX_INTERNAL_EDGES_TWO_SIDED,
+        )
+        .expect("catalog meshes are valid"),
+        ShapeDesc::HeightField {
+            heights,
+            rows,
+            cols,
+            scale,
+        } => SharedShape::heightfield_with_flags(
+            super::metrics::height_grid(heights, *rows, *cols),
+            *scale,
+            HeightFieldFlags::FIX_INTERNAL_EDGES,
+        ),
     }
 }
 

@@ -45,6 +45,8 @@ pub const SCENE_NAMES: &[&str] = &[
     "free_spin",
     "cradle",
     "tiny_spheres",
+    "mesh_bowl",
+    "terrain",
 ];
 
 /// Larger versions of catalog scenes, only for the growth pairs: too big for the sweep over
@@ -82,6 +84,21 @@ pub enum ShapeDesc {
     /// The half-space below a plane through the body origin; `normal` points out of the solid.
     /// Only for fixed bodies.
     Plane { normal: Vec3 },
+    /// A triangle mesh (vertices in the body frame, index triples), two-sided, with the
+    /// engines' internal-edge fixing on. Only for fixed bodies.
+    TriMesh {
+        vertices: Vec<Vec3>,
+        triangles: Vec<[u32; 3]>,
+    },
+    /// A heightfield: `rows × cols` heights row after row (row along z, column along x),
+    /// spanning `scale.x` by `scale.z` metres centred on the body origin, heights times
+    /// `scale.y`; internal-edge fixing on. Only for fixed bodies.
+    HeightField {
+        heights: Vec<f32>,
+        rows: usize,
+        cols: usize,
+        scale: Vec3,
+    },
 }
 
 impl ShapeDesc {
@@ -94,7 +111,9 @@ impl ShapeDesc {
                 radius,
                 half_height,
             } => PI * radius * radius * (2.0 * half_height) + 4.0 / 3.0 * PI * radius.powi(3),
-            ShapeDesc::Plane { .. } => f32::INFINITY,
+            ShapeDesc::Plane { .. } | ShapeDesc::TriMesh { .. } | ShapeDesc::HeightField { .. } => {
+                f32::INFINITY
+            }
         }
     }
 
@@ -104,7 +123,9 @@ impl ShapeDesc {
             ShapeDesc::Sphere { radius } => radius,
             ShapeDesc::Cuboid { half_extents: h } => h.min_element(),
             ShapeDesc::Capsule { radius, .. } => radius,
-            ShapeDesc::Plane { .. } => f32::INFINITY,
+            ShapeDesc::Plane { .. } | ShapeDesc::TriMesh { .. } | ShapeDesc::HeightField { .. } => {
+                f32::INFINITY
+            }
         }
     }
 }
@@ -446,6 +467,8 @@ pub fn scene(name: &str, size: Size) -> Scene {
         "free_spin" => free_spin(if full { 120 } else { 30 }),
         "cradle" => cradle(if full { 120 } else { 60 }),
         "tiny_spheres" => tiny_spheres(if full { 5 } else { 2 }, if full { 300 } else { 90 }),
+        "mesh_bowl" => mesh_bowl(if full { 8 } else { 1 }, if full { 600 } else { 150 }),
+        "terrain" => terrain(if full { 5 } else { 2 }, if full { 600 } else { 150 }),
         other => panic!("no scene named {other:?}"),
     }
 }
@@ -1164,5 +1187,166 @@ fn tiny_spheres(n: usize, steps: usize) -> Scene {
     s.keep_above_ground();
     s.explode_speed = 1.0;
     s.description = format!("{} balls of 5 mm radius resting on the ground", n * n);
+    s
+}
+
+/// A hemispherical bowl of radius `radius` whose bottom is at the body origin (its rim at
+/// `y = radius`), of triangles of about one size: ring `k` of `rings` (at polar angle
+/// `k/rings · 90°` from the bottom) has `6k` vertices, and each band between two rings is
+/// zipped into `12k − 6` triangles, `6 rings²` in all, wound counter-clockwise seen from
+/// inside. (A latitude–longitude bowl would end in a fan of slivers at the bottom, each box
+/// there touching dozens of them.)
+pub fn bowl_mesh(radius: f32, rings: u32) -> ShapeDesc {
+    let mut vertices = vec![Vec3::ZERO];
+    let mut start = vec![0u32];
+    for ring in 1..=rings {
+        start.push(vertices.len() as u32);
+        let polar = ring as f32 / rings as f32 * FRAC_PI_2;
+        for k in 0..6 * ring {
+            let azimuth = k as f32 / (6 * ring) as f32 * 2.0 * PI;
+            let dir = Vec3::new(polar.sin() * azimuth.cos(), -polar.cos(), polar.sin() * azimuth.sin());
+            vertices.push(Vec3::Y * radius + dir * radius);
+        }
+    }
+    let mut triangles = Vec::new();
+    for ring in 1..=rings {
+        // Zip ring − 1 (n_in vertices, 1 at the bottom) to ring (n_out), in azimuth order.
+        let (n_in, n_out) = (if ring == 1 { 1 } else { 6 * (ring - 1) }, 6 * ring);
+        let (base_in, base_out) = (start[ring as usize - 1], start[ring as usize]);
+        let (mut i, mut o) = (0u32, 0u32);
+        while i < n_in || o < n_out {
+            let inner = |k: u32| base_in + k % n_in;
+            let outer = |k: u32| base_out + k % n_out;
+            // Advance along whichever ring's next vertex comes first in azimuth.
+            let advance_outer = i == n_in || (o < n_out && (o + 1) * n_in <= (i + 1) * n_out);
+            if advance_outer || ring == 1 {
+                triangles.push([inner(i), outer(o + 1), outer(o)]);
+                o += 1;
+                if ring == 1 && o == n_out {
+                    break;
+                }
+            } else {
+                triangles.push([inner(i), inner(i + 1), outer(o)]);
+                i += 1;
+            }
+        }
+    }
+    ShapeDesc::TriMesh {
+        vertices,
+        triangles,
+    }
+}
+
+/// `25 · layers` boxes of 0.4 m poured (a loose, jittered column of 5 × 5 boxes per layer,
+/// each turned at random) into a hemispherical triangle-mesh bowl of radius 3 m: 1,536
+/// triangles of about 0.3 m ([`bowl_mesh`] with 16 rings). The boxes fall up to 6 m and settle in a heap; the scene is judged
+/// by the heap's overlap at the end, and no box may go through the bowl.
+fn mesh_bowl(layers: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("mesh_bowl", steps, MainMetric::Penetration);
+    let radius = 3.0;
+    s.push(BodySpec::fixed(bowl_mesh(radius, 16), Vec3::ZERO));
+    let half = Vec3::splat(0.2);
+    let mut jitter = Jitter::new(11);
+    for layer in 0..layers {
+        for i in 0..5 {
+            for j in 0..5 {
+                // 0.72 m apart: more than a box's diagonal, however it is turned.
+                let p = Vec3::new(
+                    (i as f32 - 2.0) * 0.72,
+                    1.4 + layer as f32 * 0.75,
+                    (j as f32 - 2.0) * 0.72,
+                ) + jitter.vec3(0.01);
+                let axis = jitter.vec3(1.0).normalize_or(Vec3::Y);
+                let turn = Quat::from_axis_angle(axis, jitter.next() * PI);
+                s.push(BodySpec::dense(ShapeDesc::Cuboid { half_extents: half }, p).rotated(turn));
+            }
+        }
+    }
+    // The bowl's bottom is at y = 0: a centre below it went through.
+    s.keep_above_ground();
+    s.explode_speed = 30.0;
+    s.settle_steps = steps * 2 / 3;
+    s.moving_window = (30, 90);
+    s.description = format!(
+        "{} boxes of 0.4 m, turned at random, poured in a loose column into a fixed hemispherical triangle-mesh bowl of radius {radius} m (1,536 triangles of about 0.3 m)",
+        25 * layers
+    );
+    s
+}
+
+/// The terrain of the [`terrain`] scene, `y = h(x, z)`: a round basin whose sides rise as
+/// 0.02 r² (31° at r = 15 m, 8 m high at the middle of each edge, higher than any body
+/// starts, so nothing rolls off), with bumps of ±0.3 m.
+fn terrain_height(x: f32, z: f32) -> f32 {
+    0.02 * (x * x + z * z) + 0.3 * (0.5 * x).sin() * (0.4 * z).cos()
+}
+
+/// Spheres and boxes (`2 · rows²` of each) set down on two opposite slopes of a bumpy 40 m
+/// heightfield basin (65 × 65 grid points, 8,192 triangles): the balls roll down across the
+/// cells and rock in the basin, the boxes slide down until the slope is below their friction
+/// angle.
+///
+/// The issue asks for a motorised 4-wheel car driving 20 m across a heightfield; tether has
+/// no hinge joints or motors yet (the joints part of issue 10), so this scene stands in for it
+/// until they land: the same terrain, with rolling and sliding bodies instead of a car.
+fn terrain(rows: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("terrain", steps, MainMetric::Penetration);
+    let (n, size) = (65, 40.0);
+    let coord = |k: usize| (k as f32 / (n - 1) as f32 - 0.5) * size;
+    let mut heights = Vec::with_capacity(n * n);
+    for i in 0..n {
+        for j in 0..n {
+            heights.push(terrain_height(coord(j), coord(i)));
+        }
+    }
+    s.push(BodySpec::fixed(
+        ShapeDesc::HeightField {
+            heights,
+            rows: n,
+            cols: n,
+            scale: Vec3::new(size, 1.0, size),
+        },
+        Vec3::ZERO,
+    ));
+    let mut jitter = Jitter::new(5);
+    let spacing = 1.5;
+    for side in [-1.0f32, 1.0] {
+        for i in 0..rows {
+            for j in 0..2 * rows {
+                let x = side * (12.0 + i as f32 * spacing) + jitter.next() * 0.2;
+                let z = (j as f32 - (2 * rows) as f32 / 2.0 + 0.5) * spacing + jitter.next() * 0.2;
+                let ball = (i + j) % 2 == 0;
+                let (shape, extent) = if ball {
+                    (ShapeDesc::Sphere { radius: 0.3 }, 0.3)
+                } else {
+                    (ShapeDesc::Cuboid { half_extents: Vec3::new(0.3, 0.2, 0.25) }, 0.37)
+                };
+                // Above the surface near (x, z): the grid's flat triangles lie above the
+                // curved h between grid points by at most a few millimetres.
+                let ground = [(-0.5f32, -0.5f32), (-0.5, 0.5), (0.5, -0.5), (0.5, 0.5), (0.0, 0.0)]
+                    .iter()
+                    .map(|&(dx, dz)| terrain_height(x + dx, z + dz))
+                    .fold(f32::MIN, f32::max);
+                let mut b = BodySpec::dense(shape, Vec3::new(x, ground + extent + 0.05, z));
+                if !ball {
+                    b = b.rotated(Quat::from_rotation_y(jitter.next()));
+                }
+                s.push(b);
+            }
+        }
+    }
+    // The basin's lowest point is 0.3 m below y = 0: a centre below that went through.
+    s.containment.push(Containment {
+        bodies: None,
+        point: Vec3::new(0.0, -0.3, 0.0),
+        normal: Vec3::Y,
+    });
+    s.explode_speed = 30.0;
+    s.moving_window = (5, 65);
+    s.description = format!(
+        "{} balls (r 0.3 m) and {} boxes (0.6 × 0.4 × 0.5 m) set down on two opposite slopes (up to 31°) of a bumpy 40 m heightfield basin of 65 × 65 points, rolling and sliding down; stands in for the issue's car scene until hinge joints and motors exist",
+        2 * rows * rows,
+        2 * rows * rows
+    );
     s
 }

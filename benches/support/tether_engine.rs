@@ -24,18 +24,39 @@ pub struct TetherEngine {
 }
 
 fn shape_of(shape: &ShapeDesc) -> Shape {
-    match *shape {
-        ShapeDesc::Sphere { radius } => Shape::Sphere { radius },
-        ShapeDesc::Cuboid { half_extents } => Shape::Cuboid { half_extents },
+    match shape {
+        ShapeDesc::Sphere { radius } => Shape::Sphere { radius: *radius },
+        ShapeDesc::Cuboid { half_extents } => Shape::Cuboid {
+            half_extents: *half_extents,
+        },
         ShapeDesc::Capsule {
             radius,
             half_height,
         } => Shape::Capsule {
-            radius,
-            half_height,
+            radius: *radius,
+            half_height: *half_height,
         },
         ShapeDesc::Plane { normal } => Shape::Plane {
             normal: normal.normalize(),
+        },
+        ShapeDesc::TriMesh {
+            vertices,
+            triangles,
+        } => Shape::TriMesh {
+            vertices: vertices.clone(),
+            triangles: triangles.clone(),
+            two_sided: true,
+        },
+        ShapeDesc::HeightField {
+            heights,
+            rows,
+            cols,
+            scale,
+        } => Shape::HeightField {
+            heights: heights.clone(),
+            rows: *rows,
+            cols: *cols,
+            scale: *scale,
         },
     }
 }

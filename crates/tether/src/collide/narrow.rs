@@ -154,6 +154,78 @@ pub(crate) struct NarrowPhase {
     /// triangle to the next keeps its warm start), and which are taken.
     orphans: Vec<ManifoldPoint>,
     orphans_taken: Vec<bool>,
+    /// Per point of a composite pair: its manifold, and whether it stays.
+    owner: Vec<u32>,
+    keep: Vec<bool>,
+    /// Merging a composite pair's manifolds: the group leaders, a copy of
+    /// the pair's manifolds and points, and one group's points.
+    leaders: Vec<u32>,
+    merged_manifolds: Vec<Manifold>,
+    merged_points: Vec<ManifoldPoint>,
+    group: Vec<ManifoldPoint>,
+}
+
+/// Points of B closer than this fraction of its bounding radius, on two
+/// triangles of a mesh, count as one (see `NarrowPhase::drop_duplicates`).
+const DUPLICATE_DISTANCE: f32 = 0.01;
+/// ... when the triangles' contact normals are within this angle (rad): a
+/// crease sharper than it (a floor meeting a wall) keeps both points.
+const DUPLICATE_ANGLE: f32 = 0.2;
+/// Manifolds of one composite pair whose normals are within this angle
+/// (rad) become one (see `NarrowPhase::merge_manifolds`): triangles of one
+/// plane, give or take round-off. Wider merges tilt a resting body's normal
+/// from the triangle it lies on: at 0.1 rad, boxes resting on a bumpy
+/// heightfield's 19° slope crept down it at 1.5 cm/s and sank 4 mm (1.2 mm
+/// and at rest at 0.01 rad).
+const MERGE_ANGLE: f32 = 0.01;
+
+/// Keeps at most four of a manifold's points: the deepest, the one
+/// farthest from it across the normal, the one farthest from the line
+/// through those two, and the one that adds the most area on the other
+/// side (the manifold reduction of Box2D and Jolt). Order is kept.
+fn reduce_to_four(points: &mut Vec<ManifoldPoint>, normal: Vec3) {
+    if points.len() <= 4 {
+        return;
+    }
+    let at = |p: &ManifoldPoint| {
+        let m = 0.5 * (p.point_a + p.point_b);
+        m - normal * normal.dot(m)
+    };
+    // Ties go to the earlier point, so the choice is the same every time.
+    let best = |score: &dyn Fn(usize) -> f32| {
+        let mut k = 0;
+        for i in 1..points.len() {
+            if score(i) > score(k) {
+                k = i;
+            }
+        }
+        k
+    };
+    let first = best(&|i| -points[i].separation);
+    let p0 = at(&points[first]);
+    let second = best(&|i| at(&points[i]).distance_squared(p0));
+    let p1 = at(&points[second]);
+    let area = |i: usize, u: Vec3, v: Vec3| (u - at(&points[i])).cross(v - at(&points[i])).dot(normal);
+    let third = best(&|i| area(i, p0, p1).abs());
+    let side = area(third, p0, p1).signum();
+    let p2 = at(&points[third]);
+    // The fourth beyond one of the triangle's edges (where the triangle a
+    // point makes with that edge turns the other way round), the one
+    // adding the largest triangle.
+    let fourth = best(&|i| {
+        let outside = [area(i, p0, p1), area(i, p1, p2), area(i, p2, p0)].map(|x| -side * x);
+        outside.into_iter().fold(f32::MIN, f32::max)
+    });
+    let mut keep = [first, second, third, fourth];
+    keep.sort_unstable();
+    let mut write = 0;
+    for (n, &k) in keep.iter().enumerate() {
+        if n == 0 || k != keep[n - 1] {
+            points[write] = points[k];
+            write += 1;
+        }
+    }
+    points.truncate(write);
 }
 
 /// A direction for two spheres whose centres coincide, different for each
@@ -318,6 +390,7 @@ impl NarrowPhase {
         self.triangles.sort_unstable_by_key(|t| t.0);
         self.triangles.dedup_by_key(|t| t.0);
         let inv_rot_a = a.rotation.inverse();
+        let (first_manifold, first_point) = (out.manifolds.len(), out.points.len());
         for &(id, triangle) in &self.triangles {
             let cone: Option<TrianglePseudoNormals> = match shape.as_trimesh() {
                 Some(mesh) => mesh.triangle_normal_constraints(id),
@@ -343,11 +416,138 @@ impl NarrowPhase {
             if normal == Vec3::ZERO {
                 continue;
             }
+            // parry keeps every corner of a clipped face once one is within
+            // reach; those farther than the bodies can close this step only
+            // cost solver time (a quarter of the points of 200 boxes in a
+            // mesh bowl).
+            m.points.retain(|p| p.dist <= reach);
+            if m.points.is_empty() {
+                continue;
+            }
             let first = out.points.len() as u32;
             push_parry_points(a, b, &pose_a, &pose_b, m, &mut out.points);
             let count = out.points.len() as u32 - first;
             out.manifolds.push(Manifold { normal, local_normal: inv_rot_a * normal, first, count, subshape: id, ..template });
         }
+        self.drop_duplicates(b, first_manifold, first_point, out);
+        self.merge_manifolds(a, first_manifold, first_point, out);
+    }
+
+    /// Merges the manifolds of a composite pair whose normals are within
+    /// [`MERGE_ANGLE`] of their group's first (in triangle order), that is
+    /// the triangles of one plane, into one with their mean normal, and
+    /// keeps at most four of its points: the deepest and the three that
+    /// span the largest area with it. A box lying on a flat patch of a mesh
+    /// then has one manifold of four points, as on a plane, instead of one
+    /// per triangle under it, each a lane of the solver with its own
+    /// friction rows.
+    fn merge_manifolds(&mut self, a: &Body, first_manifold: usize, first_point: usize, out: &mut ContactSet) {
+        let count = out.manifolds.len() - first_manifold;
+        if count < 2 {
+            return;
+        }
+        let cos = MERGE_ANGLE.cos();
+        // Each manifold's group: that of the first earlier leader within
+        // the angle, or a new one it leads.
+        self.owner.clear();
+        self.leaders.clear();
+        for k in 0..count {
+            let n = out.manifolds[first_manifold + k].local_normal;
+            let leaders = &self.leaders;
+            match leaders.iter().position(|&l| out.manifolds[first_manifold + l as usize].local_normal.dot(n) >= cos) {
+                Some(g) => self.owner.push(g as u32),
+                None => {
+                    self.owner.push(self.leaders.len() as u32);
+                    self.leaders.push(k as u32);
+                }
+            }
+        }
+        if self.leaders.len() == count {
+            return;
+        }
+        self.merged_points.clear();
+        self.merged_points.extend_from_slice(&out.points[first_point..]);
+        self.merged_manifolds.clear();
+        self.merged_manifolds.extend_from_slice(&out.manifolds[first_manifold..]);
+        out.points.truncate(first_point);
+        out.manifolds.truncate(first_manifold);
+        for g in 0..self.leaders.len() {
+            let leader = self.merged_manifolds[self.leaders[g] as usize];
+            let mut local_normal = Vec3::ZERO;
+            self.group.clear();
+            for (k, m) in self.merged_manifolds.iter().enumerate() {
+                if self.owner[k] as usize == g {
+                    local_normal += m.local_normal * m.count as f32;
+                    let range = m.first as usize - first_point..(m.first + m.count) as usize - first_point;
+                    self.group.extend_from_slice(&self.merged_points[range]);
+                }
+            }
+            let local_normal = local_normal.normalize_or(leader.local_normal);
+            let normal = (a.rotation * local_normal).normalize_or(leader.normal);
+            for p in &mut self.group {
+                p.separation = (p.point_b - p.point_a).dot(normal);
+            }
+            reduce_to_four(&mut self.group, normal);
+            let first = out.points.len() as u32;
+            out.points.extend_from_slice(&self.group);
+            out.manifolds.push(Manifold { normal, local_normal, first, count: self.group.len() as u32, ..leader });
+        }
+    }
+
+    /// Drops the points of a composite pair that another triangle of the
+    /// pair already has: a point of B within [`DUPLICATE_DISTANCE`] of one
+    /// on another triangle whose normal is within [`DUPLICATE_ANGLE`], and
+    /// at least as deep (the earlier one on a tie). Neighbouring triangles
+    /// each report the corner of a box lying across their common edge, and
+    /// the points along it: of the points of 200 boxes in a mesh bowl, more
+    /// than half were such repeats, constraining the same point twice along
+    /// almost the same direction. Manifolds left without points go too.
+    fn drop_duplicates(&mut self, b: &Body, first_manifold: usize, first_point: usize, out: &mut ContactSet) {
+        let manifolds = &out.manifolds[first_manifold..];
+        if manifolds.len() < 2 {
+            return;
+        }
+        let points = &out.points[first_point..];
+        self.owner.clear();
+        for (k, m) in manifolds.iter().enumerate() {
+            self.owner.extend(std::iter::repeat_n(k as u32, m.count as usize));
+        }
+        let tol2 = (DUPLICATE_DISTANCE * b.collider.bounding_radius).powi(2);
+        let cos = DUPLICATE_ANGLE.cos();
+        self.keep.clear();
+        self.keep.resize(points.len(), true);
+        for (i, p) in points.iter().enumerate() {
+            let mi = &manifolds[self.owner[i] as usize];
+            self.keep[i] = !points.iter().enumerate().any(|(j, q)| {
+                let mj = &manifolds[self.owner[j] as usize];
+                self.owner[j] != self.owner[i]
+                    && q.local_b.distance_squared(p.local_b) <= tol2
+                    && mi.local_normal.dot(mj.local_normal) >= cos
+                    && (q.separation < p.separation || (q.separation == p.separation && j < i))
+            });
+        }
+        if self.keep.iter().all(|&k| k) {
+            return;
+        }
+        // Compact the pair's points and manifolds in place, in order.
+        let mut write = first_point;
+        let mut kept_manifolds = first_manifold;
+        for k in first_manifold..out.manifolds.len() {
+            let m = out.manifolds[k];
+            let start = write;
+            for i in m.first as usize..(m.first + m.count) as usize {
+                if self.keep[i - first_point] {
+                    out.points[write] = out.points[i];
+                    write += 1;
+                }
+            }
+            if write > start {
+                out.manifolds[kept_manifolds] = Manifold { first: start as u32, count: (write - start) as u32, ..m };
+                kept_manifolds += 1;
+            }
+        }
+        out.points.truncate(write);
+        out.manifolds.truncate(kept_manifolds);
     }
 
     /// Appends the contact points of one pair; returns the normal.
