@@ -9,7 +9,10 @@
 //! 2. **Narrow phase**: for each pair, the contact point `P`, normal `N` and
 //!    penetration `p`. Sphere–sphere and sphere–plane use the seed's closed
 //!    forms ([`collide::sphere_sphere`], [`collide::sphere_plane`]); other
-//!    pairs use parry's multi-point manifolds.
+//!    pairs use parry's multi-point manifolds. Static geometry
+//!    ([`Shape::TriMesh`], [`Shape::HeightField`]) gets one manifold per
+//!    triangle touched, its normals kept inside each triangle's edge cones
+//!    so bodies roll across triangle edges without bumps.
 //! 3. **Solve** ([`solve`]): each contact point and joint becomes a constraint
 //!    with a Jacobian `J`, a constraint mass `m_c = J M⁻¹ Jᵀ`, and an impulse
 //!    `λ = −(JV + b) / m_c` applied to both bodies' velocities. The bias `b`
