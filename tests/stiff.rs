@@ -194,3 +194,22 @@ fn robot_arm_holds_its_equilibrium() {
 fn limited_ragdolls_hold_for_10_s() {
     holds("ragdoll_limits", 1e-3);
 }
+
+/// A 300 kg car on four motorised hinged wheels drives across a bumpy heightfield for 10 s:
+/// it covers more than 20 m along +x without leaving its lane by more than 1 m, and the
+/// hinges hold within 1e-3 of a wheel's radius.
+#[test]
+fn the_car_drives_20_m_on_its_hinges() {
+    holds("car", 1e-3);
+    let scene = support::scene("car", Size::Full);
+    let mut engine = support::engine::build(&scene, &Settings::default_for(EngineKind::Tether)).expect("the car builds");
+    let mut states = Vec::new();
+    engine.read_states(&mut states);
+    let start = states[1].position;
+    for _ in 0..scene.steps {
+        engine.step().expect("step");
+    }
+    engine.read_states(&mut states);
+    let moved = states[1].position - start;
+    assert!(moved.x > 20.0 && moved.z.abs() < 1.0, "the chassis moved {moved}");
+}

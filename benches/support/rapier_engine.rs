@@ -122,7 +122,7 @@ impl RapierEngine {
                     if let Some(m) = motor {
                         h = h
                             .motor_model(MotorModel::ForceBased)
-                            .motor_position(m.target, m.stiffness, m.damping)
+                            .motor(m.target, m.target_velocity, m.stiffness, m.damping)
                             .motor_max_force(m.max_torque);
                     }
                     h.build().into()

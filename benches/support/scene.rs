@@ -50,6 +50,7 @@ pub const SCENE_NAMES: &[&str] = &[
     "ragdoll_limits",
     "mesh_bowl",
     "terrain",
+    "car",
 ];
 
 /// Larger versions of catalog scenes, only for the growth pairs: too big for the sweep over
@@ -248,12 +249,14 @@ pub enum JointKind {
     Cone { axis: Vec3, swing: f32, twist: f32 },
 }
 
-/// A position motor: torque `stiffness (target − θ) − damping θ̇`, at most `max_torque`
-/// (rapier: `motor_position` with `MotorModel::ForceBased`).
+/// A motor: torque `stiffness (target − θ) + damping (target_velocity − θ̇)`, at most
+/// `max_torque` (rapier: `motor` with `MotorModel::ForceBased`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SpringMotor {
     /// Target angle (rad) from the pose the joint starts in.
     pub target: f32,
+    /// Target angular velocity (rad/s).
+    pub target_velocity: f32,
     /// N·m/rad.
     pub stiffness: f32,
     /// N·m·s/rad.
@@ -523,6 +526,7 @@ pub fn scene(name: &str, size: Size) -> Scene {
         "ragdoll_limits" => ragdoll_limits(if full { 10 } else { 2 }, if full { 600 } else { 90 }),
         "mesh_bowl" => mesh_bowl(if full { 8 } else { 1 }, if full { 600 } else { 150 }),
         "terrain" => terrain(if full { 5 } else { 2 }, if full { 600 } else { 150 }),
+        "car" => car(if full { 600 } else { 120 }),
         other => panic!("no scene named {other:?}"),
     }
 }
@@ -587,7 +591,7 @@ fn robot_arm(steps: usize) -> Scene {
         let centre = base + Vec3::Y * (length * (i as f32 + 0.5));
         let b = s.push(BodySpec::dynamic(ShapeDesc::Capsule { radius: 0.05, half_height: length / 2.0 - 0.05 }, mass, centre));
         let axis = if i == 0 { Vec3::Y } else { Vec3::Z };
-        let motor = SpringMotor { target, stiffness, damping, max_torque: 1000.0 };
+        let motor = SpringMotor { target, target_velocity: 0.0, stiffness, damping, max_torque: 1000.0 };
         let (body_a, anchor_a) = if i == 0 { (None, base) } else { (Some(b - 1), Vec3::Y * (length / 2.0)) };
         s.joints.push(JointSpec {
             kind: JointKind::Hinge { axis, limit: None, motor: Some(motor) },
@@ -672,6 +676,51 @@ fn ragdoll_limits(count: usize, steps: usize) -> Scene {
         "{count} ragdolls of 11 parts with hinge knees and elbows (±1.2 rad) and cone-limited shoulders and hips \
          (0.8 rad swing, ±0.5 rad twist), dropped lying down in a pile onto the ground, 10 s"
     );
+    s
+}
+
+/// The car's ground: gentle bumps, 0.15 m high, about 8 m apart.
+fn car_ground(x: f32, z: f32) -> f32 {
+    0.15 * (0.8 * x).sin() * (0.5 * z).cos()
+}
+
+/// A 300 kg car (a 2.4 × 0.4 × 1.2 m box) on four 15 kg, 0.4 m wheels, each on a hinge
+/// about the car's lateral axis driven by a velocity motor (10 rad/s, 500 N·m·s/rad, at
+/// most 150 N·m), set down on a bumpy 60 × 20 m heightfield (121 × 41 points): it drives
+/// about 30 m in 10 s. Error: the hinges' violation under the load of the bumps.
+fn car(steps: usize) -> Scene {
+    let mut s = Scene::new("car", steps, MainMetric::JointViolation);
+    let (nx, nz, sx, sz) = (121usize, 41usize, 60.0f32, 20.0f32);
+    let mut heights = Vec::with_capacity(nx * nz);
+    for i in 0..nz {
+        for j in 0..nx {
+            let x = (j as f32 / (nx - 1) as f32 - 0.5) * sx;
+            let z = (i as f32 / (nz - 1) as f32 - 0.5) * sz;
+            heights.push(car_ground(x, z));
+        }
+    }
+    s.push(BodySpec::fixed(ShapeDesc::HeightField { heights, rows: nz, cols: nx, scale: Vec3::new(sx, 1.0, sz) }, Vec3::ZERO));
+    let radius = 0.4;
+    let start = Vec3::new(-25.0, 0.15 + radius + 0.35 + 0.05, 0.0);
+    let chassis = s.push(BodySpec::dynamic(ShapeDesc::Cuboid { half_extents: Vec3::new(1.2, 0.2, 0.6) }, 300.0, start));
+    for (dx, dz) in [(0.9f32, 0.8f32), (0.9, -0.8), (-0.9, 0.8), (-0.9, -0.8)] {
+        let offset = Vec3::new(dx, -0.35, dz);
+        let wheel = s.push(BodySpec::dynamic(ShapeDesc::Sphere { radius }, 15.0, start + offset));
+        // Forward along +x rolls a wheel about −z.
+        let motor = SpringMotor { target: 0.0, target_velocity: -10.0, stiffness: 0.0, damping: 500.0, max_torque: 150.0 };
+        s.joints.push(JointSpec {
+            kind: JointKind::Hinge { axis: Vec3::Z, limit: None, motor: Some(motor) },
+            body_a: Some(chassis),
+            body_b: wheel,
+            anchor_a: offset,
+            anchor_b: Vec3::ZERO,
+            ref_length: radius,
+        });
+    }
+    s.containment.push(Containment { bodies: None, point: Vec3::new(0.0, -0.3, 0.0), normal: Vec3::Y });
+    s.explode_speed = 30.0;
+    s.moving_window = (5, 65);
+    s.description = "a 300 kg car on four 0.4 m wheels, hinges with velocity motors (10 rad/s, 500 N·m·s/rad, 150 N·m), driving along +x across a bumpy 60 × 20 m heightfield (121 × 41 points) for 10 s".to_string();
     s
 }
 
@@ -1481,11 +1530,7 @@ fn terrain_height(x: f32, z: f32) -> f32 {
 /// Spheres and boxes (`2 · rows²` of each) set down on two opposite slopes of a bumpy 40 m
 /// heightfield basin (65 × 65 grid points, 8,192 triangles): the balls roll down across the
 /// cells and rock in the basin, the boxes slide down until the slope is below their friction
-/// angle.
-///
-/// The issue asks for a motorised 4-wheel car driving 20 m across a heightfield; tether has
-/// no hinge joints or motors yet (the joints part of issue 10), so this scene stands in for it
-/// until they land: the same terrain, with rolling and sliding bodies instead of a car.
+/// angle. (The motorised car on a heightfield is [`car`].)
 fn terrain(rows: usize, steps: usize) -> Scene {
     let mut s = Scene::new("terrain", steps, MainMetric::Penetration);
     let (n, size) = (65, 40.0);
@@ -1541,7 +1586,7 @@ fn terrain(rows: usize, steps: usize) -> Scene {
     s.explode_speed = 30.0;
     s.moving_window = (5, 65);
     s.description = format!(
-        "{} balls (r 0.3 m) and {} boxes (0.6 × 0.4 × 0.5 m) set down on two opposite slopes (up to 31°) of a bumpy 40 m heightfield basin of 65 × 65 points, rolling and sliding down; stands in for the issue's car scene until hinge joints and motors exist",
+        "{} balls (r 0.3 m) and {} boxes (0.6 × 0.4 × 0.5 m) set down on two opposite slopes (up to 31°) of a bumpy 40 m heightfield basin of 65 × 65 points, rolling and sliding down",
         2 * rows * rows,
         2 * rows * rows
     );

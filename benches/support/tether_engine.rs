@@ -126,7 +126,13 @@ impl TetherEngine {
                 JointKind::Hinge { axis, limit, motor } => {
                     let mut d = HingeJointDesc::new(a, b, j.anchor_a, j.anchor_b, axis, axis);
                     d.limits = limit.map(|l| (-l, l));
-                    d.motor = motor.map(|m| Motor::position(m.target).spring(m.stiffness, m.damping).max_force(m.max_torque));
+                    d.motor = motor.map(|m| Motor {
+                        target_position: m.target,
+                        target_velocity: m.target_velocity,
+                        stiffness: m.stiffness,
+                        damping: m.damping,
+                        max_force: m.max_torque,
+                    });
                     d.collide_connected = JOINTED_BODIES_COLLIDE;
                     d.into()
                 }
