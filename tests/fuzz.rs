@@ -34,7 +34,8 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, FileFailurePersistence, RngAlgorithm, TestRng, TestRunner};
 use std::sync::atomic::{AtomicU64, Ordering};
 use tether::{
-    limits, BallJointDesc, BodyDesc, BodyHandle, BodyKind, DistanceJointDesc, Error, JointHandle, MassSpec, Quat,
+    limits, BallJointDesc, BodyDesc, BodyHandle, BodyKind, DistanceJointDesc, Error, FixedJointDesc, HingeJointDesc,
+    JointDesc, JointHandle, MassSpec, Motor, Quat, SliderJointDesc,
     Shape, Vec3, World, WorldConfig,
 };
 
@@ -57,12 +58,31 @@ impl Arbitrary for Pick {
     }
 }
 
+/// The parameters of [`Op::AddRowJoint`].
+#[derive(Clone, Debug)]
+struct RowJoint {
+    kind: u8,
+    a: Option<Pick>,
+    b: Pick,
+    la: Vec3,
+    lb: Vec3,
+    axis_a: Vec3,
+    axis_b: Vec3,
+    limits: Option<(f32, f32)>,
+    /// target position, target velocity, stiffness, damping, max force
+    motor: Option<(f32, f32, f32, f32, f32)>,
+    collide: bool,
+}
+
 /// One call into the world.
 #[derive(Clone, Debug)]
 enum Op {
     AddBody(Box<BodyDesc>),
     RemoveBody(Pick),
     AddJoint { ball: bool, a: Option<Pick>, b: Pick, la: Vec3, lb: Vec3, length: Option<f32>, spring: Option<(f32, f32)>, drive: f32, collide: bool },
+    /// A hinge (0), slider (1), weld (2) or limited ball joint (3), with
+    /// random axes, limits and motor (any of them possibly invalid).
+    AddRowJoint(Box<RowJoint>),
     RemoveJoint(Pick),
     SetPosition(Pick, Vec3),
     SetRotation(Pick, Quat),
@@ -225,8 +245,24 @@ fn op() -> impl Strategy<Value = Op> {
             drive,
             collide,
         });
+    let axis = || prop_oneof![8 => vec3(1.0, 2.0), 1 => Just(Vec3::ZERO), 1 => Just(Vec3::splat(f32::NAN))];
+    let row_joint = (
+        (0u8..4, prop::option::weighted(0.8, any::<Pick>()), any::<Pick>()),
+        (prop_oneof![3 => Just(Vec3::ZERO), 2 => vec3(2.0, limits::MAX_COORDINATE)], prop_oneof![3 => Just(Vec3::ZERO), 2 => vec3(2.0, 10.0)]),
+        (axis(), axis()),
+        prop::option::weighted(0.5, (value(1.0, 4.0), value(1.0, 4.0))),
+        prop::option::weighted(
+            0.5,
+            (value(2.0, 10.0), value(20.0, limits::MAX_SPEED), prop_oneof![Just(0.0), Just(f32::INFINITY), log_uniform(-2.0, 6.0)], prop_oneof![Just(0.0), Just(f32::INFINITY), log_uniform(-2.0, 4.0)], prop_oneof![Just(f32::INFINITY), log_uniform(-1.0, 6.0), Just(-1.0)]),
+        ),
+        any::<bool>(),
+    )
+        .prop_map(|((kind, a, b), (la, lb), (axis_a, axis_b), limits, motor, collide)| {
+            Op::AddRowJoint(Box::new(RowJoint { kind, a, b, la, lb, axis_a, axis_b, limits, motor, collide }))
+        });
     prop_oneof![
         14 => body_desc().prop_map(|d| Op::AddBody(Box::new(d))),
+        3 => row_joint,
         3 => any::<Pick>().prop_map(Op::RemoveBody),
         5 => joint,
         2 => any::<Pick>().prop_map(Op::RemoveJoint),
@@ -357,6 +393,27 @@ impl Harness {
                 };
                 assert_eq!(w.joint_bodies(j)?, (ha, hb));
                 assert!(w.body_joints(hb)?.any(|x| x == j));
+            }
+            Op::AddRowJoint(r) => {
+                let (Some(hb), ha) = (body(&r.b), r.a.as_ref().and_then(body)) else { return Ok(()) };
+                let motor = r.motor.map(|(x, v, k, c, max)| Motor { target_position: x, target_velocity: v, stiffness: k, damping: c, max_force: max });
+                let desc: JointDesc = match r.kind {
+                    0 => HingeJointDesc { limits: r.limits, motor, collide_connected: r.collide, ..HingeJointDesc::new(ha, hb, r.la, r.lb, r.axis_a, r.axis_b) }.into(),
+                    1 => SliderJointDesc { limits: r.limits, motor, collide_connected: r.collide, ..SliderJointDesc::new(ha, hb, r.la, r.lb, r.axis_a) }.into(),
+                    2 => FixedJointDesc { collide_connected: r.collide, ..FixedJointDesc::new(ha, hb, r.la, r.lb) }.into(),
+                    _ => BallJointDesc {
+                        swing_limit: r.limits.map(|(lo, _)| lo.abs()),
+                        twist_limits: r.limits,
+                        local_axis_b: Some(r.axis_b).filter(|a| a.x > 0.0),
+                        collide_connected: r.collide,
+                        ..BallJointDesc::new(ha, hb, r.la, r.lb)
+                    }
+                    .into(),
+                };
+                let j = w.add_joint(desc)?;
+                assert_eq!(w.joint_bodies(j)?, (ha, hb));
+                let (lin, ang) = (w.joint_violation(j)?, w.joint_angular_violation(j)?);
+                assert!(lin.is_finite() && ang.is_finite());
             }
             Op::RemoveJoint(i) => {
                 if let Some(j) = pick(&self.joints, i) {
