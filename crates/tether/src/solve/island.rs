@@ -62,7 +62,9 @@ use glam::{DMat3, DVec3};
 /// [`JointForest::post_stabilize`]).
 const NEWTON_STEPS: usize = 40;
 /// Joint error, relative to the joint's size, below which the position
-/// projection stops.
+/// projection stops. Measured looser: at 2e-5 chains stepped 20% faster,
+/// but a 1:1000 chain's energy drifted 6% instead of 0.4%, and at 1e-4 the
+/// 1:10⁴ chain blew up.
 const NEWTON_TOLERANCE: f32 = 1e-6;
 /// Most halvings of a Newton step that raised the error.
 const LINE_SEARCH: usize = 4;
