@@ -1204,7 +1204,11 @@ pub fn bowl_mesh(radius: f32, rings: u32) -> ShapeDesc {
         let polar = ring as f32 / rings as f32 * FRAC_PI_2;
         for k in 0..6 * ring {
             let azimuth = k as f32 / (6 * ring) as f32 * 2.0 * PI;
-            let dir = Vec3::new(polar.sin() * azimuth.cos(), -polar.cos(), polar.sin() * azimuth.sin());
+            let dir = Vec3::new(
+                polar.sin() * azimuth.cos(),
+                -polar.cos(),
+                polar.sin() * azimuth.sin(),
+            );
             vertices.push(Vec3::Y * radius + dir * radius);
         }
     }
@@ -1319,14 +1323,25 @@ fn terrain(rows: usize, steps: usize) -> Scene {
                 let (shape, extent) = if ball {
                     (ShapeDesc::Sphere { radius: 0.3 }, 0.3)
                 } else {
-                    (ShapeDesc::Cuboid { half_extents: Vec3::new(0.3, 0.2, 0.25) }, 0.37)
+                    (
+                        ShapeDesc::Cuboid {
+                            half_extents: Vec3::new(0.3, 0.2, 0.25),
+                        },
+                        0.37,
+                    )
                 };
                 // Above the surface near (x, z): the grid's flat triangles lie above the
                 // curved h between grid points by at most a few millimetres.
-                let ground = [(-0.5f32, -0.5f32), (-0.5, 0.5), (0.5, -0.5), (0.5, 0.5), (0.0, 0.0)]
-                    .iter()
-                    .map(|&(dx, dz)| terrain_height(x + dx, z + dz))
-                    .fold(f32::MIN, f32::max);
+                let ground = [
+                    (-0.5f32, -0.5f32),
+                    (-0.5, 0.5),
+                    (0.5, -0.5),
+                    (0.5, 0.5),
+                    (0.0, 0.0),
+                ]
+                .iter()
+                .map(|&(dx, dz)| terrain_height(x + dx, z + dz))
+                .fold(f32::MIN, f32::max);
                 let mut b = BodySpec::dense(shape, Vec3::new(x, ground + extent + 0.05, z));
                 if !ball {
                     b = b.rotated(Quat::from_rotation_y(jitter.next()));
