@@ -1,15 +1,16 @@
 //! Property and fuzz tests: random worlds driven by random sequences of every
 //! public call, with shrinking (proptest) and a checked-in corpus.
 //!
-//! Each case is a list of operations: add bodies of every shape (sizes 1e-3 to
-//! 1e3 m, masses 1e-3 to 1e6 kg, poses and velocities up to `tether::limits`
-//! and, now and then, beyond them; some sensors, some with collision
-//! filters), add joints of every kind between random pairs, remove bodies and
-//! joints, set poses and velocities, apply forces, torques and impulses, give
-//! kinematic targets, change filters and sensors, wake and sleep bodies,
-//! query (rays, sphere casts, points, boxes), step with a random dt, snapshot
-//! and restore, and use stale and foreign handles. After every operation the
-//! invariants are checked:
+//! Each case is a list of operations: add bodies of every shape (spheres,
+//! boxes, capsules, planes, convex hulls, triangle meshes and heightfields;
+//! sizes 1e-3 to 1e3 m, masses 1e-3 to 1e6 kg, poses and velocities up to
+//! `tether::limits` and, now and then, beyond them; some sensors, some with
+//! collision filters), add joints of every kind between random pairs, remove
+//! bodies and joints, set poses and velocities, apply forces, torques and
+//! impulses, give kinematic targets, change filters and sensors, wake and
+//! sleep bodies, query (rays, sphere casts, points, boxes), step with a
+//! random dt, snapshot and restore, and use stale and foreign handles. After
+//! every operation the invariants are checked:
 //!
 //! - no call panics (a panic fails the case);
 //! - no value read through the API is non-finite, and every body is within
@@ -43,7 +44,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::collections::HashMap;
 use tether::{
     limits, BallJointDesc, BodyDesc, BodyHandle, BodyKind, CollisionFilter, ContactEventKind, DistanceJointDesc, Error,
-    JointHandle, MassSpec, QueryFilter, Quat, Shape, Vec3, World, WorldConfig,
+    FixedJointDesc, HingeJointDesc, JointDesc, JointHandle, MassSpec, Motor, QueryFilter, Quat, Shape, SliderJointDesc,
+    Vec3, World, WorldConfig,
 };
 
 /// Picks one of a list: `Pick(k)` is the element at `k/65536` of the way
@@ -65,12 +67,31 @@ impl Arbitrary for Pick {
     }
 }
 
+/// The parameters of [`Op::AddRowJoint`].
+#[derive(Clone, Debug)]
+struct RowJoint {
+    kind: u8,
+    a: Option<Pick>,
+    b: Pick,
+    la: Vec3,
+    lb: Vec3,
+    axis_a: Vec3,
+    axis_b: Vec3,
+    limits: Option<(f32, f32)>,
+    /// target position, target velocity, stiffness, damping, max force
+    motor: Option<(f32, f32, f32, f32, f32)>,
+    collide: bool,
+}
+
 /// One call into the world.
 #[derive(Clone, Debug)]
 enum Op {
     AddBody(Box<BodyDesc>),
     RemoveBody(Pick),
     AddJoint { ball: bool, a: Option<Pick>, b: Pick, la: Vec3, lb: Vec3, length: Option<f32>, spring: Option<(f32, f32)>, drive: f32, collide: bool },
+    /// A hinge (0), slider (1), weld (2) or limited ball joint (3), with
+    /// random axes, limits and motor (any of them possibly invalid).
+    AddRowJoint(Box<RowJoint>),
     RemoveJoint(Pick),
     SetPosition(Pick, Vec3),
     SetRotation(Pick, Quat),
@@ -148,7 +169,39 @@ fn shape() -> impl Strategy<Value = Shape> {
         2 => (size(), prop::collection::vec((-1f32..1.0, -1f32..1.0, -1f32..1.0), 3..10)).prop_map(|(s, pts)| {
             Shape::ConvexHull { points: pts.into_iter().map(|(x, y, z)| Vec3::new(x, y, z) * s).collect() }
         }),
+        2 => mesh(),
+        1 => heightfield(),
     ]
+}
+
+/// A small random triangle mesh: a few vertices (now and then one not
+/// finite or out of range) and triangles between them, mostly of three
+/// distinct vertices; one case in ten keeps its bad triangles (an index out
+/// of range, a repeated one), which must be refused.
+fn mesh() -> impl Strategy<Value = Shape> {
+    let vertex = (value(1.0, 1e6), value(1.0, 1e6), value(1.0, 1e6));
+    (size(), prop::collection::vec(vertex, 3..12), prop::collection::vec((0u32..13, 0u32..13, 0u32..13), 0..10), any::<bool>(), 0u8..10)
+        .prop_map(|(s, pts, tris, two_sided, bad)| {
+            let n = pts.len() as u32;
+            let keep_bad = bad == 0;
+            let triangles = tris
+                .into_iter()
+                .map(|(a, b, c)| if keep_bad { [a, b, c] } else { [a % n, b % n, c % n] })
+                .filter(|t| keep_bad || (t[0] != t[1] && t[1] != t[2] && t[0] != t[2]))
+                .collect();
+            Shape::TriMesh { vertices: pts.into_iter().map(|(x, y, z)| Vec3::new(x, y, z) * s).collect(), triangles, two_sided }
+        })
+}
+
+/// A small random heightfield: 1 to 6 rows and columns (1 is refused), its
+/// heights mostly within a metre or two, the scale of every size.
+fn heightfield() -> impl Strategy<Value = Shape> {
+    (1usize..7, 1usize..7, size(), size(), size())
+        .prop_flat_map(|(rows, cols, sx, sy, sz)| {
+            let n = rows * cols;
+            (Just((rows, cols, Vec3::new(sx, sy, sz))), prop::collection::vec(value(1.0, 1e6), n.saturating_sub(1)..=n))
+        })
+        .prop_map(|((rows, cols, scale), heights)| Shape::HeightField { heights, rows, cols, scale })
 }
 
 fn body_desc() -> impl Strategy<Value = BodyDesc> {
@@ -162,8 +215,10 @@ fn body_desc() -> impl Strategy<Value = BodyDesc> {
     let extras = (prop::bool::weighted(0.1), prop_oneof![8 => Just(CollisionFilter::ALL), 1 => (0u32..8, 0u32..8).prop_map(|(g, m)| CollisionFilter::new(1 << g, !(1 << m)))]);
     (kind, shape(), position(), rotation(), velocity(), velocity(), mass, 0f32..1.5, prop_oneof![20 => 0f32..1.0, 1 => Just(2.0)], extras)
         .prop_map(|(kind, shape, p, q, v, w, mass, friction, restitution, (sensor, filter))| {
-            // Planes are fixed (a moving plane is refused; a few stay so).
+            // Planes are fixed, meshes and heightfields fixed or kinematic
+            // (a moving plane or a dynamic mesh is refused; a few stay so).
             let kind = if shape.is_plane() && p.x > -12.0 { BodyKind::Fixed } else { kind };
+            let kind = if !shape.has_volume() && kind == BodyKind::Dynamic && p.x > -12.0 { BodyKind::Fixed } else { kind };
             let mut d = match kind {
                 BodyKind::Dynamic => BodyDesc::dynamic(shape),
                 BodyKind::Fixed => BodyDesc::fixed(shape),
@@ -209,8 +264,24 @@ fn op() -> impl Strategy<Value = Op> {
             drive,
             collide,
         });
+    let axis = || prop_oneof![8 => vec3(1.0, 2.0), 1 => Just(Vec3::ZERO), 1 => Just(Vec3::splat(f32::NAN))];
+    let row_joint = (
+        (0u8..4, prop::option::weighted(0.8, any::<Pick>()), any::<Pick>()),
+        (prop_oneof![3 => Just(Vec3::ZERO), 2 => vec3(2.0, limits::MAX_COORDINATE)], prop_oneof![3 => Just(Vec3::ZERO), 2 => vec3(2.0, 10.0)]),
+        (axis(), axis()),
+        prop::option::weighted(0.5, (value(1.0, 4.0), value(1.0, 4.0))),
+        prop::option::weighted(
+            0.5,
+            (value(2.0, 10.0), value(20.0, limits::MAX_SPEED), prop_oneof![Just(0.0), Just(f32::INFINITY), log_uniform(-2.0, 6.0)], prop_oneof![Just(0.0), Just(f32::INFINITY), log_uniform(-2.0, 4.0)], prop_oneof![Just(f32::INFINITY), log_uniform(-1.0, 6.0), Just(-1.0)]),
+        ),
+        any::<bool>(),
+    )
+        .prop_map(|((kind, a, b), (la, lb), (axis_a, axis_b), limits, motor, collide)| {
+            Op::AddRowJoint(Box::new(RowJoint { kind, a, b, la, lb, axis_a, axis_b, limits, motor, collide }))
+        });
     prop_oneof![
         14 => body_desc().prop_map(|d| Op::AddBody(Box::new(d))),
+        3 => row_joint,
         3 => any::<Pick>().prop_map(Op::RemoveBody),
         5 => joint,
         2 => any::<Pick>().prop_map(Op::RemoveJoint),
@@ -245,6 +316,8 @@ static STEPS: AtomicU64 = AtomicU64::new(0);
 static QUARANTINED: AtomicU64 = AtomicU64::new(0);
 static MOST_BODIES: AtomicU64 = AtomicU64::new(0);
 static MOST_JOINTS: AtomicU64 = AtomicU64::new(0);
+/// Triangle meshes and heightfields added (not refused).
+static STATIC_GEOMETRY: AtomicU64 = AtomicU64::new(0);
 
 /// The state of one case.
 struct Harness {
@@ -331,6 +404,9 @@ impl Harness {
                 // Keep cases cheap: at most TETHER_FUZZ_MAX_BODIES (default 24).
                 if self.bodies.len() < max_bodies() {
                     w.add_body(desc)?;
+                    if !desc.shape.has_volume() && !desc.shape.is_plane() {
+                        STATIC_GEOMETRY.fetch_add(1, Ordering::Relaxed);
+                    }
                 }
             }
             Op::RemoveBody(i) => {
@@ -359,6 +435,27 @@ impl Harness {
                 };
                 assert_eq!(w.joint_bodies(j)?, (ha, hb));
                 assert!(w.body_joints(hb)?.any(|x| x == j));
+            }
+            Op::AddRowJoint(r) => {
+                let (Some(hb), ha) = (body(&r.b), r.a.as_ref().and_then(body)) else { return Ok(()) };
+                let motor = r.motor.map(|(x, v, k, c, max)| Motor { target_position: x, target_velocity: v, stiffness: k, damping: c, max_force: max });
+                let desc: JointDesc = match r.kind {
+                    0 => HingeJointDesc { limits: r.limits, motor, collide_connected: r.collide, ..HingeJointDesc::new(ha, hb, r.la, r.lb, r.axis_a, r.axis_b) }.into(),
+                    1 => SliderJointDesc { limits: r.limits, motor, collide_connected: r.collide, ..SliderJointDesc::new(ha, hb, r.la, r.lb, r.axis_a) }.into(),
+                    2 => FixedJointDesc { collide_connected: r.collide, ..FixedJointDesc::new(ha, hb, r.la, r.lb) }.into(),
+                    _ => BallJointDesc {
+                        swing_limit: r.limits.map(|(lo, _)| lo.abs()),
+                        twist_limits: r.limits,
+                        local_axis_b: Some(r.axis_b).filter(|a| a.x > 0.0),
+                        collide_connected: r.collide,
+                        ..BallJointDesc::new(ha, hb, r.la, r.lb)
+                    }
+                    .into(),
+                };
+                let j = w.add_joint(desc)?;
+                assert_eq!(w.joint_bodies(j)?, (ha, hb));
+                let (lin, ang) = (w.joint_violation(j)?, w.joint_angular_violation(j)?);
+                assert!(lin.is_finite() && ang.is_finite());
             }
             Op::RemoveJoint(i) => {
                 if let Some(j) = pick(&self.joints, i) {
@@ -603,13 +700,14 @@ fn random_call_sequences_keep_every_invariant() {
     let ran = OPS.load(Ordering::Relaxed) - start;
     println!(
         "fuzz: seed {seed}, {cases} cases, {ran} operations in {:.1} s ({} refused, {} steps, {} bodies quarantined, \
-         up to {} bodies and {} joints)",
+         up to {} bodies and {} joints, {} meshes and heightfields added)",
         t0.elapsed().as_secs_f64(),
         REFUSED.load(Ordering::Relaxed),
         STEPS.load(Ordering::Relaxed),
         QUARANTINED.load(Ordering::Relaxed),
         MOST_BODIES.load(Ordering::Relaxed),
         MOST_JOINTS.load(Ordering::Relaxed),
+        STATIC_GEOMETRY.load(Ordering::Relaxed),
     );
     if cases >= 500 {
         assert!(ran >= 100_000, "the seeded run should have at least 100,000 operations, ran {ran}");

@@ -85,14 +85,16 @@ fn every_single_byte_change_and_cut_is_refused() {
 fn other_versions_are_refused_by_name() {
     let (w, _) = world();
     let good = w.snapshot();
+    let current = u32_at(&good, 8);
     let mut future = good.clone();
-    put_u32(&mut future, 8, 4);
+    put_u32(&mut future, 8, current + 1);
     let why = refused(&future);
-    assert!(why.contains("format version 4") && why.contains("newer tether"), "{why}");
-    let mut ancient = good.clone();
-    put_u32(&mut ancient, 8, 1);
-    let why = refused(&ancient);
-    assert!(why.contains("format version 1") && why.contains("reads versions 2 to 3"), "{why}");
+    assert!(why.contains(&format!("format version {}", current + 1)) && why.contains("newer tether"), "{why}");
+    // The version before is read (see `version_3_snapshots_are_read`); the one before that is not.
+    let mut past = good.clone();
+    put_u32(&mut past, 8, current - 2);
+    let why = refused(&past);
+    assert!(why.contains(&format!("format version {}", current - 2)) && why.contains("not readable"), "{why}");
     let mut v1 = good.clone();
     v1[..8].copy_from_slice(b"TETHERS1");
     assert!(refused(&v1).contains("format version 1"));
@@ -218,4 +220,47 @@ fn handles_of_another_world_are_refused() {
     let copy = w.clone();
     assert_eq!(copy.body(bodies[1]).unwrap(), w.body(bodies[1]).unwrap());
     other.step(1.0 / 60.0).unwrap();
+}
+
+/// The scene of `tests/fixtures/snapshot_v3.bin`, which tether's format 3
+/// (before the game-facing API) wrote after 30 steps of it.
+fn fixture_scene(config: WorldConfig) -> World {
+    let mut w = World::new(config).unwrap();
+    w.add_body(&BodyDesc::fixed(Shape::Plane { normal: Vec3::Y })).unwrap();
+    for i in 0..4 {
+        w.add_body(&BodyDesc::dynamic(Shape::Cuboid { half_extents: Vec3::splat(0.5) }).position(Vec3::new(0.0, 0.5 + 1.01 * i as f32, 0.0)))
+            .unwrap();
+    }
+    let a = w.add_body(&BodyDesc::dynamic(Shape::Sphere { radius: 0.3 }).position(Vec3::new(3.0, 3.0, 0.0)).restitution(0.5)).unwrap();
+    w.add_joint(BallJointDesc::new(None, a, Vec3::new(3.0, 4.0, 0.0), Vec3::ZERO)).unwrap();
+    w.add_body(&BodyDesc::dynamic(Shape::Sphere { radius: 0.25 }).position(Vec3::new(-2.0, 2.0, 0.0)).linear_velocity(Vec3::new(1.0, 0.0, 0.0)))
+        .unwrap();
+    w
+}
+
+#[test]
+fn version_3_snapshots_are_read_and_continue_as_that_tether_would() {
+    let blob = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/snapshot_v3.bin")).unwrap();
+    assert_eq!(u32_at(&blob, 8), 3);
+    let mut old = World::restore(&blob).unwrap();
+    assert!(!old.config().sleeping, "a world of format 3 never slept, and goes on so");
+    // The same scene built now, sleeping off, stepped as far: the same bits.
+    let mut now = fixture_scene(WorldConfig { sleeping: false, ..WorldConfig::default() });
+    for _ in 0..30 {
+        now.step(1.0 / 60.0).unwrap();
+    }
+    let states = |w: &World| w.body_handles().map(|h| w.body(h).unwrap()).collect::<Vec<_>>();
+    assert_eq!(states(&old), states(&now));
+    for _ in 0..60 {
+        old.step(1.0 / 60.0).unwrap();
+        now.step(1.0 / 60.0).unwrap();
+    }
+    assert_eq!(states(&old), states(&now));
+    // The same contacts (the handles differ only in their world's identity).
+    let contacts = |w: &World| {
+        w.contacts().iter().map(|c| (c.body_a.index(), c.body_b.index(), c.point, c.normal, c.depth, c.normal_impulse)).collect::<Vec<_>>()
+    };
+    assert_eq!(contacts(&old), contacts(&now));
+    // Written back, it is a current snapshot.
+    assert_eq!(u32_at(&old.snapshot(), 8), 4);
 }

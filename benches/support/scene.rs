@@ -1,7 +1,7 @@
 //! The scene catalog: every benchmark scene described once, as engine-neutral data.
 //!
 //! A [`Scene`] lists bodies (shape, mass, pose, velocity, material, fixed or dynamic) and
-//! joints (ball or distance, with their anchors), plus what the metrics need to judge a run:
+//! joints (ball, distance, hinge or cone-limited ball, with their anchors), plus what the metrics need to judge a run:
 //! which bodies should stay at rest, which regions bodies must never leave (tunnelling),
 //! the speed above which the scene counts as exploded, and which error is the scene's main one.
 //! The builders in `rapier_engine.rs` and `tether_engine.rs` turn the same data into each engine.
@@ -45,6 +45,12 @@ pub const SCENE_NAMES: &[&str] = &[
     "free_spin",
     "cradle",
     "tiny_spheres",
+    "hinge_pendulum",
+    "robot_arm",
+    "ragdoll_limits",
+    "mesh_bowl",
+    "terrain",
+    "car",
 ];
 
 /// Larger versions of catalog scenes, only for the growth pairs: too big for the sweep over
@@ -82,6 +88,21 @@ pub enum ShapeDesc {
     /// The half-space below a plane through the body origin; `normal` points out of the solid.
     /// Only for fixed bodies.
     Plane { normal: Vec3 },
+    /// A triangle mesh (vertices in the body frame, index triples), two-sided, with the
+    /// engines' internal-edge fixing on. Only for fixed bodies.
+    TriMesh {
+        vertices: Vec<Vec3>,
+        triangles: Vec<[u32; 3]>,
+    },
+    /// A heightfield: `rows × cols` heights row after row (row along z, column along x),
+    /// spanning `scale.x` by `scale.z` metres centred on the body origin, heights times
+    /// `scale.y`; internal-edge fixing on. Only for fixed bodies.
+    HeightField {
+        heights: Vec<f32>,
+        rows: usize,
+        cols: usize,
+        scale: Vec3,
+    },
 }
 
 impl ShapeDesc {
@@ -94,7 +115,9 @@ impl ShapeDesc {
                 radius,
                 half_height,
             } => PI * radius * radius * (2.0 * half_height) + 4.0 / 3.0 * PI * radius.powi(3),
-            ShapeDesc::Plane { .. } => f32::INFINITY,
+            ShapeDesc::Plane { .. } | ShapeDesc::TriMesh { .. } | ShapeDesc::HeightField { .. } => {
+                f32::INFINITY
+            }
         }
     }
 
@@ -104,7 +127,9 @@ impl ShapeDesc {
             ShapeDesc::Sphere { radius } => radius,
             ShapeDesc::Cuboid { half_extents: h } => h.min_element(),
             ShapeDesc::Capsule { radius, .. } => radius,
-            ShapeDesc::Plane { .. } => f32::INFINITY,
+            ShapeDesc::Plane { .. } | ShapeDesc::TriMesh { .. } | ShapeDesc::HeightField { .. } => {
+                f32::INFINITY
+            }
         }
     }
 }
@@ -212,6 +237,42 @@ pub enum JointKind {
     /// The anchor points stay `length` apart (rapier has no two-sided twin: `RopeJoint` with
     /// that maximum length is used, so only stretching is compared).
     Distance { length: f32 },
+    /// A revolute joint about `axis`, the same vector in both bodies' frames (as rapier's
+    /// `RevoluteJoint` takes it; the bodies start equally oriented), optionally limited to a
+    /// symmetric range (rad, so that the two engines' sign conventions cannot differ) and
+    /// driven by a spring motor.
+    Hinge { axis: Vec3, limit: Option<f32>, motor: Option<SpringMotor> },
+    /// A ball joint whose twist `axis` (the same in both frames) stays within `swing` rad of
+    /// the other body's copy, and whose twist about it stays within ±`twist`. rapier: a
+    /// `SphericalJoint` with frames whose x axis is `axis`, limits ±twist on `AngX` and ±swing
+    /// on `AngY` and `AngZ` (a box around the cone, up to √2 × swing at its corners).
+    Cone { axis: Vec3, swing: f32, twist: f32 },
+}
+
+/// A motor: torque `stiffness (target − θ) + damping (target_velocity − θ̇)`, at most
+/// `max_torque` (rapier: `motor` with `MotorModel::ForceBased`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpringMotor {
+    /// Target angle (rad) from the pose the joint starts in.
+    pub target: f32,
+    /// Target angular velocity (rad/s).
+    pub target_velocity: f32,
+    /// N·m/rad.
+    pub stiffness: f32,
+    /// N·m·s/rad.
+    pub damping: f32,
+    /// N·m.
+    pub max_torque: f32,
+}
+
+/// A body whose swing period is measured: the time between its x velocity's crossings from
+/// negative to positive, against the closed form `expected` (s).
+#[derive(Clone, Debug)]
+pub struct PeriodProbe {
+    /// The body.
+    pub body: usize,
+    /// The closed-form period (s).
+    pub expected: f32,
 }
 
 /// One joint of a scene.
@@ -272,6 +333,11 @@ pub enum MainMetric {
     MaxSpeed,
     /// Largest |E(t) − E(0)| over the run, relative to the scene's energy scale.
     EnergyDrift,
+    /// Relative error of the measured swing period against the closed form.
+    PeriodError,
+    /// Largest distance (rad) of a motorised hinge from the static equilibrium its motor and
+    /// gravity give, at the final poses.
+    HoldError,
     /// Energy lost by the end of the run, relative to the scene's energy scale.
     EnergyLoss,
 }
@@ -286,6 +352,8 @@ impl MainMetric {
             MainMetric::Intrusion => "projectile intrusion (m)",
             MainMetric::MaxSpeed => "max speed (m/s)",
             MainMetric::EnergyDrift => "energy drift (rel.)",
+            MainMetric::PeriodError => "period error (rel.)",
+            MainMetric::HoldError => "hold error (rad)",
             MainMetric::EnergyLoss => "energy lost (rel.)",
         }
     }
@@ -314,6 +382,11 @@ pub struct Scene {
     pub containment: Vec<Containment>,
     /// Intrusion probe (fast projectile only).
     pub probe: Option<IntrusionProbe>,
+    /// Period probe (the hinged pendulum only).
+    pub period: Option<PeriodProbe>,
+    /// Per joint: the angle (rad) its motor should hold at static equilibrium, for
+    /// [`MainMetric::HoldError`] (`NaN` where there is none).
+    pub hold: Vec<f32>,
     /// Total mechanical energy should be conserved; drift is reported relative to this scale (J).
     pub energy_scale: Option<f32>,
     /// Pairs closer than this (m) count as touching in the mean penetration.
@@ -343,6 +416,8 @@ impl Scene {
             main,
             containment: Vec::new(),
             probe: None,
+            period: None,
+            hold: Vec::new(),
             energy_scale: None,
             touch_tolerance: 0.005,
             penetration_every: 0,
@@ -446,6 +521,12 @@ pub fn scene(name: &str, size: Size) -> Scene {
         "free_spin" => free_spin(if full { 120 } else { 30 }),
         "cradle" => cradle(if full { 120 } else { 60 }),
         "tiny_spheres" => tiny_spheres(if full { 5 } else { 2 }, if full { 300 } else { 90 }),
+        "hinge_pendulum" => hinge_pendulum(if full { 600 } else { 150 }),
+        "robot_arm" => robot_arm(if full { 600 } else { 120 }),
+        "ragdoll_limits" => ragdoll_limits(if full { 10 } else { 2 }, if full { 600 } else { 90 }),
+        "mesh_bowl" => mesh_bowl(if full { 8 } else { 1 }, if full { 600 } else { 150 }),
+        "terrain" => terrain(if full { 5 } else { 2 }, if full { 600 } else { 150 }),
+        "car" => car(if full { 600 } else { 120 }),
         other => panic!("no scene named {other:?}"),
     }
 }
@@ -453,6 +534,194 @@ pub fn scene(name: &str, size: Size) -> Scene {
 /// Every scene of the catalog at one size (without the [`GROWTH_SCENES`]).
 pub fn catalog(size: Size) -> Vec<Scene> {
     SCENE_NAMES.iter().map(|n| scene(n, size)).collect()
+}
+
+/// The complete elliptic integral of the first kind `K(k)`, by the arithmetic-geometric mean:
+/// `K = π / (2 AGM(1, √(1 − k²)))`.
+fn elliptic_k(k: f64) -> f64 {
+    let (mut a, mut b) = (1.0f64, (1.0 - k * k).sqrt());
+    for _ in 0..30 {
+        (a, b) = (0.5 * (a + b), (a * b).sqrt());
+    }
+    std::f64::consts::PI / (2.0 * a)
+}
+
+/// A 0.1 m, 1 kg ball on a hinge 1 m above it (a rigid pendulum about z), released 1 rad from
+/// the vertical: its period is `4 √(I / (m g L)) K(sin(θ₀/2))` with `I = m L² + 2/5 m r²`.
+fn hinge_pendulum(steps: usize) -> Scene {
+    let mut s = Scene::new("hinge_pendulum", steps, MainMetric::PeriodError);
+    let (radius, mass, length, amplitude) = (0.1f32, 1.0f32, 1.0f32, 1.0f32);
+    let pivot = Vec3::new(0.0, 3.0, 0.0);
+    let at = pivot + length * Vec3::new(amplitude.sin(), -amplitude.cos(), 0.0);
+    let ball = s.push(BodySpec::dynamic(ShapeDesc::Sphere { radius }, mass, at));
+    s.joints.push(JointSpec {
+        kind: JointKind::Hinge { axis: Vec3::Z, limit: None, motor: None },
+        body_a: None,
+        body_b: ball,
+        anchor_a: pivot,
+        anchor_b: pivot - at,
+        ref_length: length,
+    });
+    let g = f64::from(GRAVITY.length());
+    let (m, l, r) = (f64::from(mass), f64::from(length), f64::from(radius));
+    let inertia = m * l * l + 0.4 * m * r * r;
+    let expected = 4.0 * (inertia / (m * g * l)).sqrt() * elliptic_k((f64::from(amplitude) / 2.0).sin());
+    s.period = Some(PeriodProbe { body: ball, expected: expected as f32 });
+    s.energy_scale = Some(mass * GRAVITY.length() * length);
+    s.explode_speed = 20.0;
+    s.description = format!(
+        "a {radius} m, {mass} kg ball on a hinge {length} m above it, released {amplitude} rad from the vertical; \
+         closed-form period {expected:.4} s"
+    );
+    s
+}
+
+/// Six capsule links (0.5 m, 1 kg) standing up from a base: a yaw hinge about y, then five
+/// pitch hinges about z, each on a spring motor (2,000 N·m/rad, 150 N·m·s/rad) toward a
+/// target pose. Gravity bends it: the static equilibrium `k (θᵢ − targetᵢ) = τᵢ(θ)` (gravity's
+/// torque about each pitch axis of the links beyond it) is solved here by fixed-point
+/// iteration, and the hold error is how far each hinge ends from it.
+fn robot_arm(steps: usize) -> Scene {
+    let mut s = Scene::new("robot_arm", steps, MainMetric::HoldError);
+    let (n, length, mass) = (6usize, 0.5f32, 1.0f32);
+    let (stiffness, damping) = (2000.0f32, 150.0f32);
+    let targets = [0.5f32, 0.4, -0.3, 0.5, -0.4, 0.3];
+    let base = Vec3::new(0.0, 0.5, 0.0);
+    for (i, &target) in targets.iter().enumerate() {
+        let centre = base + Vec3::Y * (length * (i as f32 + 0.5));
+        let b = s.push(BodySpec::dynamic(ShapeDesc::Capsule { radius: 0.05, half_height: length / 2.0 - 0.05 }, mass, centre));
+        let axis = if i == 0 { Vec3::Y } else { Vec3::Z };
+        let motor = SpringMotor { target, target_velocity: 0.0, stiffness, damping, max_torque: 1000.0 };
+        let (body_a, anchor_a) = if i == 0 { (None, base) } else { (Some(b - 1), Vec3::Y * (length / 2.0)) };
+        s.joints.push(JointSpec {
+            kind: JointKind::Hinge { axis, limit: None, motor: Some(motor) },
+            body_a,
+            body_b: b,
+            anchor_a,
+            anchor_b: -Vec3::Y * (length / 2.0),
+            ref_length: length,
+        });
+    }
+    // Static equilibrium of the pitch joints in the arm's vertical plane: link j at absolute
+    // angle φⱼ = Σ_{i<=j} θᵢ from the vertical points along (−sin φ, cos φ); gravity's torque
+    // about joint i is −m g Σ_{j>=i} (x of link j's centre − x of joint i).
+    let g = f64::from(GRAVITY.length());
+    let mut theta: Vec<f64> = targets[1..].iter().map(|&t| f64::from(t)).collect();
+    for _ in 0..200 {
+        let mut joints_x = vec![0.0f64; n - 1];
+        let mut centres_x = vec![0.0f64; n - 1];
+        let (mut x, mut phi) = (0.0f64, 0.0f64);
+        for k in 0..n - 1 {
+            phi += theta[k];
+            joints_x[k] = x;
+            centres_x[k] = x - 0.5 * f64::from(length) * phi.sin();
+            x -= f64::from(length) * phi.sin();
+        }
+        let next: Vec<f64> = (0..n - 1)
+            .map(|i| {
+                let torque: f64 = (i..n - 1).map(|j| -f64::from(mass) * g * (centres_x[j] - joints_x[i])).sum();
+                f64::from(targets[i + 1]) + torque / f64::from(stiffness)
+            })
+            .collect();
+        theta = next;
+    }
+    s.hold = std::iter::once(targets[0]).chain(theta.iter().map(|&t| t as f32)).collect();
+    s.explode_speed = 30.0;
+    s.moving_window = (1, 61);
+    s.description = format!(
+        "{n} capsule links ({length} m, {mass} kg) on hinges (a yaw base, then five pitch joints) with spring motors \
+         ({stiffness} N·m/rad, {damping} N·m·s/rad) toward a pose; error: distance from the static equilibrium under gravity"
+    );
+    s
+}
+
+/// Like [`ragdoll_pile`], with limits: hinge knees and elbows (±1.2 rad about the body's
+/// lateral axis) and cone-limited shoulders and hips (0.8 rad swing, ±0.5 rad twist about the
+/// limb), dropped lying down in a pile for 10 s.
+fn ragdoll_limits(count: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("ragdoll_limits", steps, MainMetric::JointViolation);
+    s.push(BodySpec::ground());
+    let (parts, joints) = ragdoll_parts();
+    let middle = Vec3::new(0.0, 0.9, 0.0);
+    for k in 0..count {
+        let turn = Quat::from_rotation_y(k as f32 * 0.37 * PI) * Quat::from_rotation_x(FRAC_PI_2);
+        let base = Vec3::new(0.0, 0.3 + 0.45 * k as f32, 0.0);
+        let first = s.bodies.len();
+        for (shape, centre) in &parts {
+            let p = base + turn * (*centre - middle);
+            s.push(BodySpec::dense(shape.clone(), p).rotated(turn));
+        }
+        for &(a, b, point) in &joints {
+            let kind = match b {
+                // Elbows and knees.
+                5 | 6 | 9 | 10 => JointKind::Hinge { axis: Vec3::X, limit: Some(1.2), motor: None },
+                // Shoulders and hips: the limb hangs down from the joint.
+                3 | 4 | 7 | 8 => JointKind::Cone { axis: Vec3::NEG_Y, swing: 0.8, twist: 0.5 },
+                _ => JointKind::Ball,
+            };
+            s.joints.push(JointSpec {
+                kind,
+                body_a: Some(first + a),
+                body_b: first + b,
+                anchor_a: point - parts[a].1,
+                anchor_b: point - parts[b].1,
+                ref_length: (parts[a].1 - parts[b].1).length(),
+            });
+        }
+    }
+    s.keep_above_ground();
+    s.explode_speed = 30.0;
+    s.moving_window = (5, 65);
+    s.description = format!(
+        "{count} ragdolls of 11 parts with hinge knees and elbows (±1.2 rad) and cone-limited shoulders and hips \
+         (0.8 rad swing, ±0.5 rad twist), dropped lying down in a pile onto the ground, 10 s"
+    );
+    s
+}
+
+/// The car's ground: gentle bumps, 0.15 m high, about 8 m apart.
+fn car_ground(x: f32, z: f32) -> f32 {
+    0.15 * (0.8 * x).sin() * (0.5 * z).cos()
+}
+
+/// A 300 kg car (a 2.4 × 0.4 × 1.2 m box) on four 15 kg, 0.4 m wheels, each on a hinge
+/// about the car's lateral axis driven by a velocity motor (10 rad/s, 500 N·m·s/rad, at
+/// most 150 N·m), set down on a bumpy 60 × 20 m heightfield (121 × 41 points): it drives
+/// about 30 m in 10 s. Error: the hinges' violation under the load of the bumps.
+fn car(steps: usize) -> Scene {
+    let mut s = Scene::new("car", steps, MainMetric::JointViolation);
+    let (nx, nz, sx, sz) = (121usize, 41usize, 60.0f32, 20.0f32);
+    let mut heights = Vec::with_capacity(nx * nz);
+    for i in 0..nz {
+        for j in 0..nx {
+            let x = (j as f32 / (nx - 1) as f32 - 0.5) * sx;
+            let z = (i as f32 / (nz - 1) as f32 - 0.5) * sz;
+            heights.push(car_ground(x, z));
+        }
+    }
+    s.push(BodySpec::fixed(ShapeDesc::HeightField { heights, rows: nz, cols: nx, scale: Vec3::new(sx, 1.0, sz) }, Vec3::ZERO));
+    let radius = 0.4;
+    let start = Vec3::new(-25.0, 0.15 + radius + 0.35 + 0.05, 0.0);
+    let chassis = s.push(BodySpec::dynamic(ShapeDesc::Cuboid { half_extents: Vec3::new(1.2, 0.2, 0.6) }, 300.0, start));
+    for (dx, dz) in [(0.9f32, 0.8f32), (0.9, -0.8), (-0.9, 0.8), (-0.9, -0.8)] {
+        let offset = Vec3::new(dx, -0.35, dz);
+        let wheel = s.push(BodySpec::dynamic(ShapeDesc::Sphere { radius }, 15.0, start + offset));
+        // Forward along +x rolls a wheel about −z.
+        let motor = SpringMotor { target: 0.0, target_velocity: -10.0, stiffness: 0.0, damping: 500.0, max_torque: 150.0 };
+        s.joints.push(JointSpec {
+            kind: JointKind::Hinge { axis: Vec3::Z, limit: None, motor: Some(motor) },
+            body_a: Some(chassis),
+            body_b: wheel,
+            anchor_a: offset,
+            anchor_b: Vec3::ZERO,
+            ref_length: radius,
+        });
+    }
+    s.containment.push(Containment { bodies: None, point: Vec3::new(0.0, -0.3, 0.0), normal: Vec3::Y });
+    s.explode_speed = 30.0;
+    s.moving_window = (5, 65);
+    s.description = "a 300 kg car on four 0.4 m wheels, hinges with velocity motors (10 rad/s, 500 N·m·s/rad, 150 N·m), driving along +x across a bumpy 60 × 20 m heightfield (121 × 41 points) for 10 s".to_string();
+    s
 }
 
 /// A small deterministic generator (xorshift) for the jitter of loose grids.
@@ -1164,5 +1433,177 @@ fn tiny_spheres(n: usize, steps: usize) -> Scene {
     s.keep_above_ground();
     s.explode_speed = 1.0;
     s.description = format!("{} balls of 5 mm radius resting on the ground", n * n);
+    s
+}
+
+/// A hemispherical bowl of radius `radius` whose bottom is at the body origin (its rim at
+/// `y = radius`), of triangles of about one size: ring `k` of `rings` (at polar angle
+/// `k/rings · 90°` from the bottom) has `6k` vertices, and each band between two rings is
+/// zipped into `12k − 6` triangles, `6 rings²` in all, wound counter-clockwise seen from
+/// inside. (A latitude–longitude bowl would end in a fan of slivers at the bottom, each box
+/// there touching dozens of them.)
+pub fn bowl_mesh(radius: f32, rings: u32) -> ShapeDesc {
+    let mut vertices = vec![Vec3::ZERO];
+    let mut start = vec![0u32];
+    for ring in 1..=rings {
+        start.push(vertices.len() as u32);
+        let polar = ring as f32 / rings as f32 * FRAC_PI_2;
+        for k in 0..6 * ring {
+            let azimuth = k as f32 / (6 * ring) as f32 * 2.0 * PI;
+            let dir = Vec3::new(
+                polar.sin() * azimuth.cos(),
+                -polar.cos(),
+                polar.sin() * azimuth.sin(),
+            );
+            vertices.push(Vec3::Y * radius + dir * radius);
+        }
+    }
+    let mut triangles = Vec::new();
+    for ring in 1..=rings {
+        // Zip ring − 1 (n_in vertices, 1 at the bottom) to ring (n_out), in azimuth order.
+        let (n_in, n_out) = (if ring == 1 { 1 } else { 6 * (ring - 1) }, 6 * ring);
+        let (base_in, base_out) = (start[ring as usize - 1], start[ring as usize]);
+        let (mut i, mut o) = (0u32, 0u32);
+        while i < n_in || o < n_out {
+            let inner = |k: u32| base_in + k % n_in;
+            let outer = |k: u32| base_out + k % n_out;
+            // Advance along whichever ring's next vertex comes first in azimuth.
+            let advance_outer = i == n_in || (o < n_out && (o + 1) * n_in <= (i + 1) * n_out);
+            if advance_outer || ring == 1 {
+                triangles.push([inner(i), outer(o + 1), outer(o)]);
+                o += 1;
+                if ring == 1 && o == n_out {
+                    break;
+                }
+            } else {
+                triangles.push([inner(i), inner(i + 1), outer(o)]);
+                i += 1;
+            }
+        }
+    }
+    ShapeDesc::TriMesh {
+        vertices,
+        triangles,
+    }
+}
+
+/// `25 · layers` boxes of 0.4 m poured (a loose, jittered column of 5 × 5 boxes per layer,
+/// each turned at random) into a hemispherical triangle-mesh bowl of radius 3 m: 1,536
+/// triangles of about 0.3 m ([`bowl_mesh`] with 16 rings). The boxes fall up to 6 m and settle in a heap; the scene is judged
+/// by the heap's overlap at the end, and no box may go through the bowl.
+fn mesh_bowl(layers: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("mesh_bowl", steps, MainMetric::Penetration);
+    let radius = 3.0;
+    s.push(BodySpec::fixed(bowl_mesh(radius, 16), Vec3::ZERO));
+    let half = Vec3::splat(0.2);
+    let mut jitter = Jitter::new(11);
+    for layer in 0..layers {
+        for i in 0..5 {
+            for j in 0..5 {
+                // 0.72 m apart: more than a box's diagonal, however it is turned.
+                let p = Vec3::new(
+                    (i as f32 - 2.0) * 0.72,
+                    1.4 + layer as f32 * 0.75,
+                    (j as f32 - 2.0) * 0.72,
+                ) + jitter.vec3(0.01);
+                let axis = jitter.vec3(1.0).normalize_or(Vec3::Y);
+                let turn = Quat::from_axis_angle(axis, jitter.next() * PI);
+                s.push(BodySpec::dense(ShapeDesc::Cuboid { half_extents: half }, p).rotated(turn));
+            }
+        }
+    }
+    // The bowl's bottom is at y = 0: a centre below it went through.
+    s.keep_above_ground();
+    s.explode_speed = 30.0;
+    s.settle_steps = steps * 2 / 3;
+    s.moving_window = (30, 90);
+    s.description = format!(
+        "{} boxes of 0.4 m, turned at random, poured in a loose column into a fixed hemispherical triangle-mesh bowl of radius {radius} m (1,536 triangles of about 0.3 m)",
+        25 * layers
+    );
+    s
+}
+
+/// The terrain of the [`terrain`] scene, `y = h(x, z)`: a round basin whose sides rise as
+/// 0.02 r² (31° at r = 15 m, 8 m high at the middle of each edge, higher than any body
+/// starts, so nothing rolls off), with bumps of ±0.3 m.
+fn terrain_height(x: f32, z: f32) -> f32 {
+    0.02 * (x * x + z * z) + 0.3 * (0.5 * x).sin() * (0.4 * z).cos()
+}
+
+/// Spheres and boxes (`2 · rows²` of each) set down on two opposite slopes of a bumpy 40 m
+/// heightfield basin (65 × 65 grid points, 8,192 triangles): the balls roll down across the
+/// cells and rock in the basin, the boxes slide down until the slope is below their friction
+/// angle. (The motorised car on a heightfield is [`car`].)
+fn terrain(rows: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("terrain", steps, MainMetric::Penetration);
+    let (n, size) = (65, 40.0);
+    let coord = |k: usize| (k as f32 / (n - 1) as f32 - 0.5) * size;
+    let mut heights = Vec::with_capacity(n * n);
+    for i in 0..n {
+        for j in 0..n {
+            heights.push(terrain_height(coord(j), coord(i)));
+        }
+    }
+    s.push(BodySpec::fixed(
+        ShapeDesc::HeightField {
+            heights,
+            rows: n,
+            cols: n,
+            scale: Vec3::new(size, 1.0, size),
+        },
+        Vec3::ZERO,
+    ));
+    let mut jitter = Jitter::new(5);
+    let spacing = 1.5;
+    for side in [-1.0f32, 1.0] {
+        for i in 0..rows {
+            for j in 0..2 * rows {
+                let x = side * (12.0 + i as f32 * spacing) + jitter.next() * 0.2;
+                let z = (j as f32 - (2 * rows) as f32 / 2.0 + 0.5) * spacing + jitter.next() * 0.2;
+                let ball = (i + j) % 2 == 0;
+                let (shape, extent) = if ball {
+                    (ShapeDesc::Sphere { radius: 0.3 }, 0.3)
+                } else {
+                    (
+                        ShapeDesc::Cuboid {
+                            half_extents: Vec3::new(0.3, 0.2, 0.25),
+                        },
+                        0.37,
+                    )
+                };
+                // Above the surface near (x, z): the grid's flat triangles lie above the
+                // curved h between grid points by at most a few millimetres.
+                let ground = [
+                    (-0.5f32, -0.5f32),
+                    (-0.5, 0.5),
+                    (0.5, -0.5),
+                    (0.5, 0.5),
+                    (0.0, 0.0),
+                ]
+                .iter()
+                .map(|&(dx, dz)| terrain_height(x + dx, z + dz))
+                .fold(f32::MIN, f32::max);
+                let mut b = BodySpec::dense(shape, Vec3::new(x, ground + extent + 0.05, z));
+                if !ball {
+                    b = b.rotated(Quat::from_rotation_y(jitter.next()));
+                }
+                s.push(b);
+            }
+        }
+    }
+    // The basin's lowest point is 0.3 m below y = 0: a centre below that went through.
+    s.containment.push(Containment {
+        bodies: None,
+        point: Vec3::new(0.0, -0.3, 0.0),
+        normal: Vec3::Y,
+    });
+    s.explode_speed = 30.0;
+    s.moving_window = (5, 65);
+    s.description = format!(
+        "{} balls (r 0.3 m) and {} boxes (0.6 × 0.4 × 0.5 m) set down on two opposite slopes (up to 31°) of a bumpy 40 m heightfield basin of 65 × 65 points, rolling and sliding down",
+        2 * rows * rows,
+        2 * rows * rows
+    );
     s
 }

@@ -4,7 +4,8 @@
 use super::engine::{BodyState, Engine, Settings};
 use super::scene::{JointKind, Motion, Scene, ShapeDesc, JOINTED_BODIES_COLLIDE};
 use tether::{
-    BallJointDesc, BodyDesc, BodyHandle, DistanceJointDesc, JointDesc, Shape, World, WorldConfig,
+    BallJointDesc, BodyDesc, BodyHandle, DistanceJointDesc, HingeJointDesc, JointDesc, Motor, Shape, World,
+    WorldConfig,
 };
 
 /// tether's own defaults (`WorldConfig::default()`).
@@ -24,18 +25,39 @@ pub struct TetherEngine {
 }
 
 fn shape_of(shape: &ShapeDesc) -> Shape {
-    match *shape {
-        ShapeDesc::Sphere { radius } => Shape::Sphere { radius },
-        ShapeDesc::Cuboid { half_extents } => Shape::Cuboid { half_extents },
+    match shape {
+        ShapeDesc::Sphere { radius } => Shape::Sphere { radius: *radius },
+        ShapeDesc::Cuboid { half_extents } => Shape::Cuboid {
+            half_extents: *half_extents,
+        },
         ShapeDesc::Capsule {
             radius,
             half_height,
         } => Shape::Capsule {
-            radius,
-            half_height,
+            radius: *radius,
+            half_height: *half_height,
         },
         ShapeDesc::Plane { normal } => Shape::Plane {
             normal: normal.normalize(),
+        },
+        ShapeDesc::TriMesh {
+            vertices,
+            triangles,
+        } => Shape::TriMesh {
+            vertices: vertices.clone(),
+            triangles: triangles.clone(),
+            two_sided: true,
+        },
+        ShapeDesc::HeightField {
+            heights,
+            rows,
+            cols,
+            scale,
+        } => Shape::HeightField {
+            heights: heights.clone(),
+            rows: *rows,
+            cols: *cols,
+            scale: *scale,
         },
     }
 }
@@ -111,6 +133,24 @@ impl TetherEngine {
                 JointKind::Distance { length } => {
                     let mut d = DistanceJointDesc::new(a, b, j.anchor_a, j.anchor_b);
                     d.length = Some(length);
+                    d.collide_connected = JOINTED_BODIES_COLLIDE;
+                    d.into()
+                }
+                JointKind::Hinge { axis, limit, motor } => {
+                    let mut d = HingeJointDesc::new(a, b, j.anchor_a, j.anchor_b, axis, axis);
+                    d.limits = limit.map(|l| (-l, l));
+                    d.motor = motor.map(|m| Motor {
+                        target_position: m.target,
+                        target_velocity: m.target_velocity,
+                        stiffness: m.stiffness,
+                        damping: m.damping,
+                        max_force: m.max_torque,
+                    });
+                    d.collide_connected = JOINTED_BODIES_COLLIDE;
+                    d.into()
+                }
+                JointKind::Cone { axis, swing, twist } => {
+                    let mut d = BallJointDesc::new(a, b, j.anchor_a, j.anchor_b).axis(axis).swing_limit(swing).twist_limits(-twist, twist);
                     d.collide_connected = JOINTED_BODIES_COLLIDE;
                     d.into()
                 }

@@ -5,16 +5,17 @@
 //! World identities, and releases the GIL while stepping.
 //!
 //! Layout: `convert` (arguments and errors), `world` (`tether.World`),
-//! `bodies` (its `add_*` methods and their shared options), `batch` (its
-//! array setters and flat state), `game` (forces on many bodies, scene
-//! queries, events; `RayHit`, `Event`), `many` (`tether.step_many`),
-//! `objects` (`Body`, `Constraint`, `Contact`), `snapshot` (the pickle
-//! format).
+//! `bodies` (its `add_*` methods and their shared options), `geometry`
+//! (`add_mesh`, `add_heightfield`: static geometry), `batch` (its array
+//! setters and flat state), `game` (forces on many bodies, scene queries,
+//! events; `RayHit`, `Event`), `many` (`tether.step_many`), `objects`
+//! (`Body`, `Constraint`, `Contact`), `snapshot` (the pickle format).
 
 mod batch;
 mod bodies;
 mod convert;
 mod game;
+mod geometry;
 mod many;
 mod objects;
 mod snapshot;

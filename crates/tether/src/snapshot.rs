@@ -8,10 +8,10 @@
 //! version (u32), payload length (u64), FNV-1a 64 checksum of the payload
 //! (u64); then the payload: world identity, config, time, body slot table
 //! (generation and dense index per slot, then the free list), bodies, joint
-//! slot table, joints, contact manifolds and points, then (from version 3)
+//! slot table, joints, contact manifolds and points, then (from version 4)
 //! the sensor overlaps and the events waiting for the next step.
 //!
-//! Version 3 added what the game-facing API keeps: the sleep settings, and
+//! Version 4 added what the game-facing API keeps: the sleep settings, and
 //! per body its collision filter, sensor flag, pending force and torque,
 //! kinematic target and sleep state; per manifold whether it touched, per
 //! point its impulse over the step; the sensor overlaps; the end events of
@@ -20,16 +20,16 @@
 //!
 //! [`World::restore`] checks the header, then every value and index: a blob
 //! is either a world that [`World::step`] could have produced, or refused
-//! with [`Error::BadSnapshot`] naming what is wrong. Version 2 is read too
+//! with [`Error::BadSnapshot`] naming what is wrong. Version 3 is read too
 //! (as a world without sleeping, filters or sensors, whose contacts report
-//! no step impulse until it steps). Version 1 (magic `TETHERS1`, no
-//! checksum) is refused with that reason.
+//! no step impulse until it steps); older ones are refused by name, version
+//! 1 (magic `TETHERS1`, no checksum) with that reason.
 
 use crate::body::Body;
 use crate::collide::narrow::{Manifold, ManifoldPoint};
 use crate::events::{ContactEvent, ContactEventKind};
 use crate::handle::{Slot, Slots};
-use crate::joint::{Joint, JointKind, Softness};
+use crate::joint::{Joint, JointKind, Motor, Softness};
 use crate::math::limits::{MAX_COORDINATE, MAX_FORCE, MAX_IMPULSE, MAX_SPEED};
 use crate::world::{anchor_reach, body_out_of_bounds};
 use crate::{BodyDesc, BodyHandle, BodyKind, CollisionFilter, Error, MassSpec, Quat, Shape, Vec3, World, WorldConfig};
@@ -38,11 +38,14 @@ const MAGIC: &[u8; 8] = b"TETHERSN";
 /// The first format's magic, which had no version field.
 const MAGIC_V1: &[u8; 8] = b"TETHERS1";
 /// The format this tether writes and reads. Bump it with every change of the
-/// payload's layout or meaning.
-pub(crate) const FORMAT_VERSION: u32 = 3;
+/// payload's layout or meaning. Version 3 added triangle meshes and
+/// heightfields, each contact manifold's subshape, and the joint kinds
+/// (hinge, slider, weld, limited ball: frames, limits, motors, per-row
+/// impulses and the step's totals). Version 4 added the game-facing state
+/// (see the module docs).
+pub(crate) const FORMAT_VERSION: u32 = 4;
 /// The oldest version this tether still reads.
-const OLDEST_READABLE: u32 = 2;
-const HEADER_LEN: usize = 8 + 4 + 8 + 8;
+const OLDEST_READABLE: u32 = 3;const HEADER_LEN: usize = 8 + 4 + 8 + 8;
 
 /// FNV-1a, 64 bits: catches every single-byte change and almost every other
 /// corruption. Not a defence against deliberate forgery.
@@ -198,12 +201,12 @@ fn read_config(r: &mut Reader, version: u32) -> Result<WorldConfig, Error> {
         direct_joints: r.u8()? != 0,
         ..WorldConfig::default()
     };
-    if version >= 3 {
+    if version >= 4 {
         c.sleeping = r.u8()? != 0;
         c.sleep_speed = r.f32()?;
         c.sleep_time = r.f32()?;
     } else {
-        // Worlds of version 2 never slept: they go on as they would have.
+        // Worlds of version 3 never slept: they go on as they would have.
         c.sleeping = false;
     }
     Ok(c)
@@ -238,6 +241,22 @@ fn write_body(w: &mut Writer, b: &Body) {
             w.u8(4);
             w.u32(points.len() as u32);
             points.iter().for_each(|&p| w.vec3(p));
+        }
+        Shape::TriMesh { vertices, triangles, two_sided } => {
+            w.u8(5);
+            w.u32(vertices.len() as u32);
+            vertices.iter().for_each(|&p| w.vec3(p));
+            w.u32(triangles.len() as u32);
+            triangles.iter().flatten().for_each(|&i| w.u32(i));
+            w.u8(*two_sided as u8);
+        }
+        Shape::HeightField { heights, rows, cols, scale } => {
+            w.u8(6);
+            w.u32(*rows as u32);
+            w.u32(*cols as u32);
+            w.u32(heights.len() as u32);
+            heights.iter().for_each(|&h| w.f32(h));
+            w.vec3(*scale);
         }
     }
     match b.mass_spec {
@@ -291,6 +310,25 @@ fn read_body(r: &mut Reader, version: u32) -> Result<Body, Error> {
             let n = r.len(12)?;
             Shape::ConvexHull { points: (0..n).map(|_| r.vec3()).collect::<Result<_, _>>()? }
         }
+        5 => {
+            let n = r.len(12)?;
+            let vertices = (0..n).map(|_| r.vec3()).collect::<Result<_, _>>()?;
+            let n = r.len(12)?;
+            let triangles = (0..n).map(|_| Ok([r.u32()?, r.u32()?, r.u32()?])).collect::<Result<_, Error>>()?;
+            let two_sided = match r.u8()? {
+                0 => false,
+                1 => true,
+                k => return Err(bad(format!("mesh sidedness {k} is neither 0 (one-sided) nor 1 (two-sided)"))),
+            };
+            Shape::TriMesh { vertices, triangles, two_sided }
+        }
+        6 => {
+            let rows = r.u32()? as usize;
+            let cols = r.u32()? as usize;
+            let n = r.len(4)?;
+            let heights = (0..n).map(|_| r.f32()).collect::<Result<_, _>>()?;
+            Shape::HeightField { heights, rows, cols, scale: r.vec3()? }
+        }
         k => return Err(Error::BadSnapshot(format!("unknown shape {k}"))),
     };
     let mass = match r.u8()? {
@@ -314,7 +352,7 @@ fn read_body(r: &mut Reader, version: u32) -> Result<Body, Error> {
     desc.angular_damping = r.f32()?;
     desc.gravity_scale = r.f32()?;
     let (mut force, mut torque, mut target, mut asleep, mut sleep_time) = (Vec3::ZERO, Vec3::ZERO, None, false, 0.0);
-    if version >= 3 {
+    if version >= 4 {
         desc.filter = CollisionFilter::new(r.u32()?, r.u32()?);
         desc.sensor = match r.u8()? {
             0 => false,
@@ -373,6 +411,51 @@ fn read_body(r: &mut Reader, version: u32) -> Result<Body, Error> {
     Ok(body)
 }
 
+fn write_range(w: &mut Writer, range: Option<(f32, f32)>) {
+    match range {
+        Some((lo, hi)) => {
+            w.u8(1);
+            w.f32(lo);
+            w.f32(hi);
+        }
+        None => w.u8(0),
+    }
+}
+
+fn read_range(r: &mut Reader) -> Result<Option<(f32, f32)>, Error> {
+    Ok(match r.u8()? {
+        0 => None,
+        1 => Some((r.f32()?, r.f32()?)),
+        k => return Err(bad(format!("joint range tag {k} is neither 0 (none) nor 1"))),
+    })
+}
+
+fn write_motor(w: &mut Writer, motor: Option<Motor>) {
+    match motor {
+        Some(m) => {
+            w.u8(1);
+            for x in [m.target_position, m.target_velocity, m.stiffness, m.damping, m.max_force] {
+                w.f32(x);
+            }
+        }
+        None => w.u8(0),
+    }
+}
+
+fn read_motor(r: &mut Reader) -> Result<Option<Motor>, Error> {
+    Ok(match r.u8()? {
+        0 => None,
+        1 => Some(Motor {
+            target_position: r.f32()?,
+            target_velocity: r.f32()?,
+            stiffness: r.f32()?,
+            damping: r.f32()?,
+            max_force: r.f32()?,
+        }),
+        k => return Err(bad(format!("joint motor tag {k} is neither 0 (none) nor 1"))),
+    })
+}
+
 fn write_joint(w: &mut Writer, j: &Joint) {
     w.u32(j.slot);
     match j.body_a {
@@ -385,9 +468,11 @@ fn write_joint(w: &mut Writer, j: &Joint) {
     w.handle(j.body_b);
     w.vec3(j.local_anchor_a);
     w.vec3(j.local_anchor_b);
+    w.quat(j.frame_a);
+    w.quat(j.frame_b);
     w.u8(j.collide_connected as u8);
     match j.kind {
-        JointKind::Distance { length, softness, drive_rate, impulse } => {
+        JointKind::Distance { length, softness, drive_rate } => {
             w.u8(0);
             w.f32(length);
             match softness {
@@ -399,13 +484,27 @@ fn write_joint(w: &mut Writer, j: &Joint) {
                 }
             }
             w.f32(drive_rate);
-            w.f32(impulse);
         }
-        JointKind::Ball { impulse } => {
+        JointKind::Ball { swing, twist } => {
             w.u8(1);
-            w.vec3(impulse);
+            write_range(w, swing.map(|s| (s, s)));
+            write_range(w, twist);
         }
+        JointKind::Hinge { limits, motor } => {
+            w.u8(2);
+            write_range(w, limits);
+            write_motor(w, motor);
+        }
+        JointKind::Slider { limits, motor } => {
+            w.u8(3);
+            write_range(w, limits);
+            write_motor(w, motor);
+        }
+        JointKind::Fixed => w.u8(4),
     }
+    j.impulse.iter().for_each(|&x| w.f32(x));
+    w.vec3(j.step_impulse.0);
+    w.vec3(j.step_impulse.1);
 }
 
 fn read_joint(r: &mut Reader, world: u32) -> Result<Joint, Error> {
@@ -418,6 +517,8 @@ fn read_joint(r: &mut Reader, world: u32) -> Result<Joint, Error> {
     let body_b = r.handle(world)?;
     let local_anchor_a = r.vec3()?;
     let local_anchor_b = r.vec3()?;
+    let frame_a = r.quat()?;
+    let frame_b = r.quat()?;
     let collide_connected = r.u8()? != 0;
     let kind = match r.u8()? {
         0 => {
@@ -427,12 +528,20 @@ fn read_joint(r: &mut Reader, world: u32) -> Result<Joint, Error> {
                 1 => Softness::Spring { hertz: r.f32()?, damping_ratio: r.f32()? },
                 k => return Err(bad(format!("unknown joint softness {k}"))),
             };
-            JointKind::Distance { length, softness, drive_rate: r.f32()?, impulse: r.f32()? }
+            JointKind::Distance { length, softness, drive_rate: r.f32()? }
         }
-        1 => JointKind::Ball { impulse: r.vec3()? },
+        1 => JointKind::Ball { swing: read_range(r)?.map(|(s, _)| s), twist: read_range(r)? },
+        2 => JointKind::Hinge { limits: read_range(r)?, motor: read_motor(r)? },
+        3 => JointKind::Slider { limits: read_range(r)?, motor: read_motor(r)? },
+        4 => JointKind::Fixed,
         k => return Err(Error::BadSnapshot(format!("unknown joint kind {k}"))),
     };
-    Ok(Joint { slot, body_a, body_b, local_anchor_a, local_anchor_b, collide_connected, kind })
+    let mut impulse = [0.0; 6];
+    for x in &mut impulse {
+        *x = r.f32()?;
+    }
+    let step_impulse = (r.vec3()?, r.vec3()?);
+    Ok(Joint { slot, body_a, body_b, local_anchor_a, local_anchor_b, frame_a, frame_b, collide_connected, kind, impulse, step_impulse })
 }
 
 impl World {
@@ -471,6 +580,7 @@ impl World {
             w.quat(m.rel_rotation);
             w.u32(m.first);
             w.u32(m.count);
+            w.u32(m.subshape);
             w.u8(m.touching as u8);
         }
         w.u32(self.contacts.points.len() as u32);
@@ -535,8 +645,8 @@ impl World {
         world.joint_slots = r.slots()?;
         let n = r.len(8)?;
         world.joints = (0..n).map(|_| read_joint(&mut r, id)).collect::<Result<_, _>>()?;
-        let v3 = version >= 3;
-        let n = r.len(68)?;
+        let v4 = version >= 4;
+        let n = r.len(72)?;
         let mut touching = Vec::with_capacity(n);
         for _ in 0..n {
             world.contacts.manifolds.push(Manifold {
@@ -548,10 +658,11 @@ impl World {
                 rel_rotation: r.quat()?,
                 first: r.u32()?,
                 count: r.u32()?,
+                subshape: r.u32()?,
                 touching: false,
                 was_touching: false,
             });
-            touching.push(if v3 { Some(r.u8()? != 0) } else { None });
+            touching.push(if v4 { Some(r.u8()? != 0) } else { None });
         }
         let n = r.len(76)?;
         for _ in 0..n {
@@ -564,10 +675,10 @@ impl World {
                 local_b: r.vec3()?,
                 normal_impulse: r.f32()?,
                 tangent_impulse: r.vec3()?,
-                step_impulse: if v3 { r.f32()? } else { 0.0 },
+                step_impulse: if v4 { r.f32()? } else { 0.0 },
             });
         }
-        if v3 {
+        if v4 {
             let n = r.len(8)?;
             world.overlaps.pairs = (0..n).map(|_| Ok((r.u32()?, r.u32()?))).collect::<Result<_, Error>>()?;
             let n = r.len(22)?;
@@ -588,7 +699,7 @@ impl World {
             }
         }
         if !r.0.is_empty() {
-            return Err(bad(format!("{} bytes after the last {}", r.0.len(), if v3 { "event" } else { "contact point" })));
+            return Err(bad(format!("{} bytes after the last {}", r.0.len(), if v4 { "event" } else { "contact point" })));
         }
         check_slots("body", &world.body_slots, world.bodies.iter().map(|b| b.slot))?;
         check_slots("joint", &world.joint_slots, world.joints.iter().map(|j| j.slot))?;
@@ -599,11 +710,23 @@ impl World {
         world.check_contacts()?;
         world.check_overlaps()?;
         for (k, t) in touching.into_iter().enumerate() {
-            // Version 2 did not say: a point that overlapped or pushed touched.
+            // Version 3 did not say: a point that overlapped or pushed touched.
             let m = world.contacts.manifolds[k];
             let t = t.unwrap_or_else(|| world.contacts.points_of(&m).iter().any(|p| p.separation <= 0.0 || p.normal_impulse > 0.0));
             world.contacts.manifolds[k].touching = t;
-            world.contacts.manifolds[k].was_touching = t;
+        }
+        // A pair touches as a whole (a body on two triangles of a mesh).
+        let manifolds = &mut world.contacts.manifolds;
+        let mut start = 0;
+        while start < manifolds.len() {
+            let key = manifolds[start].key();
+            let end = start + manifolds[start..].iter().take_while(|m| m.key() == key).count();
+            let t = manifolds[start..end].iter().any(|m| m.touching);
+            for m in &mut manifolds[start..end] {
+                m.touching = t;
+                m.was_touching = t;
+            }
+            start = end;
         }
         world.forces_pending = world.bodies.iter().any(|b| b.force != Vec3::ZERO || b.torque != Vec3::ZERO);
         let links: Vec<_> = world.joints.iter().map(|j| (j.slot, j.body_a, j.body_b, j.collide_connected)).collect();
@@ -668,31 +791,29 @@ impl World {
                 return fail(e.to_string());
             }
             let impulse_ok = |x: f32| x.is_finite() && x.abs() <= MAX_IMPULSE;
-            match j.kind {
-                JointKind::Distance { length, softness, drive_rate, impulse } => {
-                    if !(length.is_finite() && length >= 0.0) {
-                        return fail(format!("length {length} is not a finite number >= 0"));
-                    }
-                    if !(drive_rate.is_finite() && drive_rate.abs() <= MAX_SPEED) {
-                        return fail(format!("drive rate {drive_rate} is beyond ±{MAX_SPEED:e} m/s"));
-                    }
-                    if !impulse_ok(impulse) {
-                        return fail(format!("impulse {impulse} is beyond ±{MAX_IMPULSE:e} N·s"));
-                    }
-                    if let Softness::Spring { hertz, damping_ratio } = softness {
-                        if !(hertz.is_finite() && hertz > 0.0 && hertz <= 1e6) {
-                            return fail(format!("spring frequency {hertz} is not in (0, 1e6] Hz"));
-                        }
-                        if !(damping_ratio.is_finite() && damping_ratio >= 0.0) {
-                            return fail(format!("damping ratio {damping_ratio} is not a finite number >= 0"));
-                        }
-                    }
+            if let Some(x) = j.impulse.iter().find(|&&x| !impulse_ok(x)) {
+                return fail(format!("impulse {x} is beyond ±{MAX_IMPULSE:e} N·s"));
+            }
+            for v in [j.step_impulse.0, j.step_impulse.1] {
+                if !v.to_array().into_iter().all(impulse_ok) {
+                    return fail(format!("step impulse {v} is beyond ±{MAX_IMPULSE:e} N·s"));
                 }
-                JointKind::Ball { impulse } => {
-                    if !impulse.to_array().into_iter().all(impulse_ok) {
-                        return fail(format!("impulse {impulse} is beyond ±{MAX_IMPULSE:e} N·s"));
-                    }
+            }
+            for (q, name) in [(j.frame_a, "frame_a"), (j.frame_b, "frame_b")] {
+                if !(q.is_finite() && (q.length() - 1.0).abs() < 1e-3) {
+                    return fail(format!("{name} {q} is not a unit quaternion"));
                 }
+            }
+            if let JointKind::Distance { length, drive_rate, .. } = j.kind {
+                if !(length.is_finite() && length >= 0.0) {
+                    return fail(format!("length {length} is not a finite number >= 0"));
+                }
+                if !(drive_rate.is_finite() && drive_rate.abs() <= MAX_SPEED) {
+                    return fail(format!("drive rate {drive_rate} is beyond ±{MAX_SPEED:e} m/s"));
+                }
+            }
+            if let Err(e) = j.kind.validate() {
+                return fail(e.to_string());
             }
         }
         Ok(())
@@ -700,21 +821,30 @@ impl World {
 
     /// Refuses a contact cache whose indices or values the narrow phase
     /// could not have produced: manifolds between bodies that exist, in
-    /// order by body pair, whose points tile the point list exactly.
+    /// order by body pair (and, for a mesh or heightfield, by triangle),
+    /// whose points tile the point list exactly.
     fn check_contacts(&self) -> Result<(), Error> {
         let nb = self.bodies.len() as u32;
         let mut next_point = 0u64;
-        let mut last_pair = None;
+        let mut last = None;
         for (i, m) in self.contacts.manifolds.iter().enumerate() {
             let fail = |what: String| Err(bad(format!("contact manifold {i}: {what}")));
             if m.a >= nb || m.b >= nb || m.a == m.b {
                 return fail(format!("bodies {} and {} are not two of the {nb} bodies", m.a, m.b));
             }
             let pair = (m.a.min(m.b), m.a.max(m.b));
-            if last_pair.is_some_and(|last| last >= pair) {
-                return fail("manifolds are not in order by body pair".into());
+            if last.is_some_and(|last| last >= (pair, m.subshape)) {
+                return fail("manifolds are not in order by body pair and triangle".into());
             }
-            last_pair = Some(pair);
+            last = Some((pair, m.subshape));
+            // Only a mesh or heightfield has triangles, and it is body A.
+            let subshape_ok = match self.bodies[m.a as usize].shape.triangle_count() {
+                Some(n) => (m.subshape as usize) < n,
+                None => m.subshape == 0 && !self.bodies[m.b as usize].shape.is_composite(),
+            };
+            if !subshape_ok {
+                return fail(format!("triangle {} is not one of body {}'s", m.subshape, m.a));
+            }
             if u64::from(m.first) != next_point || m.count == 0 {
                 return fail(format!("points {}..+{} do not follow the previous manifold's", m.first, m.count));
             }

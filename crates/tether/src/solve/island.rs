@@ -33,13 +33,24 @@
 //! and kinematic bodies count as one ground, so a second path to it closes
 //! a loop.
 //!
+//! A joint of more than three rows (hinge, slider, weld, limited ball) is
+//! two nodes of three rows each, one after the other; they share both
+//! bodies, so each is the other's neighbour, and the cliques are those of
+//! all nodes of the joints around a body. Unused rows (a limit not
+//! reached, a slot the kind lacks) are padded with an identity pivot and a
+//! zero right-hand side. Limits and motors are rows of the same solve,
+//! with their bounds kept by an active set: a solve whose limit pulls or
+//! whose motor exceeds its force holds those rows at their bound and
+//! corrects the rest exactly through the same factorisation (at most
+//! [`ACTIVE_SET_ROUNDS`] rounds; see [`JointForest::hold_bounds`]).
+//!
 //! Islands whose joints close a loop stay with the iterative solver, as do
 //! islands with springs (a soft joint has nothing to solve exactly). The
 //! biased pass corrects drift with the same bias as the iterative joints;
 //! the position projection ([`JointForest::post_stabilize`]) and the relax
 //! pass use the same factorisation.
 
-use super::joint::{JointConstraint, Row};
+use super::joint::{JointConstraint, JointRow, Row, RowKind};
 use super::state::{SolverMass, SolverState};
 use super::StepContext;
 use crate::math::recip_or_zero;
@@ -51,18 +62,41 @@ use glam::{DMat3, DVec3};
 /// [`JointForest::post_stabilize`]).
 const NEWTON_STEPS: usize = 40;
 /// Joint error, relative to the joint's size, below which the position
-/// projection stops.
+/// projection stops. Measured looser: at 2e-5 chains stepped 20% faster,
+/// but a 1:1000 chain's energy drifted 6% instead of 0.4%, and at 1e-4 the
+/// 1:10⁴ chain blew up.
 const NEWTON_TOLERANCE: f32 = 1e-6;
 /// Most halvings of a Newton step that raised the error.
 const LINE_SEARCH: usize = 4;
 /// Relative joint error below which a Newton step is taken whole.
 const LINE_SEARCH_ABOVE: f32 = 1e-2;
+/// Distance past a limit (rad, or m for a slider) below which the position
+/// projection stops: a limit the projection passes comes into it one Newton
+/// step late (it is an inequality), and holding limits to the locked rows'
+/// 1e-6 took a ragdoll pile 2.5 steps per substep instead of 1.
+const LIMIT_TOLERANCE: f32 = 1e-4;
+/// Most rounds of the active set of one velocity solve whose bounded rows
+/// (limits, motors) left their bounds.
+const ACTIVE_SET_ROUNDS: usize = 3;
+
+/// What a factorisation is for: the position projection holds the locked
+/// rows and the limits already passed; the velocity solves also hold the
+/// limits about to be reached and the motors.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+enum Purpose {
+    Position,
+    Velocity,
+}
 
 /// One joint of the forest, in elimination order.
 #[derive(Copy, Clone, Debug)]
 struct Node {
     /// Index into the joint constraints.
     joint: u32,
+    /// Which three rows of the joint: slots `3 group..3 group + 3`.
+    group: u8,
+    /// The tree it belongs to.
+    tree: u32,
     /// The body toward the root (`None`: the joint holds its tree to the
     /// ground).
     up: Option<u32>,
@@ -102,6 +136,41 @@ pub(crate) struct JointForest {
     tree_first: Vec<u32>,
     /// Per node: Jacobian rows at the poses of the last factorisation.
     rows: Vec<Rows>,
+    /// Per node: its three rows as the last factorisation took them
+    /// (a row it padded is [`RowKind::Off`]).
+    row: Vec<[JointRow; 3]>,
+    /// Per tree: its nodes, `tree_nodes[t]..tree_nodes[t + 1]` (trees are
+    /// eliminated one after another).
+    tree_nodes: Vec<u32>,
+    /// Scratch of the active set: the rows held at a bound (tree, node,
+    /// row, the value of `λ` there), and per such row `S⁻¹ e_row` over its
+    /// tree's nodes.
+    held: Vec<(u32, u32, u8, f64)>,
+    columns: Vec<Vec<DVec3>>,
+    /// Scratch: `x` before the active set's corrections.
+    unbounded: Vec<DVec3>,
+    /// Per node: limits the current position projection has held (it
+    /// keeps holding them at the limit, rather than let a limit it put at
+    /// `C = 0` drop out and come back, step after step).
+    sticky: Vec<[bool; 3]>,
+    /// Per node: whether the last factorisation padded all three of its
+    /// rows (a limited ball whose limits are far): its blocks are the
+    /// identity and zeros, and the factorisation and solves skip it.
+    empty: Vec<bool>,
+    /// Per node: whether none of its rows has a linear part.
+    angular: Vec<bool>,
+    /// The largest distance past a limit the last measure found (rad, or m
+    /// for a slider).
+    limit_error: f32,
+    /// Whether the last factorisation holds any bounded row.
+    bounded: bool,
+    /// Whether the position projection's rows differ from the velocity
+    /// solves' (then each needs its own factorisation).
+    differs: bool,
+    /// Per tree: whether a limit or motor acts in it (its energy is not
+    /// restored).
+    driven: Vec<bool>,
+
     /// Per node: the Cholesky factor of its pivot block.
     pivot: Vec<DMat3>,
     /// Per neighbour slot: `S_jk`, then `L_jj⁻¹ S_jk` once factored.
@@ -138,6 +207,7 @@ impl JointForest {
         self.pair_first.clear();
         self.tree_bodies.clear();
         self.tree_first.clear();
+        self.tree_nodes.clear();
         self.in_forest.clear();
         self.in_forest.resize(joints.len(), false);
         // Spanning forest, joints in insertion order; every non-dynamic body
@@ -233,6 +303,7 @@ impl JointForest {
                 continue;
             }
             self.tree_first.push(self.tree_bodies.len() as u32);
+            self.tree_nodes.push(self.order.len() as u32);
             visited[root as usize] = true;
             parent_joint[root as usize] = ground_joint.unwrap_or(u32::MAX);
             stack.push((root, 0));
@@ -255,24 +326,36 @@ impl JointForest {
                 if k != u32::MAX {
                     let up = stack.last().map(|&(p, _)| p);
                     position[k as usize] = self.order.len() as u32;
-                    self.order.push(Node { joint: k, up, down: u, first: 0, count: 0 });
+                    let tree = self.tree_first.len() as u32 - 1;
+                    for group in 0..joints[k as usize].groups() as u8 {
+                        self.order.push(Node { joint: k, group, tree, up, down: u, first: 0, count: 0 });
+                    }
                 }
             }
         }
         self.tree_first.push(self.tree_bodies.len() as u32);
-        // Later neighbours: the later siblings around the upper body, then
-        // that body's own joint toward the root.
+        self.tree_nodes.push(self.order.len() as u32);
+        // Later neighbours: the joint's own later nodes, the later siblings
+        // around the upper body, then that body's own joint toward the root.
+        let nodes_of = |k: u32| {
+            let p = position[k as usize];
+            p..p + joints[k as usize].groups() as u32
+        };
+        let mut later: Vec<u32> = Vec::new();
         for idx in 0..self.order.len() {
             let first = self.neighbours.len() as u32;
-            if let Some(u) = self.order[idx].up {
-                let mut later: Vec<u32> = adjacency[u as usize]
-                    .iter()
-                    .map(|&k| position[k as usize])
-                    .filter(|&p| p != u32::MAX && p as usize > idx)
-                    .collect();
-                later.sort_unstable();
-                self.neighbours.extend(later);
+            let n = self.order[idx];
+            later.clear();
+            later.extend(nodes_of(n.joint).filter(|&p| p as usize > idx));
+            if let Some(u) = n.up {
+                for &k in &adjacency[u as usize] {
+                    if position[k as usize] != u32::MAX && k != n.joint {
+                        later.extend(nodes_of(k).filter(|&p| p as usize > idx));
+                    }
+                }
             }
+            later.sort_unstable();
+            self.neighbours.extend_from_slice(&later);
             self.order[idx].first = first;
             self.order[idx].count = self.neighbours.len() as u32 - first;
         }
@@ -292,6 +375,12 @@ impl JointForest {
         self.pair_first.push(self.pairs.len() as u32);
         let n = self.order.len();
         self.rows.resize(n, Rows::default());
+        self.row.resize(n, [JointRow::default(); 3]);
+        self.sticky.resize(n, [false; 3]);
+        self.empty.resize(n, false);
+        self.angular.resize(n, false);
+        self.driven.resize(self.tree_first.len().saturating_sub(1), false);
+        self.differs = self.order.iter().any(|n| matches!(joints[n.joint as usize].row, Row::Rows(set) if set.bounded()));
         self.pivot.resize(n, DMat3::ZERO);
         self.off.resize(self.neighbours.len(), DMat3::ZERO);
         self.x.resize(n, DVec3::ZERO);
@@ -302,39 +391,111 @@ impl JointForest {
         self.order.is_empty()
     }
 
-    /// Builds `S = J M⁻¹ Jᵀ` at the current poses and factors it.
-    pub(crate) fn factor(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass]) {
-        for (n, rows) in self.order.iter().zip(&mut self.rows) {
+    /// Builds `S = J M⁻¹ Jᵀ` at the current poses for the velocity solves
+    /// and factors it.
+    pub(crate) fn factor(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], ctx: &StepContext, elapsed: f32) {
+        self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Velocity);
+    }
+
+    /// Builds `S` (plus the motors' compliance `γ` on the diagonal, for the
+    /// velocity solves) with the rows of `purpose` and factors it.
+    fn factor_for(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], h: f32, elapsed: f32, purpose: Purpose) {
+        self.bounded = false;
+        self.driven.iter_mut().for_each(|d| *d = false);
+        let mut gammas = [0.0f64; 3];
+        let mut last = u32::MAX;
+        let mut six = [JointRow::default(); 6];
+        for idx in 0..self.order.len() {
+            let n = self.order[idx];
             let j = &joints[n.joint as usize];
-            let jt = j.jacobian_t(&bodies[j.a as usize], &bodies[j.b as usize]);
+            let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
+            let mut row = match j.simple_rows(a, b, elapsed) {
+                Some(row) => row,
+                None => {
+                    if n.joint != last {
+                        // Measuring rows (h = 0: limits passed, no motors)
+                        // for the projection; the substep's for the
+                        // velocity solves.
+                        let h = if purpose == Purpose::Position { 0.0 } else { h };
+                        six = j.rows(a, b, h, elapsed);
+                        last = n.joint;
+                    }
+                    let g = 3 * n.group as usize;
+                    [six[g], six[g + 1], six[g + 2]]
+                }
+            };
+            for (r, x) in row.iter_mut().enumerate() {
+                let keep = match purpose {
+                    Purpose::Position => {
+                        let keep = x.projected() || (x.kind == RowKind::Limit && self.sticky[idx][r]);
+                        self.sticky[idx][r] |= keep && x.kind == RowKind::Limit;
+                        keep
+                    }
+                    Purpose::Velocity => x.kind != RowKind::Off,
+                };
+                gammas[r] = 0.0;
+                if !keep {
+                    *x = JointRow::default();
+                } else if let RowKind::Limit | RowKind::Motor { .. } = x.kind {
+                    self.bounded = true;
+                    self.driven[n.tree as usize] = true;
+                    if let RowKind::Motor { gamma, .. } = x.kind {
+                        gammas[r] = f64::from(gamma);
+                    }
+                }
+            }
+            let cols = |f: &dyn Fn(&JointRow) -> DVec3| DMat3::from_cols(f(&row[0]), f(&row[1]), f(&row[2]));
+            let jt = [(cols(&|x| -x.lin), cols(&|x| x.ang_a)), (cols(&|x| x.lin), cols(&|x| x.ang_b))];
             let w = |end: usize, body: u32| {
                 let m = &masses[body as usize];
                 let (lin, ang) = jt[end];
                 (lin * f64::from(m.inv_mass), m.inv_i.as_dmat3() * ang)
             };
-            *rows = Rows { jt, w: [w(0, j.a), w(1, j.b)] };
-        }
-        // Pivot blocks S_jj, and S_jk for each later neighbour k (they
-        // share the upper body of j).
-        for (idx, n) in self.order.iter().enumerate() {
-            let j = &joints[n.joint as usize];
+            self.rows[idx] = Rows { jt, w: [w(0, j.a), w(1, j.b)] };
+            self.row[idx] = row;
+            self.empty[idx] = row.iter().all(|x| x.kind == RowKind::Off);
+            self.angular[idx] = row.iter().all(|x| x.lin == DVec3::ZERO);
             let r = &self.rows[idx];
-            let mut s = block(&r.jt[0], &r.w[0]) + block(&r.jt[1], &r.w[1]);
-            for pad in j.rows()..3 {
-                s.col_mut(pad)[pad] = 1.0;
+            let mut s = if self.angular[idx] {
+                angular_block(&r.jt[0], &r.w[0]) + angular_block(&r.jt[1], &r.w[1])
+            } else {
+                block(&r.jt[0], &r.w[0]) + block(&r.jt[1], &r.w[1])
+            };
+            for (k, x) in row.iter().enumerate() {
+                if x.kind == RowKind::Off {
+                    s.col_mut(k)[k] = 1.0;
+                } else {
+                    s.col_mut(k)[k] += gammas[k];
+                }
             }
             self.pivot[idx] = s;
-            let Some(u) = n.up else { continue };
+        }
+        // S_jk for each later neighbour k: through the upper body they
+        // share, or through both bodies for the joint's own other node.
+        for (idx, n) in self.order.iter().enumerate() {
+            let r = &self.rows[idx];
             let end_of = |k: usize, body: u32| usize::from(joints[self.order[k].joint as usize].a != body);
-            let mine = &r.jt[end_of(idx, u)];
             for slot in n.first..n.first + n.count {
                 let k = self.neighbours[slot as usize] as usize;
-                let theirs = &self.rows[k].w[end_of(k, u)];
-                self.off[slot as usize] = block(mine, theirs);
+                let theirs = &self.rows[k].w;
+                // Rows with no linear part (a hinge's alignment, limits about
+                // axes) couple only through the angular blocks.
+                let b = if self.angular[idx] || self.angular[k] { angular_block } else { block };
+                self.off[slot as usize] = if self.empty[idx] || self.empty[k] {
+                    DMat3::ZERO
+                } else if self.order[k].joint == n.joint {
+                    b(&r.jt[0], &theirs[0]) + b(&r.jt[1], &theirs[1])
+                } else {
+                    let u = n.up.expect("a node with neighbours of other joints has an upper body");
+                    b(&r.jt[end_of(idx, u)], &theirs[end_of(k, u)])
+                };
             }
         }
         // Block Cholesky, leaves first.
         for idx in 0..self.order.len() {
+            if self.empty[idx] {
+                continue;
+            }
             let n = self.order[idx];
             let l = cholesky(&self.pivot[idx]);
             self.pivot[idx] = l;
@@ -359,23 +520,38 @@ impl JointForest {
 
     /// Solves `S λ = x` in place (`x` per node), with the factorisation.
     fn back_substitute(&mut self) {
-        for idx in 0..self.order.len() {
+        let mut x = std::mem::take(&mut self.x);
+        self.substitute(&mut x, 0, self.order.len());
+        self.x = x;
+    }
+
+    /// Solves `S y = x` in place for the nodes `first..end`, which must be
+    /// whole trees (no node of them has a neighbour outside), `x[k]` being
+    /// node `first + k`'s.
+    fn substitute(&self, x: &mut [DVec3], first: usize, end: usize) {
+        for idx in first..end {
+            if self.empty[idx] {
+                continue;
+            }
             let n = self.order[idx];
-            let y = forward(&self.pivot[idx], self.x[idx]);
-            self.x[idx] = y;
+            let y = forward(&self.pivot[idx], x[idx - first]);
+            x[idx - first] = y;
             for slot in n.first..n.first + n.count {
                 let k = self.neighbours[slot as usize] as usize;
-                self.x[k] -= self.off[slot as usize].transpose() * y;
+                x[k - first] -= self.off[slot as usize].transpose() * y;
             }
         }
-        for idx in (0..self.order.len()).rev() {
+        for idx in (first..end).rev() {
+            if self.empty[idx] {
+                continue;
+            }
             let n = self.order[idx];
-            let mut t = self.x[idx];
+            let mut t = x[idx - first];
             for slot in n.first..n.first + n.count {
                 let k = self.neighbours[slot as usize] as usize;
-                t -= self.off[slot as usize] * self.x[k];
+                t -= self.off[slot as usize] * x[k - first];
             }
-            self.x[idx] = backward(&self.pivot[idx], t);
+            x[idx - first] = backward(&self.pivot[idx], t);
         }
     }
 
@@ -395,12 +571,41 @@ impl JointForest {
     }
 
     /// The largest joint error, absolute (m) and relative to the joint's
-    /// size, and `−C` per node into `x`.
+    /// size (or the angle, rad), of the locked rows, and `−C` per node into
+    /// `x` (the rows the projection holds); the largest distance past a
+    /// limit into `limit_error`.
     fn measure(&mut self, joints: &[JointConstraint], bodies: &[SolverState], elapsed: f32) -> (f32, f32) {
         let (mut worst_abs, mut worst) = (0.0f32, 0.0f32);
+        self.limit_error = 0.0;
+        let mut last = u32::MAX;
+        let mut six = [JointRow::default(); 6];
         for (idx, n) in self.order.iter().enumerate() {
             let j = &joints[n.joint as usize];
-            let c = Vec3::from(j.position_error(&bodies[j.a as usize], &bodies[j.b as usize], elapsed));
+            let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
+            if let Row::Rows(_) = j.row {
+                if n.joint != last {
+                    six = j.rows(a, b, 0.0, elapsed);
+                    last = n.joint;
+                    let (lin, ang, limit) = JointConstraint::locked_and_limit_errors(&six);
+                    worst = worst.max(lin / j.size()).max(ang);
+                    worst_abs = worst_abs.max(lin);
+                    self.limit_error = self.limit_error.max(limit);
+                }
+                let g = 3 * n.group as usize;
+                let sticky = self.sticky[idx];
+                let c = |k: usize| {
+                    let r = &six[g + k];
+                    let held = r.projected() || (r.kind == RowKind::Limit && sticky[k]);
+                    if held {
+                        -f64::from(r.c)
+                    } else {
+                        0.0
+                    }
+                };
+                self.x[idx] = DVec3::new(c(0), c(1), c(2));
+                continue;
+            }
+            let c = Vec3::from(j.position_error(a, b, elapsed));
             let gap = c.length();
             worst = worst.max(gap / j.size());
             worst_abs = worst_abs.max(gap);
@@ -410,18 +615,13 @@ impl JointForest {
     }
 
     /// One Newton step `J Δx = −C(x)` along `M⁻¹ Jᵀ` of the current
-    /// factorisation, unless every joint is already within `tolerance` of
-    /// its size. Returns whether it moved anything. A step that would raise
-    /// the largest error is halved until it does not (at most
-    /// [`LINE_SEARCH`] times): far from the manifold the linearisation can
-    /// overshoot, and a chain at dt = 0.1 s whose links move two lengths
-    /// per substep tore without this.
-    fn correct(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], elapsed: f32, tolerance: f32) -> bool {
-        let before = self.measure(joints, bodies, elapsed);
-        self.error = before;
-        if before.1 <= tolerance {
-            return false;
-        }
+    /// factorisation, from the error `before` that [`Self::measure`] just
+    /// found (and its `−C` in `x`). A step that would raise the largest
+    /// error is halved until it does not (at most [`LINE_SEARCH`] times):
+    /// far from the manifold the linearisation can overshoot, and a chain at
+    /// dt = 0.1 s whose links move two lengths per substep tore without
+    /// this.
+    fn correct(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], elapsed: f32, before: (f32, f32)) {
         self.back_substitute();
         self.saved.clear();
         self.saved.extend(self.tree_bodies.iter().map(|&i| (bodies[i as usize].dp, bodies[i as usize].dq)));
@@ -449,7 +649,6 @@ impl JointForest {
             scale *= 0.5;
         }
         self.spare = std::mem::replace(&mut self.x, step);
-        true
     }
 
     /// Post-stabilisation (Cline and Pai, 2003): Newton steps onto the
@@ -489,19 +688,45 @@ impl JointForest {
     /// explode: the joint-space matrix of a large mass ratio is
     /// ill-conditioned, and the small change of the Jacobian over a substep
     /// is amplified by it.
-    pub(crate) fn post_stabilize(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], masses: &[SolverMass], elapsed: f32) {
-        self.factor(joints, bodies, masses);
-        for _ in 0..NEWTON_STEPS {
-            if !self.correct(joints, bodies, elapsed, NEWTON_TOLERANCE) {
-                return;
+    pub(crate) fn post_stabilize(
+        &mut self,
+        joints: &[JointConstraint],
+        bodies: &mut [SolverState],
+        masses: &[SolverMass],
+        ctx: &StepContext,
+        elapsed: f32,
+    ) {
+        self.sticky.iter_mut().for_each(|s| *s = [false; 3]);
+        self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Position);
+        let mut error = self.measure(joints, bodies, elapsed);
+        let done = |error: (f32, f32), limit: f32| error.1 <= NEWTON_TOLERANCE && limit <= LIMIT_TOLERANCE;
+        let mut stepped = false;
+        for k in 0..NEWTON_STEPS {
+            if done(error, self.limit_error) {
+                break;
             }
-            self.factor(joints, bodies, masses);
+            self.correct(joints, bodies, elapsed, error.max_rel(self.limit_error));
+            stepped = true;
+            error = self.measure(joints, bodies, elapsed);
+            if done(error, self.limit_error) || k + 1 == NEWTON_STEPS {
+                break;
+            }
+            self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Position);
+        }
+        self.error = (error.0, error.1.max(self.limit_error));
+        // The velocity solves' factorisation, at the final poses; with no
+        // limit or motor it is the projection's, already made when nothing
+        // moved.
+        if stepped || self.differs {
+            self.factor(joints, bodies, masses, ctx, elapsed);
         }
     }
 
     /// Solves for the impulses that make every forest joint's velocity row
     /// hold (`J v = −b`, `b` the position bias when `use_bias`, minus any
-    /// drive), and applies them.
+    /// drive, and the motors' terms), and applies them. Bounded rows that
+    /// leave their bounds are held at them and the rest solved again
+    /// (see [`Self::hold_bounds`]).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn solve(
         &mut self,
@@ -519,22 +744,140 @@ impl JointForest {
         if restore {
             self.tree_energy(bodies, masses);
         }
-        for (idx, n) in self.order.iter().enumerate() {
-            let j = &joints[n.joint as usize];
-            let rows = j.velocity_error(&bodies[j.a as usize], &bodies[j.b as usize], ctx, elapsed, use_bias);
-            self.x[idx] = -Vec3::from(rows).as_dvec3();
-        }
+        self.velocity_rhs(joints, bodies, ctx, elapsed, use_bias);
         self.back_substitute();
+        if self.bounded {
+            self.hold_bounds(joints);
+        }
         self.distribute(joints, &self.x, 1.0, |body, dv, dw| {
             let b = &mut bodies[body as usize];
             b.v += dv;
             b.w += dw;
         });
-        for (n, lambda) in self.order.iter().zip(&self.x) {
-            joints[n.joint as usize].add_impulse(lambda.as_vec3());
+        for (idx, n) in self.order.iter().enumerate() {
+            let l = self.x[idx];
+            let j = &mut joints[n.joint as usize];
+            for r in 0..3 {
+                j.add_slot_impulse(3 * n.group as usize + r, &self.row[idx][r], l[r] as f32);
+            }
         }
         if restore {
             self.restore_energy(bodies, masses, touching);
+        }
+    }
+
+    /// `−(J v + b) − γ λ_substep` per node into `x`.
+    fn velocity_rhs(&mut self, joints: &[JointConstraint], bodies: &[SolverState], ctx: &StepContext, elapsed: f32, use_bias: bool) {
+        for (idx, n) in self.order.iter().enumerate() {
+            let j = &joints[n.joint as usize];
+            let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
+            self.x[idx] = match j.row {
+                Row::Rows(_) => {
+                    let e = |r: usize| {
+                        let row = &self.row[idx][r];
+                        if row.kind == RowKind::Off {
+                            return 0.0;
+                        }
+                        let (bias, gamma) = row.bias(ctx, use_bias);
+                        -f64::from(row.velocity(a, b) + bias + gamma * j.substep[3 * n.group as usize + r])
+                    };
+                    DVec3::new(e(0), e(1), e(2))
+                }
+                _ => -Vec3::from(j.velocity_error(a, b, ctx, elapsed, use_bias)).as_dvec3(),
+            };
+        }
+    }
+
+    /// The active set of the bounded rows (limits, motors), on the
+    /// substep's total impulse `λ_substep + x`: a row whose solution leaves
+    /// its bounds is held at the bound and the rest solved again, exactly,
+    /// without refactoring: with `E` the held rows and `t` their values,
+    /// `x' = x + Z μ`, `Z = S⁻¹ E`, `(Eᵀ Z) μ = t − Eᵀ x` (one substitution
+    /// per held row, over its tree only, and a small dense solve per tree).
+    /// A held row stays held; after [`ACTIVE_SET_ROUNDS`] rounds whatever
+    /// still leaves its bounds is clamped.
+    fn hold_bounds(&mut self, joints: &[JointConstraint]) {
+        self.held.clear();
+        self.unbounded.clear();
+        self.unbounded.extend_from_slice(&self.x);
+        for round in 0..=ACTIVE_SET_ROUNDS {
+            let before = self.held.len();
+            for idx in 0..self.order.len() {
+                let n = self.order[idx];
+                for r in 0..3 {
+                    let row = self.row[idx][r];
+                    if !matches!(row.kind, RowKind::Limit | RowKind::Motor { .. }) {
+                        continue;
+                    }
+                    let done = joints[n.joint as usize].substep[3 * n.group as usize + r];
+                    let (lo, hi) = row.bounds();
+                    let total = done + self.x[idx][r] as f32;
+                    if (lo..=hi).contains(&total) {
+                        continue;
+                    }
+                    let target = f64::from(total.clamp(lo, hi) - done);
+                    if round == ACTIVE_SET_ROUNDS {
+                        self.x[idx][r] = target;
+                    } else if !self.held.iter().any(|&(_, i, k, _)| i as usize == idx && k as usize == r) {
+                        self.held.push((n.tree, idx as u32, r as u8, target));
+                    }
+                }
+            }
+            if self.held.len() == before || round == ACTIVE_SET_ROUNDS {
+                return;
+            }
+            for h in before..self.held.len() {
+                let (t, idx, r, _) = self.held[h];
+                let (first, end) = (self.tree_nodes[t as usize] as usize, self.tree_nodes[t as usize + 1] as usize);
+                let mut z = if h < self.columns.len() { std::mem::take(&mut self.columns[h]) } else { Vec::new() };
+                z.clear();
+                z.resize(end - first, DVec3::ZERO);
+                z[idx as usize - first][r as usize] = 1.0;
+                self.substitute(&mut z, first, end);
+                if h < self.columns.len() {
+                    self.columns[h] = z;
+                } else {
+                    self.columns.push(z);
+                }
+            }
+            // Each tree's held rows together, for `apply_held`.
+            let mut order: Vec<usize> = (0..self.held.len()).collect();
+            order.sort_by_key(|&h| (self.held[h].0, self.held[h].1, self.held[h].2));
+            let held: Vec<_> = order.iter().map(|&h| self.held[h]).collect();
+            let mut columns: Vec<Vec<DVec3>> = order.iter().map(|&h| std::mem::take(&mut self.columns[h])).collect();
+            self.held = held;
+            self.columns.truncate(0);
+            self.columns.append(&mut columns);
+            self.x.copy_from_slice(&self.unbounded);
+            self.apply_held();
+        }
+    }
+
+    /// `x = x_unbounded + Z μ` with `μ` from each tree's `(Eᵀ Z) μ = t − Eᵀ x`.
+    fn apply_held(&mut self) {
+        let mut start = 0;
+        while start < self.held.len() {
+            let tree = self.held[start].0;
+            let end = start + self.held[start..].iter().take_while(|h| h.0 == tree).count();
+            let m = end - start;
+            let first = self.tree_nodes[tree as usize] as usize;
+            let at = |z: &[DVec3], h: &(u32, u32, u8, f64)| z[h.1 as usize - first][h.2 as usize];
+            let mut g = vec![0.0f64; m * m];
+            let mut rhs = vec![0.0f64; m];
+            for p in 0..m {
+                let hp = self.held[start + p];
+                for q in 0..m {
+                    g[p * m + q] = at(&self.columns[start + q], &hp);
+                }
+                rhs[p] = hp.3 - self.x[hp.1 as usize][hp.2 as usize];
+            }
+            dense_spd_solve(&mut g, &mut rhs, m);
+            for (q, &mu) in rhs.iter().enumerate() {
+                for (k, z) in self.columns[start + q].iter().enumerate() {
+                    self.x[first + k] += *z * mu;
+                }
+            }
+            start = end;
         }
     }
 
@@ -559,7 +902,10 @@ impl JointForest {
     /// loss is below 1% (larger ones are not curvature but an inconsistent
     /// velocity being made consistent, which must lose energy).
     fn restore_energy(&mut self, bodies: &mut [SolverState], masses: &[SolverMass], touching: &[bool]) {
-        for (t, &before) in self.tree_first.windows(2).zip(&self.energy) {
+        for (k, (t, &before)) in self.tree_first.windows(2).zip(&self.energy).enumerate() {
+            if self.driven.get(k).copied().unwrap_or(false) {
+                continue;
+            }
             let tree = &self.tree_bodies[t[0] as usize..t[1] as usize];
             let after: f64 = tree.iter().map(|&i| kinetic_energy(&bodies[i as usize], &masses[i as usize])).sum();
             let touches = tree.iter().any(|&i| touching.get(i as usize).copied().unwrap_or(true));
@@ -580,6 +926,60 @@ impl JointForest {
 #[inline]
 fn block(jt: &(DMat3, DMat3), w: &(DMat3, DMat3)) -> DMat3 {
     jt.0.transpose() * w.0 + jt.1.transpose() * w.1
+}
+
+/// Solves `G μ = b` for a symmetric positive definite `m × m` `G` (row
+/// major) by Cholesky, in place; a pivot that is not positive gets a tiny
+/// one.
+fn dense_spd_solve(g: &mut [f64], b: &mut [f64], m: usize) {
+    let scale = (0..m).map(|i| g[i * m + i].abs()).fold(1e-300, f64::max);
+    let floor = 1e-12 * scale;
+    for j in 0..m {
+        let mut d = g[j * m + j];
+        for p in 0..j {
+            d -= g[j * m + p] * g[j * m + p];
+        }
+        let l = if d > floor { d.sqrt() } else { floor.sqrt() };
+        g[j * m + j] = l;
+        for i in j + 1..m {
+            let mut s = g[i * m + j];
+            for p in 0..j {
+                s -= g[i * m + p] * g[j * m + p];
+            }
+            g[i * m + j] = s / l;
+        }
+    }
+    for i in 0..m {
+        let mut s = b[i];
+        for p in 0..i {
+            s -= g[i * m + p] * b[p];
+        }
+        b[i] = s / g[i * m + i];
+    }
+    for i in (0..m).rev() {
+        let mut s = b[i];
+        for p in i + 1..m {
+            s -= g[p * m + i] * b[p];
+        }
+        b[i] = s / g[i * m + i];
+    }
+}
+
+/// The larger relative error of a measure and a limit's.
+trait MaxRel {
+    fn max_rel(self, limit: f32) -> Self;
+}
+
+impl MaxRel for (f32, f32) {
+    fn max_rel(self, limit: f32) -> Self {
+        (self.0, self.1.max(limit))
+    }
+}
+
+/// [`block`] of rows with no linear part: only the angular product.
+#[inline]
+fn angular_block(jt: &(DMat3, DMat3), w: &(DMat3, DMat3)) -> DMat3 {
+    jt.1.transpose() * w.1
 }
 
 /// `½ (m v² + ωᵀ I ω)` of one body.
