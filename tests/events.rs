@@ -207,3 +207,40 @@ fn a_sensor_made_solid_pushes_and_a_solid_made_sensor_stops() {
     run(&mut w, 60);
     assert!(w.body(b).unwrap().position.y < -1.0, "the ball falls through a sensor floor");
 }
+
+/// A flat grid mesh of `n` × `n` cells of `cell` metres, top at y = 0.
+fn grid_mesh(n: u32, cell: f32) -> Shape {
+    let half = n as f32 * cell / 2.0;
+    let vertices = (0..=n).flat_map(|i| (0..=n).map(move |j| Vec3::new(i as f32 * cell - half, 0.0, j as f32 * cell - half))).collect();
+    let index = |i: u32, j: u32| i * (n + 1) + j;
+    let triangles = (0..n)
+        .flat_map(|i| (0..n).flat_map(move |j| [[index(i, j), index(i, j + 1), index(i + 1, j + 1)], [index(i, j), index(i + 1, j + 1), index(i + 1, j)]]))
+        .collect();
+    Shape::TriMesh { vertices, triangles, two_sided: true }
+}
+
+#[test]
+fn a_box_sliding_across_mesh_triangles_begins_once_and_never_ends() {
+    // The box touches several triangles at once and different ones as it
+    // goes: one pair, one begin, no end, until it is lifted off.
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    let mesh = w.add_body(&BodyDesc::fixed(grid_mesh(16, 0.5))).unwrap();
+    let b = w
+        .add_body(&BodyDesc::dynamic(Shape::Cuboid { half_extents: Vec3::splat(0.3) }).position(Vec3::new(-3.0, 0.31, 0.1)).friction(0.2))
+        .unwrap();
+    let mut events = run(&mut w, 10);
+    w.set_linear_velocity(b, Vec3::new(4.0, 0.0, 0.3)).unwrap();
+    events.extend(run(&mut w, 60));
+    let touched: std::collections::BTreeSet<u32> = w.contacts().iter().map(|c| c.body_a.index()).collect();
+    assert_eq!(touched, [mesh.index()].into(), "contacts are with the mesh");
+    assert_eq!(events.len(), 1, "{events:?}");
+    assert_eq!((events[0].1.kind, events[0].1.body_a, events[0].1.body_b), (ContactEventKind::Begin, mesh, b));
+    assert!(w.body(b).unwrap().position.x > -1.5, "it slid across many triangles (0.5 m cells)");
+    w.set_position(b, Vec3::new(0.0, 5.0, 0.0)).unwrap();
+    let events = run(&mut w, 2);
+    assert_eq!(events.iter().map(|(_, e)| e.kind).collect::<Vec<_>>(), [ContactEventKind::End]);
+    // A ray finds the mesh.
+    let hit = w.cast_ray(Vec3::new(1.3, 2.0, -0.7), Vec3::new(0.0, -1.0, 0.0), 10.0, &tether::QueryFilter::default()).unwrap().unwrap();
+    assert_eq!(hit.body, mesh);
+    assert!((hit.distance - 2.0).abs() < 1e-5 && (hit.normal.y.abs() - 1.0).abs() < 1e-5, "{hit:?}");
+}
