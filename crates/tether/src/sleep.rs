@@ -113,6 +113,11 @@ impl World {
 
     /// Wakes the island of the body at dense index `i`, if it sleeps.
     pub(crate) fn wake_dense(&mut self, i: usize) {
+        // Nothing sleeps: do not even read the body (removing 10,000 bodies
+        // one by one paid a cache miss each for it).
+        if self.islands.sleeping == 0 {
+            return;
+        }
         let b = &self.bodies[i];
         if !b.asleep {
             return;
