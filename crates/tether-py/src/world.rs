@@ -132,6 +132,12 @@ pub(crate) struct JointRecord {
 ///     w.step(steps=240)
 ///     print(ball.position)
 ///
+/// Beside bodies and constraints: forces and impulses (Body.apply_force,
+/// apply_impulse, World.apply_forces), scene queries (cast_ray, cast_rays,
+/// cast_sphere, bodies_at, bodies_in_box), collision filters and sensors
+/// (groups, mask, sensor on every add_*), events() of the last step, and
+/// sleeping (on by default; Body.sleeping, wake(), sleep()).
+///
 /// Bad input raises ValueError (or TypeError for a wrong type) naming the
 /// argument, and leaves the World unchanged. A World pickles and deep-copies
 /// through `snapshot()`.
@@ -901,6 +907,8 @@ impl PyWorld {
     /// threads run meanwhile, but one touching this World gets RuntimeError
     /// until step returns. steps=0 does nothing. An island a step leaves
     /// non-finite or beyond tether's limits is put back (see quarantined()).
+    /// Forces applied before the call act in its first step and are then
+    /// cleared; the begin and end events of all its steps are in events().
     #[pyo3(signature = (*, dt = None, steps = None), text_signature = "($self, *, dt=None, steps=1)")]
     fn step(&mut self, py: Python<'_>, dt: Option<Bound<'_, PyAny>>, steps: Option<Bound<'_, PyAny>>) -> PyResult<()> {
         let dt = match opt_real(dt.as_ref(), "dt")? {
