@@ -687,7 +687,7 @@ fn car_ground(x: f32, z: f32) -> f32 {
 /// A 300 kg car (a 2.4 × 0.4 × 1.2 m box) on four 15 kg, 0.4 m wheels, each on a hinge
 /// about the car's lateral axis driven by a velocity motor (10 rad/s, 500 N·m·s/rad, at
 /// most 150 N·m), set down on a bumpy 60 × 20 m heightfield (121 × 41 points): it drives
-/// about 30 m in 10 s. Error: the hinges' violation under the load of the bumps.
+/// 36 m in 10 s (rapier's: 35 m). Error: the hinges' violation under the load of the bumps.
 fn car(steps: usize) -> Scene {
     let mut s = Scene::new("car", steps, MainMetric::JointViolation);
     let (nx, nz, sx, sz) = (121usize, 41usize, 60.0f32, 20.0f32);
