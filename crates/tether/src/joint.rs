@@ -589,7 +589,7 @@ impl Joint {
             let frame_a = Quat::from_rotation_arc(Vec3::X, axis_a);
             (frame_a, (at.rotation_b.inverse() * at.rotation_a * frame_a).normalize())
         };
-        let (kind, (frame_a, frame_b)) = match desc {
+        let kind = match desc {
             JointDesc::Distance(d) => {
                 let length = match d.length {
                     Some(l) => positive_at_most("length", l, MAX_COORDINATE)?,
@@ -605,73 +605,54 @@ impl Joint {
                         l
                     }
                 };
-                if let Softness::Spring { hertz, damping_ratio } = d.softness {
-                    positive_at_most("hertz", hertz, 1e6)?;
-                    if !(damping_ratio.is_finite() && damping_ratio >= 0.0) {
-                        return Err(Error::invalid("damping_ratio", format!("must be finite and >= 0, got {damping_ratio}")));
-                    }
-                }
                 if !(d.drive_rate.is_finite() && d.drive_rate.abs() <= MAX_SPEED) {
                     return Err(Error::invalid("drive_rate", format!("must be finite and within ±{MAX_SPEED:e} m/s")));
                 }
-                (JointKind::Distance { length, softness: d.softness, drive_rate: d.drive_rate }, (Quat::IDENTITY, Quat::IDENTITY))
+                JointKind::Distance { length, softness: d.softness, drive_rate: d.drive_rate }
             }
+            JointDesc::Ball(d) => JointKind::Ball { swing: d.swing_limit, twist: d.twist_limits },
+            JointDesc::Hinge(d) => JointKind::Hinge { limits: d.limits, motor: d.motor },
+            JointDesc::Slider(d) => JointKind::Slider { limits: d.limits, motor: d.motor },
+            JointDesc::Fixed(_) => JointKind::Fixed,
+        };
+        // The checks a restored snapshot's joints get too.
+        kind.validate()?;
+        let (frame_a, frame_b) = match desc {
+            JointDesc::Distance(_) => (Quat::IDENTITY, Quat::IDENTITY),
+            JointDesc::Ball(d) if d.swing_limit.is_none() && d.twist_limits.is_none() => (Quat::IDENTITY, Quat::IDENTITY),
             JointDesc::Ball(d) => {
-                if let Some(s) = d.swing_limit {
-                    if !(s.is_finite() && s > 0.0 && s <= PI) {
-                        return Err(Error::invalid("cone_limit", format!("must be in (0, π] rad, got {s}")));
-                    }
-                }
-                let twist = d.twist_limits.map(|t| angle_range("twist_limits", t)).transpose()?;
-                let frames = if d.swing_limit.is_none() && twist.is_none() {
-                    (Quat::IDENTITY, Quat::IDENTITY)
-                } else {
-                    let world_axis = match d.local_axis_b {
-                        Some(axis) => at.rotation_b * unit_vec("axis", axis)?,
-                        None => {
-                            let toward = at.center_b - at.anchor_b;
-                            if toward.length() > 1e-6 {
-                                toward.normalize()
-                            } else {
-                                at.rotation_a * Vec3::X
-                            }
+                let world_axis = match d.local_axis_b {
+                    Some(axis) => at.rotation_b * unit_vec("axis", axis)?,
+                    None => {
+                        let toward = at.center_b - at.anchor_b;
+                        if toward.length() > 1e-6 {
+                            toward.normalize()
+                        } else {
+                            at.rotation_a * Vec3::X
                         }
-                    };
-                    aligned((at.rotation_a.inverse() * world_axis).normalize())
+                    }
                 };
-                (JointKind::Ball { swing: d.swing_limit, twist }, frames)
+                aligned((at.rotation_a.inverse() * world_axis).normalize())
             }
             JointDesc::Hinge(d) => {
                 let axis_a = unit_vec("axis_a", d.local_axis_a)?;
                 let axis_b = unit_vec("axis_b", d.local_axis_b)?;
-                let limits = d.limits.map(|l| angle_range("limits", l)).transpose()?;
-                if let Some(m) = &d.motor {
-                    m.validate()?;
-                }
                 // B's frame: x along its own axis, and the rest turned from
                 // A's frame as little as aligns the axes, so the angle is 0
                 // at the pose the joint is added in.
                 let frame_a = Quat::from_rotation_arc(Vec3::X, axis_a);
                 let world_a = at.rotation_a * frame_a;
                 let align = Quat::from_rotation_arc(world_a * Vec3::X, at.rotation_b * axis_b);
-                let frame_b = (at.rotation_b.inverse() * align * world_a).normalize();
-                (JointKind::Hinge { limits, motor: d.motor }, (frame_a, frame_b))
+                (frame_a, (at.rotation_b.inverse() * align * world_a).normalize())
             }
-            JointDesc::Slider(d) => {
-                let axis = unit_vec("axis_a", d.local_axis_a)?;
-                d.limits.map(|l| translation_range("limits", l)).transpose()?;
-                if let Some(m) = &d.motor {
-                    m.validate()?;
-                }
-                (JointKind::Slider { limits: d.limits, motor: d.motor }, aligned(axis))
-            }
+            JointDesc::Slider(d) => aligned(unit_vec("axis_a", d.local_axis_a)?),
             JointDesc::Fixed(d) => {
                 let frame_a = d.local_rotation_a.map(|q| unit_quat("rotation_a", q)).transpose()?.unwrap_or(Quat::IDENTITY);
                 let frame_b = match d.local_rotation_b {
                     Some(q) => unit_quat("rotation_b", q)?,
                     None => (at.rotation_b.inverse() * at.rotation_a * frame_a).normalize(),
                 };
-                (JointKind::Fixed, (frame_a, frame_b))
+                (frame_a, frame_b)
             }
         };
         Ok(Joint {

@@ -252,6 +252,14 @@ fn twist_gradient(frame_a: Quat, q: Quat) -> Vec3 {
     frame_a * Vec3::new(1.0, (q.w * q.z + q.x * q.y) / d, (q.x * q.z - q.w * q.y) / d)
 }
 
+/// The three locked rows `x_B − x_A = d` along the world axes, for anchors
+/// `r_a`, `r_b` from the centres of mass.
+fn point_rows(r_a: Vec3, r_b: Vec3, d: Vec3) -> [JointRow; 3] {
+    let (ra, rb) = (r_a.as_dvec3(), r_b.as_dvec3());
+    let row = |e: DVec3, c: f32| JointRow { lin: e, ang_a: -ra.cross(e), ang_b: rb.cross(e), c, kind: RowKind::Locked };
+    [row(DVec3::X, d.x), row(DVec3::Y, d.y), row(DVec3::Z, d.z)]
+}
+
 /// A joint position `x` against a range: the row `ẋ` (`lin`, `ang_a`,
 /// `ang_b` of `ẋ`) as a limit on the nearer side, if the joint would pass it
 /// within the substep `h` at its current rate `rate`, else `None` (with
@@ -348,22 +356,14 @@ impl JointConstraint {
     /// no motor rows (for measuring and projecting).
     pub(super) fn rows(&self, a: &SolverState, b: &SolverState, h: f32, elapsed: f32) -> [JointRow; 6] {
         let mut rows = [JointRow::default(); 6];
+        if let Some(first) = self.simple_rows(a, b, elapsed) {
+            rows[..3].copy_from_slice(&first);
+            return rows;
+        }
         let (r_a, r_b, d) = self.geometry(a, b);
-        let point_rows = |rows: &mut [JointRow; 6]| {
-            let (ra, rb) = (r_a.as_dvec3(), r_b.as_dvec3());
-            for (k, e) in [DVec3::X, DVec3::Y, DVec3::Z].into_iter().enumerate() {
-                rows[k] = JointRow { lin: e, ang_a: -ra.cross(e), ang_b: rb.cross(e), c: d[k], kind: RowKind::Locked };
-            }
-        };
+        let point_rows = |rows: &mut [JointRow; 6]| rows[..3].copy_from_slice(&point_rows(r_a, r_b, d));
         match self.row {
-            Row::Distance { length, drive_rate, .. } => {
-                let n = d.normalize_or_zero().as_dvec3();
-                let (ra, rb) = (r_a.as_dvec3(), r_b.as_dvec3());
-                let len = d.length();
-                let c = if len < 1e-6 { 0.0 } else { len - Self::rest_length(length, drive_rate, elapsed).0 };
-                rows[0] = JointRow { lin: n, ang_a: -ra.cross(n), ang_b: rb.cross(n), c, kind: RowKind::Locked };
-            }
-            Row::Ball => point_rows(&mut rows),
+            Row::Distance { .. } | Row::Ball => unreachable!("simple rows"),
             Row::Rows(set) => {
                 let (fa, fb) = self.frames(a, b);
                 let (axis, t1, t2) = (fa * Vec3::X, fa * Vec3::Y, fa * Vec3::Z);
@@ -444,10 +444,7 @@ impl JointConstraint {
                 let first = JointRow { lin: n, ang_a: -ra.cross(n), ang_b: rb.cross(n), c, kind: RowKind::Locked };
                 Some([first, JointRow::default(), JointRow::default()])
             }
-            Row::Ball => {
-                let row = |e: DVec3, c: f32| JointRow { lin: e, ang_a: -ra.cross(e), ang_b: rb.cross(e), c, kind: RowKind::Locked };
-                Some([row(DVec3::X, d.x), row(DVec3::Y, d.y), row(DVec3::Z, d.z)])
-            }
+            Row::Ball => Some(point_rows(r_a, r_b, d)),
             Row::Rows(_) => None,
         }
     }
@@ -589,15 +586,25 @@ pub(crate) fn prepare(
     out.clear();
     for j in joints {
         let b = resolve(j.body_b);
-        let bb = &bodies[b];
-        let r_b = bb.rotation * (j.local_anchor_b - bb.local_com);
-        let (a, r_a, center_a, rotation_a) = match j.body_a {
-            Some(h) => {
-                let a = resolve(h);
-                let ba = &bodies[a];
-                (a, ba.rotation * (j.local_anchor_a - ba.local_com), ba.center, ba.rotation)
-            }
-            None => (world_body, Vec3::ZERO, j.local_anchor_a, Quat::IDENTITY),
+        let a = j.body_a.map(&resolve);
+        let mut c = JointConstraint::new(j, a.map(|a| &bodies[a]), &bodies[b], ctx.h);
+        (c.a, c.b) = (a.unwrap_or(world_body) as u32, b as u32);
+        if ctx.warm_starting {
+            c.impulse = j.impulse;
+        }
+        out.push(c);
+    }
+}
+
+impl JointConstraint {
+    /// The constraint of joint `j` between its bodies as they are (`a`
+    /// `None` for the world), for substeps of `h`; solver indices 0 and
+    /// no impulse yet.
+    fn new(j: &Joint, a: Option<&Body>, b: &Body, h: f32) -> JointConstraint {
+        let r_b = b.rotation * (j.local_anchor_b - b.local_com);
+        let (r_a, center_a, rotation_a) = match a {
+            Some(x) => (x.rotation * (j.local_anchor_a - x.local_com), x.center, x.rotation),
+            None => (Vec3::ZERO, j.local_anchor_a, Quat::IDENTITY),
         };
         let row = match j.kind {
             JointKind::Distance { length, softness, drive_rate } => Row::Distance {
@@ -605,7 +612,7 @@ pub(crate) fn prepare(
                 drive_rate,
                 spring: match softness {
                     Softness::Rigid => None,
-                    Softness::Spring { hertz, damping_ratio } => Some(Soft::new(hertz, damping_ratio, ctx.h)),
+                    Softness::Spring { hertz, damping_ratio } => Some(Soft::new(hertz, damping_ratio, h)),
                 },
             },
             JointKind::Ball { swing: None, twist: None } => Row::Ball,
@@ -614,19 +621,19 @@ pub(crate) fn prepare(
             JointKind::Slider { limits, motor } => Row::Rows(RowSet::Slider { limits, motor }),
             JointKind::Fixed => Row::Rows(RowSet::Fixed),
         };
-        out.push(JointConstraint {
-            a: a as u32,
-            b: b as u32,
+        JointConstraint {
+            a: 0,
+            b: 0,
             r_a,
             r_b,
-            delta_center: bb.center - center_a,
+            delta_center: b.center - center_a,
             frame_a: (rotation_a * j.frame_a).normalize(),
-            frame_b: (bb.rotation * j.frame_b).normalize(),
+            frame_b: (b.rotation * j.frame_b).normalize(),
             row,
-            impulse: if ctx.warm_starting { j.impulse } else { [0.0; 6] },
+            impulse: [0.0; 6],
             substep: [0.0; 6],
             total: (Vec3::ZERO, Vec3::ZERO),
-        });
+        }
     }
 }
 
@@ -940,46 +947,12 @@ pub(crate) fn joint_coordinate(j: &Joint, a: Option<&Body>, b: &Body) -> Option<
         Some(x) => SolverState { v: x.linear_velocity, w: x.angular_velocity, dp: Vec3::ZERO, dq: Quat::IDENTITY },
         None => SolverState::REST,
     };
-    let c = snapshot_constraint(j, a, b)?;
-    c.coordinate(&state(a), &state(Some(b)))
+    JointConstraint::new(j, a, b, 0.0).coordinate(&state(a), &state(Some(b)))
 }
 
 /// The errors of a joint at the poses of a finished step: linear (m) and
 /// angular (rad), as the solver measures them.
 pub(crate) fn joint_errors(j: &Joint, a: Option<&Body>, b: &Body) -> (f32, f32) {
     let rest = SolverState::REST;
-    let Some(c) = snapshot_constraint(j, a, b) else {
-        return (0.0, 0.0);
-    };
-    JointConstraint::row_errors(&c.rows(&rest, &rest, 0.0, 0.0))
-}
-
-/// A constraint built from a joint at its bodies' current poses.
-fn snapshot_constraint(j: &Joint, a: Option<&Body>, b: &Body) -> Option<JointConstraint> {
-    let r_b = b.rotation * (j.local_anchor_b - b.local_com);
-    let (r_a, center_a, rotation_a) = match a {
-        Some(x) => (x.rotation * (j.local_anchor_a - x.local_com), x.center, x.rotation),
-        None => (Vec3::ZERO, j.local_anchor_a, Quat::IDENTITY),
-    };
-    let row = match j.kind {
-        JointKind::Distance { length, drive_rate, .. } => Row::Distance { length, drive_rate, spring: None },
-        JointKind::Ball { swing: None, twist: None } => Row::Ball,
-        JointKind::Ball { swing, twist } => Row::Rows(RowSet::LimitedBall { swing, twist }),
-        JointKind::Hinge { limits, motor } => Row::Rows(RowSet::Hinge { limits, motor }),
-        JointKind::Slider { limits, motor } => Row::Rows(RowSet::Slider { limits, motor }),
-        JointKind::Fixed => Row::Rows(RowSet::Fixed),
-    };
-    Some(JointConstraint {
-        a: 0,
-        b: 0,
-        r_a,
-        r_b,
-        delta_center: b.center - center_a,
-        frame_a: (rotation_a * j.frame_a).normalize(),
-        frame_b: (b.rotation * j.frame_b).normalize(),
-        row,
-        impulse: [0.0; 6],
-        substep: [0.0; 6],
-        total: (Vec3::ZERO, Vec3::ZERO),
-    })
+    JointConstraint::row_errors(&JointConstraint::new(j, a, b, 0.0).rows(&rest, &rest, 0.0, 0.0))
 }
