@@ -705,7 +705,7 @@ impl JointForest {
             if done(error, self.limit_error) {
                 break;
             }
-            self.correct(joints, bodies, elapsed, error.max_rel(self.limit_error));
+            self.correct(joints, bodies, elapsed, (error.0, error.1.max(self.limit_error)));
             stepped = true;
             error = self.measure(joints, bodies, elapsed);
             if done(error, self.limit_error) || k + 1 == NEWTON_STEPS {
@@ -931,7 +931,7 @@ fn block(jt: &(DMat3, DMat3), w: &(DMat3, DMat3)) -> DMat3 {
 /// Solves `G μ = b` for a symmetric positive definite `m × m` `G` (row
 /// major) by Cholesky, in place; a pivot that is not positive gets a tiny
 /// one.
-fn dense_spd_solve(g: &mut [f64], b: &mut [f64], m: usize) {
+pub(super) fn dense_spd_solve(g: &mut [f64], b: &mut [f64], m: usize) {
     let scale = (0..m).map(|i| g[i * m + i].abs()).fold(1e-300, f64::max);
     let floor = 1e-12 * scale;
     for j in 0..m {
@@ -962,17 +962,6 @@ fn dense_spd_solve(g: &mut [f64], b: &mut [f64], m: usize) {
             s -= g[p * m + i] * b[p];
         }
         b[i] = s / g[i * m + i];
-    }
-}
-
-/// The larger relative error of a measure and a limit's.
-trait MaxRel {
-    fn max_rel(self, limit: f32) -> Self;
-}
-
-impl MaxRel for (f32, f32) {
-    fn max_rel(self, limit: f32) -> Self {
-        (self.0, self.1.max(limit))
     }
 }
 

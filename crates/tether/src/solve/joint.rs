@@ -67,6 +67,7 @@
 //! Jacobian follows the bodies as they turn.
 
 use super::contact::rotation_vector;
+use super::island::dense_spd_solve;
 use super::lane::Velocity;
 use super::row::Row as Row1;
 use super::state::{apply_impulse, SolverMass, SolverState};
@@ -802,18 +803,18 @@ pub(crate) fn solve(
                 }
                 let locked = &locked[..n];
                 if n > 0 {
-                    let mut kmat = [[0.0f64; 6]; 6];
+                    let mut kmat = [0.0f64; 36];
                     let mut rhs = [0.0f64; 6];
                     for (p, &i) in locked.iter().enumerate() {
                         for (q, &k) in locked.iter().enumerate() {
-                            kmat[p][q] = coupling(&rows[i], &rows[k], ma, mb);
+                            kmat[p * n + q] = coupling(&rows[i], &rows[k], ma, mb);
                         }
                         let (bias, _) = rows[i].bias(ctx, use_bias);
                         let e = rows[i].velocity(&a, &b) + bias;
                         residual = residual.max(e.abs());
                         rhs[p] = -f64::from(e);
                     }
-                    solve_dense(&mut kmat, &mut rhs, n);
+                    dense_spd_solve(&mut kmat[..n * n], &mut rhs[..n], n);
                     for (p, &i) in locked.iter().enumerate() {
                         lambda[i] = rhs[p] as f32 * soft.mass_scale - j.impulse[i] * soft.impulse_scale;
                         apply_row(&rows[i], lambda[i], &mut a, &mut b, ma, mb);
@@ -836,46 +837,6 @@ pub(crate) fn solve(
     }
     errors
 }
-
-/// Solves `K x = rhs` for the leading `n × n` block of a symmetric positive
-/// semi-definite `K` (Cholesky; a pivot that is not positive, from a
-/// degenerate row, gets a tiny positive one so the row gets no impulse to
-/// speak of). `rhs` becomes `x`.
-#[allow(clippy::needless_range_loop)]
-pub(super) fn solve_dense(k: &mut [[f64; 6]; 6], rhs: &mut [f64; 6], n: usize) {
-    let scale = (0..n).map(|i| k[i][i].abs()).fold(1e-300, f64::max);
-    let floor = 1e-12 * scale;
-    for j in 0..n {
-        let mut d = k[j][j];
-        for p in 0..j {
-            d -= k[j][p] * k[j][p];
-        }
-        let l = if d > floor { d.sqrt() } else { floor.sqrt() };
-        k[j][j] = l;
-        for i in j + 1..n {
-            let mut s = k[i][j];
-            for p in 0..j {
-                s -= k[i][p] * k[j][p];
-            }
-            k[i][j] = s / l;
-        }
-    }
-    for i in 0..n {
-        let mut s = rhs[i];
-        for p in 0..i {
-            s -= k[i][p] * rhs[p];
-        }
-        rhs[i] = s / k[i][i];
-    }
-    for i in (0..n).rev() {
-        let mut s = rhs[i];
-        for p in i + 1..n {
-            s -= k[p][i] * rhs[p];
-        }
-        rhs[i] = s / k[i][i];
-    }
-}
-
 
 /// Stores a joint's two bodies after an impulse, skipping any body nothing
 /// can push (fixed, kinematic, the world anchor), which an impulse must
