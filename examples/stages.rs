@@ -15,8 +15,11 @@ fn main() {
         let scene = support::scene(&name, Size::Full);
         let mut engine = TetherEngine::new(&scene, &default_settings()).expect("scene builds");
         let mut sum = tether::StageTimes::default();
+        let (mut factorizations, mut newton) = (0u64, 0u64);
         for _ in 0..scene.steps {
             engine.step().expect("step");
+            factorizations += u64::from(engine.world().stats().joint_factorizations);
+            newton += u64::from(engine.world().stats().joint_newton_steps);
             let t = engine.world().stats().times;
             sum.broad_phase += t.broad_phase;
             sum.narrow_phase += t.narrow_phase;
@@ -36,7 +39,13 @@ fn main() {
             per(sum.total), per(sum.broad_phase), per(sum.narrow_phase), per(sum.prepare), per(sum.integrate),
             per(sum.warm_start), per(sum.solve), per(sum.relax), per(sum.restitution), per(sum.store), s.contacts, s.joints
         );
-        println!("  pairs tested {}, pairs {}, manifolds {}", s.pairs_tested, s.pairs, s.manifolds
+        println!(
+            "  pairs tested {}, pairs {}, manifolds {}; per step {:.2} joint factorisations, {:.2} Newton steps",
+            s.pairs_tested,
+            s.pairs,
+            s.manifolds,
+            factorizations as f64 / scene.steps as f64,
+            newton as f64 / scene.steps as f64
         );
     }
 }

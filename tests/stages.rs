@@ -40,3 +40,45 @@ fn jointed_bodies_are_not_collision_pairs() {
     assert!(s.pairs_tested >= 1, "the boxes overlap and are tested");
     assert_eq!((s.pairs, s.contacts, s.joints), (0, 0, 1), "but joined bodies do not collide");
 }
+
+/// A hanging chain: `links` unit spheres on ball joints 0.5 m apart below a
+/// world anchor, straight down (at rest) or out along x (to swing).
+fn chain(links: usize, swing: bool) -> World {
+    let config = WorldConfig { sleeping: false, ..WorldConfig::default() };
+    let mut w = World::new(config).unwrap();
+    let dir = if swing { Vec3::X } else { -Vec3::Y };
+    let mut up = None;
+    for i in 0..links {
+        let at = Vec3::new(0.0, 10.0, 0.0) + dir * (0.5 * (i + 1) as f32);
+        let b = w.add_body(&BodyDesc::dynamic(Shape::Sphere { radius: 0.1 }).position(at)).unwrap();
+        let anchor_a = if up.is_some() { dir * 0.25 } else { Vec3::new(0.0, 10.0, 0.0) + dir * 0.25 };
+        w.add_joint(BallJointDesc::new(up, b, anchor_a, -dir * 0.25)).unwrap();
+        up = Some(b);
+    }
+    w
+}
+
+#[test]
+fn a_jointed_tree_at_rest_reuses_its_factorisation() {
+    let mut w = chain(5, false);
+    for _ in 0..600 {
+        w.step(1.0 / 60.0).unwrap();
+        let s = w.stats();
+        // Only the step's own factorisation: nothing moves enough to change
+        // the Jacobian, and nothing needs projecting.
+        assert_eq!((s.joint_factorizations, s.joint_newton_steps), (1, 0));
+        assert!(s.errors.max_joint_violation < 1e-5, "{:?}", s.errors);
+    }
+}
+
+#[test]
+fn a_swinging_tree_refactors_every_substep() {
+    let mut w = chain(5, true);
+    for _ in 0..120 {
+        w.step(1.0 / 60.0).unwrap();
+        let s = w.stats();
+        assert!(s.joint_factorizations > s.substeps, "{} factorisations in {} substeps", s.joint_factorizations, s.substeps);
+        assert!(s.joint_newton_steps >= 1);
+        assert!(s.errors.max_joint_violation < 1e-4, "{:?}", s.errors);
+    }
+}

@@ -256,7 +256,8 @@ class World:
     def stats(self) -> dict[str, Any]:
         """Counts and timings of the last step (awake_bodies, sleeping_bodies,
         islands_woken, islands_slept, pairs_tested, solved_manifolds,
-        sensor_pairs, overlaps, events, ...), the substeps it took, its own
+        sensor_pairs, overlaps, events, ...), the substeps it took, the direct
+        joint solver's work (joint_factorizations, joint_newton_steps), its own
         error figures (max_penetration, max_joint_violation,
         max_joint_violation_relative, max_velocity_residual); "quarantined"
         counts the bodies the quarantine put back in the last step() call."""

@@ -998,7 +998,10 @@ impl PyWorld {
     /// overlap), overlaps (sensor overlaps after the step), events (in all
     /// steps of the last step() call, as events() lists), constraints,
     /// substeps (taken; more than configured while jointed bodies spin
-    /// fast), the step's own error figures (max_penetration in m,
+    /// fast), joint_factorizations and joint_newton_steps (the direct joint
+    /// solver's work: factorisations of its joint-space matrix, reused while
+    /// a jointed tree is at rest, and Newton steps of its position
+    /// projection), the step's own error figures (max_penetration in m,
     /// max_joint_violation in m, max_joint_violation_relative to the joint's
     /// size, max_velocity_residual in m/s: the largest velocity error an
     /// iterative row had before the last pass), quarantined (bodies put back
@@ -1031,6 +1034,8 @@ impl PyWorld {
         d.set_item("max_joint_violation_relative", e.max_joint_violation_relative)?;
         d.set_item("max_velocity_residual", e.max_velocity_residual)?;
         d.set_item("substeps", s.substeps)?;
+        d.set_item("joint_factorizations", s.joint_factorizations)?;
+        d.set_item("joint_newton_steps", s.joint_newton_steps)?;
         d.set_item("quarantined", self.quarantined.iter().map(|q| q.bodies.len()).sum::<usize>())?;
         let t = &s.times;
         let times = PyDict::new(py);

@@ -304,6 +304,15 @@ pub struct StepStats {
     /// Substeps the step took (more than configured while jointed bodies
     /// spin fast, see [`WorldConfig::substeps`]).
     pub substeps: u32,
+    /// Factorisations of the direct joint solver's joint-space matrix in
+    /// the step: one at its start, then one after each substep's position
+    /// update and each Newton step of its projection, but only where the
+    /// jointed bodies moved enough to change the Jacobian (a jointed tree
+    /// at rest reuses one). 0 without tree-shaped jointed islands.
+    pub joint_factorizations: u32,
+    /// Newton steps of the direct joint solver's position projection in the
+    /// step (usually about one per substep; more for fast or stiff trees).
+    pub joint_newton_steps: u32,
     /// The step's own error figures, from work the solver already does
     /// (no extra pass): watch them to see error against run time in any
     /// scene.
@@ -1155,6 +1164,8 @@ impl World {
         t.relax = times.relax;
         t.restitution = times.restitution;
         t.store = times.store;
+        stats.joint_factorizations = times.factorizations;
+        stats.joint_newton_steps = times.newton_steps;
         let e = times.errors;
         stats.errors = StepErrors {
             max_penetration: e.penetration,

@@ -48,7 +48,8 @@
 //! islands with springs (a soft joint has nothing to solve exactly). The
 //! biased pass corrects drift with the same bias as the iterative joints;
 //! the position projection ([`JointForest::post_stabilize`]) and the relax
-//! pass use the same factorisation.
+//! pass use the same factorisation, made again only when the bodies have
+//! moved enough to change the Jacobian.
 
 use super::joint::{JointConstraint, JointRow, Row, RowKind};
 use super::state::{SolverMass, SolverState};
@@ -75,18 +76,12 @@ const LINE_SEARCH_ABOVE: f32 = 1e-2;
 /// step late (it is an inequality), and holding limits to the locked rows'
 /// 1e-6 took a ragdoll pile 2.5 steps per substep instead of 1.
 const LIMIT_TOLERANCE: f32 = 1e-4;
+/// Motion since the last factorisation (rad of turn, or of the smallest
+/// joint's size in translation) below which the factorisation is reused.
+const REUSE: f32 = 1e-5;
 /// Most rounds of the active set of one velocity solve whose bounded rows
 /// (limits, motors) left their bounds.
 const ACTIVE_SET_ROUNDS: usize = 3;
-
-/// What a factorisation is for: the position projection holds the locked
-/// rows and the limits already passed; the velocity solves also hold the
-/// limits about to be reached and the motors.
-#[derive(Copy, Clone, Debug, PartialEq, Eq)]
-enum Purpose {
-    Position,
-    Velocity,
-}
 
 /// One joint of the forest, in elimination order.
 #[derive(Copy, Clone, Debug)]
@@ -149,10 +144,6 @@ pub(crate) struct JointForest {
     columns: Vec<Vec<DVec3>>,
     /// Scratch: `x` before the active set's corrections.
     unbounded: Vec<DVec3>,
-    /// Per node: limits the current position projection has held (it
-    /// keeps holding them at the limit, rather than let a limit it put at
-    /// `C = 0` drop out and come back, step after step).
-    sticky: Vec<[bool; 3]>,
     /// Per node: whether the last factorisation padded all three of its
     /// rows (a limited ball whose limits are far): its blocks are the
     /// identity and zeros, and the factorisation and solves skip it.
@@ -164,9 +155,6 @@ pub(crate) struct JointForest {
     limit_error: f32,
     /// Whether the last factorisation holds any bounded row.
     bounded: bool,
-    /// Whether the position projection's rows differ from the velocity
-    /// solves' (then each needs its own factorisation).
-    differs: bool,
     /// Per tree: whether a limit or motor acts in it (its energy is not
     /// restored).
     driven: Vec<bool>,
@@ -177,11 +165,24 @@ pub(crate) struct JointForest {
     off: Vec<DMat3>,
     /// Scratch: the right-hand side, then the solution, per node.
     x: Vec<DVec3>,
+    /// Factorisations made and Newton steps taken since the solver last
+    /// zeroed them (each step does).
+    pub(crate) factorizations: u32,
+    pub(crate) newton_steps: u32,
     /// The joint error the last position projection left: absolute (m)
     /// and relative to the joint's size.
     pub(crate) error: (f32, f32),
     /// Per tree: kinetic energy before the relax projection.
     energy: Vec<f64>,
+    /// The poses of the tree bodies (as `tree_bodies` lists them) at the
+    /// last factorisation, and whether a measure since found a bounded row
+    /// the factorisation lacks (a limit that will be reached): see
+    /// [`Self::stale`].
+    factored_at: Vec<(Vec3, Quat)>,
+    grew: bool,
+    /// The smallest joint size in the forest: translations are measured
+    /// against it.
+    reach: f32,
     /// Scratch: the poses of the tree bodies before a Newton step, and a
     /// second right-hand side for measuring after it.
     saved: Vec<(Vec3, Quat)>,
@@ -303,6 +304,7 @@ impl JointForest {
                 continue;
             }
             self.tree_first.push(self.tree_bodies.len() as u32);
+        self.reach = self.order.iter().map(|n| joints[n.joint as usize].size()).fold(f32::INFINITY, f32::min);
             self.tree_nodes.push(self.order.len() as u32);
             visited[root as usize] = true;
             parent_joint[root as usize] = ground_joint.unwrap_or(u32::MAX);
@@ -334,6 +336,7 @@ impl JointForest {
             }
         }
         self.tree_first.push(self.tree_bodies.len() as u32);
+        self.reach = self.order.iter().map(|n| joints[n.joint as usize].size()).fold(f32::INFINITY, f32::min);
         self.tree_nodes.push(self.order.len() as u32);
         // Later neighbours: the joint's own later nodes, the later siblings
         // around the upper body, then that body's own joint toward the root.
@@ -376,11 +379,9 @@ impl JointForest {
         let n = self.order.len();
         self.rows.resize(n, Rows::default());
         self.row.resize(n, [JointRow::default(); 3]);
-        self.sticky.resize(n, [false; 3]);
         self.empty.resize(n, false);
         self.angular.resize(n, false);
         self.driven.resize(self.tree_first.len().saturating_sub(1), false);
-        self.differs = self.order.iter().any(|n| matches!(joints[n.joint as usize].row, Row::Rows(set) if set.bounded()));
         self.pivot.resize(n, DMat3::ZERO);
         self.off.resize(self.neighbours.len(), DMat3::ZERO);
         self.x.resize(n, DVec3::ZERO);
@@ -391,52 +392,31 @@ impl JointForest {
         self.order.is_empty()
     }
 
-    /// Builds `S = J M⁻¹ Jᵀ` at the current poses for the velocity solves
-    /// and factors it.
-    pub(crate) fn factor(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], ctx: &StepContext, elapsed: f32) {
-        self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Velocity);
-    }
-
-    /// Builds `S` (plus the motors' compliance `γ` on the diagonal, for the
-    /// velocity solves) with the rows of `purpose` and factors it.
-    fn factor_for(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], h: f32, elapsed: f32, purpose: Purpose) {
+    /// Builds `S = J M⁻¹ Jᵀ` (plus the motors' compliance `γ` on the
+    /// diagonal) with the rows of a substep of `ctx.h` at the current poses
+    /// and factors it. One factorisation serves both the position
+    /// projection and the velocity solves (see [`Self::post_stabilize`]).
+    /// Returns the joint error at these poses, as [`Self::measure`] does,
+    /// with `−C` of the rows the projection holds in `x`.
+    pub(crate) fn factor(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], ctx: &StepContext, elapsed: f32) -> (f32, f32) {
+        self.factorizations += 1;
         self.bounded = false;
         self.driven.iter_mut().for_each(|d| *d = false);
+        let mut error = JointError::default();
         let mut gammas = [0.0f64; 3];
-        let mut last = u32::MAX;
-        let mut six = [JointRow::default(); 6];
+        let mut six = (u32::MAX, [JointRow::default(); 6]);
         for idx in 0..self.order.len() {
             let n = self.order[idx];
             let j = &joints[n.joint as usize];
-            let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
-            let mut row = match j.simple_rows(a, b, elapsed) {
-                Some(row) => row,
-                None => {
-                    if n.joint != last {
-                        // Measuring rows (h = 0: limits passed, no motors)
-                        // for the projection; the substep's for the
-                        // velocity solves.
-                        let h = if purpose == Purpose::Position { 0.0 } else { h };
-                        six = j.rows(a, b, h, elapsed);
-                        last = n.joint;
-                    }
-                    let g = 3 * n.group as usize;
-                    [six[g], six[g + 1], six[g + 2]]
-                }
-            };
-            for (r, x) in row.iter_mut().enumerate() {
-                let keep = match purpose {
-                    Purpose::Position => {
-                        let keep = x.projected() || (x.kind == RowKind::Limit && self.sticky[idx][r]);
-                        self.sticky[idx][r] |= keep && x.kind == RowKind::Limit;
-                        keep
-                    }
-                    Purpose::Velocity => x.kind != RowKind::Off,
-                };
+            let mut row = node_rows(&n, joints, bodies, ctx.h, elapsed, &mut six, &mut error);
+            for x in row.iter_mut().filter(|x| x.kind == RowKind::Off) {
+                // A padded row: identity pivot, no coupling.
+                *x = JointRow::default();
+            }
+            self.x[idx] = projection_rhs(&row);
+            for (r, x) in row.iter().enumerate() {
                 gammas[r] = 0.0;
-                if !keep {
-                    *x = JointRow::default();
-                } else if let RowKind::Limit | RowKind::Motor { .. } = x.kind {
+                if let RowKind::Limit | RowKind::Motor { .. } = x.kind {
                     self.bounded = true;
                     self.driven[n.tree as usize] = true;
                     if let RowKind::Motor { gamma, .. } = x.kind {
@@ -444,8 +424,10 @@ impl JointForest {
                     }
                 }
             }
-            let cols = |f: &dyn Fn(&JointRow) -> DVec3| DMat3::from_cols(f(&row[0]), f(&row[1]), f(&row[2]));
-            let jt = [(cols(&|x| -x.lin), cols(&|x| x.ang_a)), (cols(&|x| x.lin), cols(&|x| x.ang_b))];
+            let lin = DMat3::from_cols(row[0].lin, row[1].lin, row[2].lin);
+            let ang_a = DMat3::from_cols(row[0].ang_a, row[1].ang_a, row[2].ang_a);
+            let ang_b = DMat3::from_cols(row[0].ang_b, row[1].ang_b, row[2].ang_b);
+            let jt = [(-lin, ang_a), (lin, ang_b)];
             let w = |end: usize, body: u32| {
                 let m = &masses[body as usize];
                 let (lin, ang) = jt[end];
@@ -470,6 +452,10 @@ impl JointForest {
             }
             self.pivot[idx] = s;
         }
+        self.limit_error = error.limit;
+        self.grew = false;
+        self.factored_at.clear();
+        self.factored_at.extend(self.tree_bodies.iter().map(|&i| (bodies[i as usize].dp, bodies[i as usize].dq)));
         // S_jk for each later neighbour k: through the upper body they
         // share, or through both bodies for the joint's own other node.
         for (idx, n) in self.order.iter().enumerate() {
@@ -516,6 +502,7 @@ impl JointForest {
                 }
             }
         }
+        (error.abs, error.rel)
     }
 
     /// Solves `S λ = x` in place (`x` per node), with the factorisation.
@@ -570,48 +557,27 @@ impl JointForest {
         }
     }
 
-    /// The largest joint error, absolute (m) and relative to the joint's
-    /// size (or the angle, rad), of the locked rows, and `−C` per node into
-    /// `x` (the rows the projection holds); the largest distance past a
-    /// limit into `limit_error`.
-    fn measure(&mut self, joints: &[JointConstraint], bodies: &[SolverState], elapsed: f32) -> (f32, f32) {
-        let (mut worst_abs, mut worst) = (0.0f32, 0.0f32);
-        self.limit_error = 0.0;
-        let mut last = u32::MAX;
-        let mut six = [JointRow::default(); 6];
-        for (idx, n) in self.order.iter().enumerate() {
-            let j = &joints[n.joint as usize];
-            let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
-            if let Row::Rows(_) = j.row {
-                if n.joint != last {
-                    six = j.rows(a, b, 0.0, elapsed);
-                    last = n.joint;
-                    let (lin, ang, limit) = JointConstraint::locked_and_limit_errors(&six);
-                    worst = worst.max(lin / j.size()).max(ang);
-                    worst_abs = worst_abs.max(lin);
-                    self.limit_error = self.limit_error.max(limit);
+    /// The largest joint error at the current poses, absolute (m) and
+    /// relative to the joint's size (or the angle, rad), of the locked rows;
+    /// the largest distance past a limit into `limit_error`. Each row of the
+    /// factorisation takes its new `C` (the Jacobian stays the
+    /// factorisation's), and `x` the `−C` of the rows the projection holds.
+    fn measure(&mut self, joints: &[JointConstraint], bodies: &[SolverState], h: f32, elapsed: f32) -> (f32, f32) {
+        let mut error = JointError::default();
+        let mut six = (u32::MAX, [JointRow::default(); 6]);
+        for idx in 0..self.order.len() {
+            let fresh = node_rows(&self.order[idx], joints, bodies, h, elapsed, &mut six, &mut error);
+            for (stored, fresh) in self.row[idx].iter_mut().zip(&fresh) {
+                if std::mem::discriminant(&stored.kind) == std::mem::discriminant(&fresh.kind) {
+                    stored.c = fresh.c;
+                } else if stored.kind == RowKind::Off {
+                    self.grew = true;
                 }
-                let g = 3 * n.group as usize;
-                let sticky = self.sticky[idx];
-                let c = |k: usize| {
-                    let r = &six[g + k];
-                    let held = r.projected() || (r.kind == RowKind::Limit && sticky[k]);
-                    if held {
-                        -f64::from(r.c)
-                    } else {
-                        0.0
-                    }
-                };
-                self.x[idx] = DVec3::new(c(0), c(1), c(2));
-                continue;
             }
-            let c = Vec3::from(j.position_error(a, b, elapsed));
-            let gap = c.length();
-            worst = worst.max(gap / j.size());
-            worst_abs = worst_abs.max(gap);
-            self.x[idx] = -c.as_dvec3();
+            self.x[idx] = projection_rhs(&self.row[idx]);
         }
-        (worst_abs, worst)
+        self.limit_error = error.limit;
+        (error.abs, error.rel)
     }
 
     /// One Newton step `J Δx = −C(x)` along `M⁻¹ Jᵀ` of the current
@@ -621,7 +587,7 @@ impl JointForest {
     /// far from the manifold the linearisation can overshoot, and a chain at
     /// dt = 0.1 s whose links move two lengths per substep tore without
     /// this.
-    fn correct(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], elapsed: f32, before: (f32, f32)) {
+    fn correct(&mut self, joints: &[JointConstraint], bodies: &mut [SolverState], h: f32, elapsed: f32, before: (f32, f32)) {
         self.back_substitute();
         self.saved.clear();
         self.saved.extend(self.tree_bodies.iter().map(|&i| (bodies[i as usize].dp, bodies[i as usize].dq)));
@@ -638,7 +604,7 @@ impl JointForest {
                 break;
             }
             self.x.resize(step.len(), DVec3::ZERO);
-            let after = self.measure(joints, bodies, elapsed);
+            let after = self.measure(joints, bodies, h, elapsed);
             if after.1 < before.1 {
                 break;
             }
@@ -651,12 +617,41 @@ impl JointForest {
         self.spare = std::mem::replace(&mut self.x, step);
     }
 
+    /// Whether the factorisation no longer fits the poses: some tree body
+    /// turned by more than [`REUSE`] rad since it was made, or moved by more
+    /// than [`REUSE`] of the smallest joint, or a limit it lacks is about to
+    /// be reached.
+    fn stale(&self, bodies: &[SolverState]) -> bool {
+        let far = |&(&i, &(dp, dq)): &(&u32, &(Vec3, Quat))| {
+            let b = &bodies[i as usize];
+            let turn = (b.dq * dq.conjugate()).xyz().length() * 2.0;
+            turn > REUSE || (b.dp - dp).length() > REUSE * self.reach
+        };
+        self.grew || self.factored_at.len() != self.tree_bodies.len() || self.tree_bodies.iter().zip(&self.factored_at).any(|p| far(&p))
+    }
+
     /// Post-stabilisation (Cline and Pai, 2003): Newton steps onto the
     /// position manifold, each along the factorisation at the current
     /// poses, velocities untouched, so it adds no energy. It stops once
     /// every joint is within [`NEWTON_TOLERANCE`] of its size, after at most
-    /// [`NEWTON_STEPS`] steps, and leaves the factorisation made at the final
-    /// poses for the velocity solves that follow.
+    /// [`NEWTON_STEPS`] steps, and leaves a factorisation that fits the
+    /// final poses for the velocity solves that follow.
+    ///
+    /// One factorisation serves both: it holds the substep's rows (locked
+    /// rows, limits passed or about to be, motors with their compliance),
+    /// and the projection's right-hand side is `−C` on the rows it holds
+    /// and zero on the others, so a Newton step still solves the locked
+    /// rows' linearisation exactly and leaves each motor's and free limit's
+    /// coordinate where it is. (It used to have rows of its own, which took
+    /// a second factorisation per substep wherever a joint had a limit or a
+    /// motor.) A factorisation is made again only where [`Self::stale`]
+    /// says the bodies moved: a tree at rest keeps the step's first. Tried
+    /// and dropped: no factorisation after the last Newton step, the
+    /// velocity solves then using the Jacobian from before it. A 100-link
+    /// chain stepped 25% faster, but the 1:1000 chain's energy drifted 2%
+    /// instead of 0.45% (the ill-conditioned joint-space matrix amplifies
+    /// even that small change of the Jacobian), and it needed 7.3 Newton
+    /// steps per step instead of 4.
     ///
     /// One step is enough while links turn little in a substep. The whip at
     /// the free end of a falling 500-link chain reaches 90 m/s, 0.75 rad of
@@ -696,28 +691,24 @@ impl JointForest {
         ctx: &StepContext,
         elapsed: f32,
     ) {
-        self.sticky.iter_mut().for_each(|s| *s = [false; 3]);
-        self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Position);
-        let mut error = self.measure(joints, bodies, elapsed);
+        let mut error = if self.stale(bodies) { self.factor(joints, bodies, masses, ctx, elapsed) } else { self.measure(joints, bodies, ctx.h, elapsed) };
         let done = |error: (f32, f32), limit: f32| error.1 <= NEWTON_TOLERANCE && limit <= LIMIT_TOLERANCE;
-        let mut stepped = false;
         for k in 0..NEWTON_STEPS {
             if done(error, self.limit_error) {
                 break;
             }
-            self.correct(joints, bodies, elapsed, (error.0, error.1.max(self.limit_error)));
-            stepped = true;
-            error = self.measure(joints, bodies, elapsed);
+            self.newton_steps += 1;
+            self.correct(joints, bodies, ctx.h, elapsed, (error.0, error.1.max(self.limit_error)));
+            error = self.measure(joints, bodies, ctx.h, elapsed);
             if done(error, self.limit_error) || k + 1 == NEWTON_STEPS {
                 break;
             }
-            self.factor_for(joints, bodies, masses, ctx.h, elapsed, Purpose::Position);
+            if self.stale(bodies) {
+                error = self.factor(joints, bodies, masses, ctx, elapsed);
+            }
         }
         self.error = (error.0, error.1.max(self.limit_error));
-        // The velocity solves' factorisation, at the final poses; with no
-        // limit or motor it is the projection's, already made when nothing
-        // moved.
-        if stepped || self.differs {
+        if self.stale(bodies) {
             self.factor(joints, bodies, masses, ctx, elapsed);
         }
     }
@@ -766,25 +757,24 @@ impl JointForest {
         }
     }
 
-    /// `−(J v + b) − γ λ_substep` per node into `x`.
+    /// `−(J v + b) − γ λ_substep` per node into `x`, with the rows of the
+    /// factorisation (so that the solve is an exact projection in its
+    /// metric) and their current `C`.
     fn velocity_rhs(&mut self, joints: &[JointConstraint], bodies: &[SolverState], ctx: &StepContext, elapsed: f32, use_bias: bool) {
         for (idx, n) in self.order.iter().enumerate() {
             let j = &joints[n.joint as usize];
             let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
-            self.x[idx] = match j.row {
-                Row::Rows(_) => {
-                    let e = |r: usize| {
-                        let row = &self.row[idx][r];
-                        if row.kind == RowKind::Off {
-                            return 0.0;
-                        }
-                        let (bias, gamma) = row.bias(ctx, use_bias);
-                        -f64::from(row.velocity(a, b) + bias + gamma * j.substep[3 * n.group as usize + r])
-                    };
-                    DVec3::new(e(0), e(1), e(2))
+            let drive = j.drive_rate(elapsed);
+            let e = |r: usize| {
+                let row = &self.row[idx][r];
+                if row.kind == RowKind::Off {
+                    return 0.0;
                 }
-                _ => -Vec3::from(j.velocity_error(a, b, ctx, elapsed, use_bias)).as_dvec3(),
+                let (bias, gamma) = row.bias(ctx, use_bias);
+                let drive = if r == 0 { drive } else { 0.0 };
+                -f64::from(row.velocity(a, b) + bias + gamma * j.substep[3 * n.group as usize + r] - drive)
             };
+            self.x[idx] = DVec3::new(e(0), e(1), e(2));
         }
     }
 
@@ -921,6 +911,56 @@ impl JointForest {
     }
 }
 
+/// The joint errors [`JointForest::measure`] reports.
+#[derive(Copy, Clone, Debug, Default)]
+struct JointError {
+    /// Locked rows: the largest error (m, or rad for angular rows) ...
+    abs: f32,
+    /// ... and relative to the joint's size.
+    rel: f32,
+    /// The largest distance past a limit.
+    limit: f32,
+}
+
+/// Node `n`'s three rows at the current poses, for a substep of `h`, with
+/// the joint's error added to `error` at its first node (`six` keeps the
+/// six rows of the last joint made, so its second node reuses them).
+fn node_rows(
+    n: &Node,
+    joints: &[JointConstraint],
+    bodies: &[SolverState],
+    h: f32,
+    elapsed: f32,
+    six: &mut (u32, [JointRow; 6]),
+    error: &mut JointError,
+) -> [JointRow; 3] {
+    let j = &joints[n.joint as usize];
+    let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
+    if let Some(row) = j.simple_rows(a, b, elapsed) {
+        let gap = Vec3::new(row[0].c, row[1].c, row[2].c).length();
+        error.rel = error.rel.max(gap / j.size());
+        error.abs = error.abs.max(gap);
+        return row;
+    }
+    if six.0 != n.joint {
+        *six = (n.joint, j.rows(a, b, h, elapsed));
+        let (lin, ang, limit) = JointConstraint::locked_and_limit_errors(&six.1);
+        error.rel = error.rel.max(lin / j.size()).max(ang);
+        error.abs = error.abs.max(lin);
+        error.limit = error.limit.max(limit);
+    }
+    let g = 3 * n.group as usize;
+    [six.1[g], six.1[g + 1], six.1[g + 2]]
+}
+
+/// The position projection's right-hand side for one node: `−C` of the
+/// rows it holds (locked rows and limits passed), zero for the others
+/// (a motor or a limit not yet passed keeps its coordinate).
+fn projection_rhs(row: &[JointRow; 3]) -> DVec3 {
+    let c = |r: &JointRow| if r.projected() { -f64::from(r.c) } else { 0.0 };
+    DVec3::new(c(&row[0]), c(&row[1]), c(&row[2]))
+}
+
 /// `J_j W_k` for one shared body: `(lin_j, ang_j)ᵀ · (lin_k, ang_k)`, the
 /// 3×3 block of `S`.
 #[inline]
@@ -979,41 +1019,42 @@ fn kinetic_energy(b: &SolverState, m: &SolverMass) -> f64 {
 }
 
 /// The lower Cholesky factor `L` of a symmetric positive definite 3×3 `A`
-/// (`A = L Lᵀ`). A pivot that is not positive (a degenerate joint, e.g. a
-/// distance joint whose anchors met) is replaced by a tiny positive one
-/// relative to the block's scale, so the solve stays finite and that row
-/// simply gets no impulse to speak of.
+/// (`A = L Lᵀ`), stored with its diagonal inverted (`1/L_ii`), so that the
+/// solves multiply rather than divide. A pivot that is not positive (a
+/// degenerate joint, e.g. a distance joint whose anchors met) is replaced
+/// by a tiny positive one relative to the block's scale, so the solve stays
+/// finite and that row simply gets no impulse to speak of.
 fn cholesky(a: &DMat3) -> DMat3 {
-    let at = |r: usize, c: usize| a.col(c)[r];
-    let scale = at(0, 0).abs().max(at(1, 1).abs()).max(at(2, 2).abs()).max(1e-300);
+    let (c0, c1, c2) = (a.x_axis, a.y_axis, a.z_axis);
+    let scale = c0.x.abs().max(c1.y.abs()).max(c2.z.abs()).max(1e-300);
     let floor = 1e-12 * scale;
-    let pivot = |d: f64| if d > floor { d.sqrt() } else { floor.sqrt() };
-    let l00 = pivot(at(0, 0));
-    let l10 = at(1, 0) / l00;
-    let l20 = at(2, 0) / l00;
-    let l11 = pivot(at(1, 1) - l10 * l10);
-    let l21 = (at(2, 1) - l20 * l10) / l11;
-    let l22 = pivot(at(2, 2) - l20 * l20 - l21 * l21);
-    DMat3::from_cols(DVec3::new(l00, l10, l20), DVec3::new(0.0, l11, l21), DVec3::new(0.0, 0.0, l22))
+    let inv_pivot = |d: f64| 1.0 / if d > floor { d } else { floor }.sqrt();
+    let i00 = inv_pivot(c0.x);
+    let l10 = c0.y * i00;
+    let l20 = c0.z * i00;
+    let i11 = inv_pivot(c1.y - l10 * l10);
+    let l21 = (c1.z - l20 * l10) * i11;
+    let i22 = inv_pivot(c2.z - l20 * l20 - l21 * l21);
+    DMat3::from_cols(DVec3::new(i00, l10, l20), DVec3::new(0.0, i11, l21), DVec3::new(0.0, 0.0, i22))
 }
 
-/// `L⁻¹ b` for lower triangular `L`.
+/// `L⁻¹ b` for a factor from [`cholesky`].
 #[inline]
 fn forward(l: &DMat3, b: DVec3) -> DVec3 {
     let (c0, c1, c2) = (l.x_axis, l.y_axis, l.z_axis);
-    let x = b.x / c0.x;
-    let y = (b.y - c0.y * x) / c1.y;
-    let z = (b.z - c0.z * x - c1.z * y) / c2.z;
+    let x = b.x * c0.x;
+    let y = (b.y - c0.y * x) * c1.y;
+    let z = (b.z - c0.z * x - c1.z * y) * c2.z;
     DVec3::new(x, y, z)
 }
 
-/// `L⁻ᵀ y` for lower triangular `L`.
+/// `L⁻ᵀ y` for a factor from [`cholesky`].
 #[inline]
 fn backward(l: &DMat3, y: DVec3) -> DVec3 {
     let (c0, c1, c2) = (l.x_axis, l.y_axis, l.z_axis);
-    let z = y.z / c2.z;
-    let yy = (y.y - c1.z * z) / c1.y;
-    let x = (y.x - c0.y * yy - c0.z * z) / c0.x;
+    let z = y.z * c2.z;
+    let yy = (y.y - c1.z * z) * c1.y;
+    let x = (y.x - c0.y * yy - c0.z * z) * c0.x;
     DVec3::new(x, yy, z)
 }
 
@@ -1031,9 +1072,13 @@ mod tests {
     fn cholesky_solves_a_known_system() {
         let a = DMat3::from_cols(DVec3::new(4.0, 1.0, 0.5), DVec3::new(1.0, 3.0, 1.0), DVec3::new(0.5, 1.0, 2.0));
         let x = DVec3::new(1.0, -2.0, 0.5);
-        let l = cholesky(&a);
+        let stored = cholesky(&a);
+        let mut l = stored;
+        for k in 0..3 {
+            l.col_mut(k)[k] = 1.0 / stored.col(k)[k];
+        }
         assert!((l * l.transpose() - a).to_cols_array().iter().all(|e| e.abs() < 1e-12));
-        let solved = backward(&l, forward(&l, a * x));
+        let solved = backward(&stored, forward(&stored, a * x));
         assert!((solved - x).length() < 1e-12, "{solved:?}");
     }
 }

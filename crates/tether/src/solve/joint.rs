@@ -97,17 +97,6 @@ pub(super) enum RowSet {
     Fixed,
 }
 
-impl RowSet {
-    /// Whether the joint has limits or a motor (rows with bounds).
-    pub(super) fn bounded(&self) -> bool {
-        match self {
-            RowSet::LimitedBall { .. } => true,
-            RowSet::Hinge { limits, motor } | RowSet::Slider { limits, motor } => limits.is_some() || motor.is_some(),
-            RowSet::Fixed => false,
-        }
-    }
-}
-
 /// What a row does.
 #[derive(Copy, Clone, Debug, Default, PartialEq)]
 pub(super) enum RowKind {
@@ -270,7 +259,7 @@ fn limit_row(x: f32, (lo, hi): (f32, f32), row: JointRow, rate: f32, h: f32) -> 
         return Some(JointRow { c: x - lo, kind: RowKind::Locked, ..row });
     }
     let (c, c_rate, upper) = if x - lo < hi - x { (x - lo, rate, false) } else { (hi - x, -rate, true) };
-    if h > 0.0 && c + h * c_rate >= 0.0 {
+    if h > 0.0 && c >= 0.0 && c + h * c_rate >= 0.0 {
         return None;
     }
     let r = JointRow { c, kind: RowKind::Limit, ..row };
@@ -321,6 +310,15 @@ impl JointConstraint {
             (l, drive_rate)
         } else {
             (0.0, 0.0)
+        }
+    }
+
+    /// The rate the rows' `C` is driven at (a distance joint's changing
+    /// rest length; zero for every other kind).
+    pub(super) fn drive_rate(&self, elapsed: f32) -> f32 {
+        match self.row {
+            Row::Distance { length, drive_rate, .. } => Self::rest_length(length, drive_rate, elapsed).1,
+            _ => 0.0,
         }
     }
 
@@ -392,7 +390,7 @@ impl JointConstraint {
                                 let n = n / sin;
                                 // C = cone − θ, Ċ = −n·(ω_B − ω_A).
                                 let row = JointRow::set(Vec3::ZERO, n, -n, cone - angle, RowKind::Limit);
-                                if h == 0.0 || row.c + h * row.velocity(a, b) < 0.0 {
+                                if h == 0.0 || row.c < 0.0 || row.c + h * row.velocity(a, b) < 0.0 {
                                     rows[3] = row;
                                 }
                             }
@@ -464,34 +462,6 @@ impl JointConstraint {
         }
     }
 
-    /// `JV + b` per row (1 row for distance, 3 for ball): what the direct
-    /// solver drives to zero. `b` is the position bias when `use_bias`,
-    /// minus any drive rate.
-    pub(super) fn velocity_error(
-        &self,
-        a: &SolverState,
-        b: &SolverState,
-        ctx: &StepContext,
-        elapsed: f32,
-        use_bias: bool,
-    ) -> [f32; 3] {
-        let (r_a, r_b, d) = self.geometry(a, b);
-        let dv = b.point_velocity(r_b) - a.point_velocity(r_a);
-        let bias_rate = if use_bias { ctx.joint_soft.bias_rate } else { 0.0 };
-        match self.row {
-            Row::Distance { length, drive_rate, .. } => {
-                let len = d.length();
-                if len < 1e-6 {
-                    return [0.0; 3];
-                }
-                let (rest, rate) = Self::rest_length(length, drive_rate, elapsed);
-                [(d / len).dot(dv) + bias_rate * (len - rest) - rate, 0.0, 0.0]
-            }
-            Row::Ball => (dv + d * bias_rate).to_array(),
-            Row::Rows(_) => unreachable!("row joints are solved row by row"),
-        }
-    }
-
     /// A length to measure the joint's error against: the rest length of a
     /// distance joint, the anchors' lever arms otherwise (at least 1 mm).
     pub(super) fn size(&self) -> f32 {
@@ -500,22 +470,6 @@ impl JointConstraint {
             _ => self.r_a.length() + self.r_b.length(),
         };
         size.max(1e-3)
-    }
-
-    /// The position error `C` per row: `|d| − L` for distance, `d` for ball.
-    pub(super) fn position_error(&self, a: &SolverState, b: &SolverState, elapsed: f32) -> [f32; 3] {
-        let (_, _, d) = self.geometry(a, b);
-        match self.row {
-            Row::Distance { length, drive_rate, .. } => {
-                let len = d.length();
-                if len < 1e-6 {
-                    return [0.0; 3];
-                }
-                [len - Self::rest_length(length, drive_rate, elapsed).0, 0.0, 0.0]
-            }
-            Row::Ball => d.to_array(),
-            Row::Rows(_) => unreachable!("row joints are measured row by row"),
-        }
     }
 
     /// The error of a set of rows: linear (m, the rows with a linear part)

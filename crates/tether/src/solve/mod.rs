@@ -99,6 +99,9 @@ pub(crate) struct SolverTimes {
     pub(crate) store: Duration,
     /// The errors the step left, from work its passes already did.
     pub(crate) errors: SolverErrors,
+    /// The direct joint solver's factorisations and Newton steps.
+    pub(crate) factorizations: u32,
+    pub(crate) newton_steps: u32,
 }
 
 /// How far from satisfied the constraints were at the end of a step.
@@ -239,6 +242,8 @@ impl Solver {
         // The direct solver's factorisation follows the poses: made here,
         // and again each time positions move.
         if direct {
+            self.forest.factorizations = 0;
+            self.forest.newton_steps = 0;
             self.forest.factor(&self.joints, &self.states, &self.masses, ctx, 0.0);
         }
         self.contacts.prepare(ctx, contact_set, bodies, &self.states, &self.masses);
@@ -308,6 +313,8 @@ impl Solver {
             times.errors.penetration = self.contacts.max_penetration();
         }
         if direct {
+            times.factorizations = self.forest.factorizations;
+            times.newton_steps = self.forest.newton_steps;
             let (abs, rel) = self.forest.error;
             times.errors.joint = times.errors.joint.max(abs);
             times.errors.joint_relative = times.errors.joint_relative.max(rel);
