@@ -1,6 +1,6 @@
 //! A step runs only the stages a scene needs, and says so in its stats.
 
-use tether::{BallJointDesc, BodyDesc, Shape, Vec3, World, WorldConfig};
+use tether::{BallJointDesc, BodyDesc, HingeJointDesc, Motor, Shape, Vec3, World, WorldConfig};
 use std::time::Duration;
 
 #[test]
@@ -81,4 +81,26 @@ fn a_swinging_tree_refactors_every_substep() {
         assert!(s.joint_newton_steps >= 1);
         assert!(s.errors.max_joint_violation < 1e-4, "{:?}", s.errors);
     }
+}
+
+#[test]
+fn a_wheel_spinning_on_its_axle_keeps_its_factorisation() {
+    // A wheel hinged to the world at its centre, driven at 30 rad/s: it
+    // turns 0.125 rad per substep, but about the axis its hinge leaves free,
+    // so the hinge's Jacobian does not change and neither does the
+    // factorisation.
+    let config = WorldConfig { sleeping: false, ..WorldConfig::default() };
+    let mut w = World::new(config).unwrap();
+    let centre = Vec3::new(0.0, 2.0, 0.0);
+    let wheel = w.add_body(&BodyDesc::dynamic(Shape::Sphere { radius: 0.3 }).position(centre)).unwrap();
+    let hinge = HingeJointDesc::new(None, wheel, centre, Vec3::ZERO, Vec3::Z, Vec3::Z).motor(Motor::velocity(30.0));
+    w.add_joint(hinge).unwrap();
+    for step in 0..300 {
+        w.step(1.0 / 60.0).unwrap();
+        let s = w.stats();
+        assert_eq!(s.joint_factorizations, 1, "step {step}");
+        assert!(s.errors.max_joint_violation < 1e-5, "{:?}", s.errors);
+    }
+    let spin = w.body(wheel).unwrap().angular_velocity;
+    assert!((spin.z - 30.0).abs() < 1e-3 && spin.x.abs() < 1e-4 && spin.y.abs() < 1e-4, "{spin:?}");
 }

@@ -76,8 +76,8 @@ const LINE_SEARCH_ABOVE: f32 = 1e-2;
 /// step late (it is an inequality), and holding limits to the locked rows'
 /// 1e-6 took a ragdoll pile 2.5 steps per substep instead of 1.
 const LIMIT_TOLERANCE: f32 = 1e-4;
-/// Motion since the last factorisation (rad of turn, or of the smallest
-/// joint's size in translation) below which the factorisation is reused.
+/// Change of a row's Jacobian since the last factorisation (relative to
+/// its joint's size) below which the factorisation is reused.
 const REUSE: f32 = 1e-5;
 /// Most rounds of the active set of one velocity solve whose bounded rows
 /// (limits, motors) left their bounds.
@@ -102,14 +102,32 @@ struct Node {
     count: u32,
 }
 
-/// The Jacobian of one joint at the current poses, with `W = M⁻¹ Jᵀ` for
-/// each of its bodies (zero for a body that does not move).
+/// The Jacobian of one node at the current poses, one column per row
+/// (`Jᵀ`), with `M⁻¹ Jᵀ` for each of its bodies (zero for a body that does
+/// not move). The linear part is B's; A's is its negative.
 #[derive(Copy, Clone, Debug, Default)]
 struct Rows {
-    /// Per end (A, B): `Jᵀ` linear and angular blocks.
-    jt: [(DMat3, DMat3); 2],
-    /// Per end: `M⁻¹ Jᵀ`, linear and angular.
-    w: [(DMat3, DMat3); 2],
+    lin: DMat3,
+    /// Per end (A, B): the angular part, and `I⁻¹` times it.
+    ang: [DMat3; 2],
+    w_ang: [DMat3; 2],
+    /// Per end: the body's inverse mass.
+    inv_mass: [f64; 2],
+}
+
+impl Rows {
+    /// `J_p W_q` through the body at end `ep` of this node and `eq` of
+    /// `q`: the block of `S` they share (`angular`: neither has a linear
+    /// part).
+    #[inline]
+    fn coupling(&self, ep: usize, q: &Rows, eq: usize, angular: bool) -> DMat3 {
+        let ang = self.ang[ep].transpose() * q.w_ang[eq];
+        if angular {
+            return ang;
+        }
+        let sign = if ep == eq { 1.0 } else { -1.0 };
+        ang + self.lin.transpose() * q.lin * (sign * q.inv_mass[eq])
+    }
 }
 
 /// The forest of tree joints and its factorisation.
@@ -174,15 +192,17 @@ pub(crate) struct JointForest {
     pub(crate) error: (f32, f32),
     /// Per tree: kinetic energy before the relax projection.
     energy: Vec<f64>,
-    /// The poses of the tree bodies (as `tree_bodies` lists them) at the
-    /// last factorisation, and whether a measure since found a bounded row
-    /// the factorisation lacks (a limit that will be reached): see
-    /// [`Self::stale`].
-    factored_at: Vec<(Vec3, Quat)>,
+    /// Per node: its rows as the last measure found them (the next
+    /// factorisation's).
+    fresh: Vec<[JointRow; 3]>,
+    /// Whether a factorisation fits the forest's structure, and what the
+    /// last measure found against it: whether a bounded row appeared that it
+    /// lacks (a limit that will be reached), and the largest change of a
+    /// row's Jacobian since it was made, relative to the joint's size (see
+    /// [`Self::stale`]).
+    factored: bool,
     grew: bool,
-    /// The smallest joint size in the forest: translations are measured
-    /// against it.
-    reach: f32,
+    drift: f32,
     /// Scratch: the poses of the tree bodies before a Newton step, and a
     /// second right-hand side for measuring after it.
     saved: Vec<(Vec3, Quat)>,
@@ -304,7 +324,6 @@ impl JointForest {
                 continue;
             }
             self.tree_first.push(self.tree_bodies.len() as u32);
-        self.reach = self.order.iter().map(|n| joints[n.joint as usize].size()).fold(f32::INFINITY, f32::min);
             self.tree_nodes.push(self.order.len() as u32);
             visited[root as usize] = true;
             parent_joint[root as usize] = ground_joint.unwrap_or(u32::MAX);
@@ -336,7 +355,6 @@ impl JointForest {
             }
         }
         self.tree_first.push(self.tree_bodies.len() as u32);
-        self.reach = self.order.iter().map(|n| joints[n.joint as usize].size()).fold(f32::INFINITY, f32::min);
         self.tree_nodes.push(self.order.len() as u32);
         // Later neighbours: the joint's own later nodes, the later siblings
         // around the upper body, then that body's own joint toward the root.
@@ -379,6 +397,8 @@ impl JointForest {
         let n = self.order.len();
         self.rows.resize(n, Rows::default());
         self.row.resize(n, [JointRow::default(); 3]);
+        self.fresh.resize(n, [JointRow::default(); 3]);
+        self.factored = false;
         self.empty.resize(n, false);
         self.angular.resize(n, false);
         self.driven.resize(self.tree_first.len().saturating_sub(1), false);
@@ -399,20 +419,21 @@ impl JointForest {
     /// Returns the joint error at these poses, as [`Self::measure`] does,
     /// with `−C` of the rows the projection holds in `x`.
     pub(crate) fn factor(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], ctx: &StepContext, elapsed: f32) -> (f32, f32) {
+        let error = self.measure(joints, bodies, ctx.h, elapsed);
+        self.refactor(joints, masses);
+        error
+    }
+
+    /// [`Self::factor`] with the rows the last [`Self::measure`] found.
+    fn refactor(&mut self, joints: &[JointConstraint], masses: &[SolverMass]) {
         self.factorizations += 1;
         self.bounded = false;
         self.driven.iter_mut().for_each(|d| *d = false);
-        let mut error = JointError::default();
         let mut gammas = [0.0f64; 3];
-        let mut six = (u32::MAX, [JointRow::default(); 6]);
         for idx in 0..self.order.len() {
             let n = self.order[idx];
             let j = &joints[n.joint as usize];
-            let mut row = node_rows(&n, joints, bodies, ctx.h, elapsed, &mut six, &mut error);
-            for x in row.iter_mut().filter(|x| x.kind == RowKind::Off) {
-                // A padded row: identity pivot, no coupling.
-                *x = JointRow::default();
-            }
+            let row = self.fresh[idx];
             self.x[idx] = projection_rhs(&row);
             for (r, x) in row.iter().enumerate() {
                 gammas[r] = 0.0;
@@ -424,25 +445,21 @@ impl JointForest {
                     }
                 }
             }
-            let lin = DMat3::from_cols(row[0].lin, row[1].lin, row[2].lin);
-            let ang_a = DMat3::from_cols(row[0].ang_a, row[1].ang_a, row[2].ang_a);
-            let ang_b = DMat3::from_cols(row[0].ang_b, row[1].ang_b, row[2].ang_b);
-            let jt = [(-lin, ang_a), (lin, ang_b)];
-            let w = |end: usize, body: u32| {
-                let m = &masses[body as usize];
-                let (lin, ang) = jt[end];
-                (lin * f64::from(m.inv_mass), m.inv_i.as_dmat3() * ang)
-            };
-            self.rows[idx] = Rows { jt, w: [w(0, j.a), w(1, j.b)] };
+            let cols = |a: Vec3, b: Vec3, c: Vec3| DMat3::from_cols(a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
+            let (ma, mb) = (&masses[j.a as usize], &masses[j.b as usize]);
+            let r = &mut self.rows[idx];
+            r.lin = cols(row[0].lin, row[1].lin, row[2].lin);
+            r.ang = [cols(row[0].ang_a, row[1].ang_a, row[2].ang_a), cols(row[0].ang_b, row[1].ang_b, row[2].ang_b)];
+            r.w_ang = [ma.inv_i.as_dmat3() * r.ang[0], mb.inv_i.as_dmat3() * r.ang[1]];
+            r.inv_mass = [f64::from(ma.inv_mass), f64::from(mb.inv_mass)];
+            let angular = row.iter().all(|x| x.lin == Vec3::ZERO);
+            let mut s = r.ang[0].transpose() * r.w_ang[0] + r.ang[1].transpose() * r.w_ang[1];
+            if !angular {
+                s += r.lin.transpose() * r.lin * (r.inv_mass[0] + r.inv_mass[1]);
+            }
             self.row[idx] = row;
             self.empty[idx] = row.iter().all(|x| x.kind == RowKind::Off);
-            self.angular[idx] = row.iter().all(|x| x.lin == DVec3::ZERO);
-            let r = &self.rows[idx];
-            let mut s = if self.angular[idx] {
-                angular_block(&r.jt[0], &r.w[0]) + angular_block(&r.jt[1], &r.w[1])
-            } else {
-                block(&r.jt[0], &r.w[0]) + block(&r.jt[1], &r.w[1])
-            };
+            self.angular[idx] = angular;
             for (k, x) in row.iter().enumerate() {
                 if x.kind == RowKind::Off {
                     s.col_mut(k)[k] = 1.0;
@@ -452,10 +469,7 @@ impl JointForest {
             }
             self.pivot[idx] = s;
         }
-        self.limit_error = error.limit;
-        self.grew = false;
-        self.factored_at.clear();
-        self.factored_at.extend(self.tree_bodies.iter().map(|&i| (bodies[i as usize].dp, bodies[i as usize].dq)));
+        (self.factored, self.grew, self.drift) = (true, false, 0.0);
         // S_jk for each later neighbour k: through the upper body they
         // share, or through both bodies for the joint's own other node.
         for (idx, n) in self.order.iter().enumerate() {
@@ -463,17 +477,17 @@ impl JointForest {
             let end_of = |k: usize, body: u32| usize::from(joints[self.order[k].joint as usize].a != body);
             for slot in n.first..n.first + n.count {
                 let k = self.neighbours[slot as usize] as usize;
-                let theirs = &self.rows[k].w;
+                let theirs = &self.rows[k];
                 // Rows with no linear part (a hinge's alignment, limits about
                 // axes) couple only through the angular blocks.
-                let b = if self.angular[idx] || self.angular[k] { angular_block } else { block };
+                let angular = self.angular[idx] || self.angular[k];
                 self.off[slot as usize] = if self.empty[idx] || self.empty[k] {
                     DMat3::ZERO
                 } else if self.order[k].joint == n.joint {
-                    b(&r.jt[0], &theirs[0]) + b(&r.jt[1], &theirs[1])
+                    r.coupling(0, theirs, 0, angular) + r.coupling(1, theirs, 1, angular)
                 } else {
                     let u = n.up.expect("a node with neighbours of other joints has an upper body");
-                    b(&r.jt[end_of(idx, u)], &theirs[end_of(k, u)])
+                    r.coupling(end_of(idx, u), theirs, end_of(k, u), angular)
                 };
             }
         }
@@ -502,7 +516,6 @@ impl JointForest {
                 }
             }
         }
-        (error.abs, error.rel)
     }
 
     /// Solves `S λ = x` in place (`x` per node), with the factorisation.
@@ -550,8 +563,9 @@ impl JointForest {
             let l = l * scale;
             for (end, body) in [(0, j.a), (1, j.b)] {
                 if Some(body) == n.up || body == n.down {
-                    let (lin, ang) = &rows.w[end];
-                    apply(body, (*lin * l).as_vec3(), (*ang * l).as_vec3());
+                    let sign = if end == 0 { -1.0 } else { 1.0 };
+                    let dv = rows.lin * l * (sign * rows.inv_mass[end]);
+                    apply(body, dv.as_vec3(), (rows.w_ang[end] * l).as_vec3());
                 }
             }
         }
@@ -565,17 +579,32 @@ impl JointForest {
     fn measure(&mut self, joints: &[JointConstraint], bodies: &[SolverState], h: f32, elapsed: f32) -> (f32, f32) {
         let mut error = JointError::default();
         let mut six = (u32::MAX, [JointRow::default(); 6]);
+        let mut drift = 0.0f32;
         for idx in 0..self.order.len() {
-            let fresh = node_rows(&self.order[idx], joints, bodies, h, elapsed, &mut six, &mut error);
+            let n = &self.order[idx];
+            let mut fresh = node_rows(n, joints, bodies, h, elapsed, &mut six, &mut error);
+            for x in fresh.iter_mut().filter(|x| x.kind == RowKind::Off) {
+                // A padded row: identity pivot, no coupling.
+                *x = JointRow::default();
+            }
+            let size = joints[n.joint as usize].size();
             for (stored, fresh) in self.row[idx].iter_mut().zip(&fresh) {
                 if std::mem::discriminant(&stored.kind) == std::mem::discriminant(&fresh.kind) {
                     stored.c = fresh.c;
+                    // A row with a linear part has lever arms (m) in its
+                    // angular parts; an angular row's are unit axes.
+                    let far = |a: Vec3, b: Vec3| (a - b).abs().max_element();
+                    let angular = far(stored.ang_a, fresh.ang_a).max(far(stored.ang_b, fresh.ang_b));
+                    let lever = if stored.lin == Vec3::ZERO { 1.0 } else { size };
+                    drift = drift.max(far(stored.lin, fresh.lin)).max(angular / lever);
                 } else if stored.kind == RowKind::Off {
                     self.grew = true;
                 }
             }
+            self.fresh[idx] = fresh;
             self.x[idx] = projection_rhs(&self.row[idx]);
         }
+        self.drift = drift;
         self.limit_error = error.limit;
         (error.abs, error.rel)
     }
@@ -617,17 +646,14 @@ impl JointForest {
         self.spare = std::mem::replace(&mut self.x, step);
     }
 
-    /// Whether the factorisation no longer fits the poses: some tree body
-    /// turned by more than [`REUSE`] rad since it was made, or moved by more
-    /// than [`REUSE`] of the smallest joint, or a limit it lacks is about to
-    /// be reached.
-    fn stale(&self, bodies: &[SolverState]) -> bool {
-        let far = |&(&i, &(dp, dq)): &(&u32, &(Vec3, Quat))| {
-            let b = &bodies[i as usize];
-            let turn = (b.dq * dq.conjugate()).xyz().length() * 2.0;
-            turn > REUSE || (b.dp - dp).length() > REUSE * self.reach
-        };
-        self.grew || self.factored_at.len() != self.tree_bodies.len() || self.tree_bodies.iter().zip(&self.factored_at).any(|p| far(&p))
+    /// Whether the factorisation no longer fits the poses, as the last
+    /// [`Self::measure`] found them: a row's Jacobian changed by more than
+    /// [`REUSE`] (relative to its joint's size) since it was made, or a
+    /// limit it lacks is about to be reached. A body turning about the axis
+    /// its joint leaves free (a wheel on its hinge, a ball anchored at its
+    /// centre) changes nothing, and keeps the factorisation.
+    fn stale(&self) -> bool {
+        !self.factored || self.grew || self.drift > REUSE
     }
 
     /// Post-stabilisation (Cline and Pai, 2003): Newton steps onto the
@@ -691,7 +717,10 @@ impl JointForest {
         ctx: &StepContext,
         elapsed: f32,
     ) {
-        let mut error = if self.stale(bodies) { self.factor(joints, bodies, masses, ctx, elapsed) } else { self.measure(joints, bodies, ctx.h, elapsed) };
+        let mut error = self.measure(joints, bodies, ctx.h, elapsed);
+        if self.stale() {
+            self.refactor(joints, masses);
+        }
         let done = |error: (f32, f32), limit: f32| error.1 <= NEWTON_TOLERANCE && limit <= LIMIT_TOLERANCE;
         for k in 0..NEWTON_STEPS {
             if done(error, self.limit_error) {
@@ -703,13 +732,13 @@ impl JointForest {
             if done(error, self.limit_error) || k + 1 == NEWTON_STEPS {
                 break;
             }
-            if self.stale(bodies) {
-                error = self.factor(joints, bodies, masses, ctx, elapsed);
+            if self.stale() {
+                self.refactor(joints, masses);
             }
         }
         self.error = (error.0, error.1.max(self.limit_error));
-        if self.stale(bodies) {
-            self.factor(joints, bodies, masses, ctx, elapsed);
+        if self.stale() {
+            self.refactor(joints, masses);
         }
     }
 
@@ -961,13 +990,6 @@ fn projection_rhs(row: &[JointRow; 3]) -> DVec3 {
     DVec3::new(c(&row[0]), c(&row[1]), c(&row[2]))
 }
 
-/// `J_j W_k` for one shared body: `(lin_j, ang_j)ᵀ · (lin_k, ang_k)`, the
-/// 3×3 block of `S`.
-#[inline]
-fn block(jt: &(DMat3, DMat3), w: &(DMat3, DMat3)) -> DMat3 {
-    jt.0.transpose() * w.0 + jt.1.transpose() * w.1
-}
-
 /// Solves `G μ = b` for a symmetric positive definite `m × m` `G` (row
 /// major) by Cholesky, in place; a pivot that is not positive gets a tiny
 /// one.
@@ -1003,12 +1025,6 @@ pub(super) fn dense_spd_solve(g: &mut [f64], b: &mut [f64], m: usize) {
         }
         b[i] = s / g[i * m + i];
     }
-}
-
-/// [`block`] of rows with no linear part: only the angular product.
-#[inline]
-fn angular_block(jt: &(DMat3, DMat3), w: &(DMat3, DMat3)) -> DMat3 {
-    jt.1.transpose() * w.1
 }
 
 /// `½ (m v² + ωᵀ I ω)` of one body.

@@ -76,7 +76,6 @@ use crate::body::Body;
 use crate::joint::{Joint, JointKind, Motor, Softness};
 use crate::math::skew;
 use crate::{BodyHandle, Mat3, Quat, Vec3};
-use glam::DVec3;
 
 /// What a joint's kind needs at solve time.
 #[derive(Copy, Clone, Debug)]
@@ -116,9 +115,9 @@ pub(super) enum RowKind {
 /// motor, the joint's position `x`).
 #[derive(Copy, Clone, Debug, Default)]
 pub(super) struct JointRow {
-    pub(super) lin: DVec3,
-    pub(super) ang_a: DVec3,
-    pub(super) ang_b: DVec3,
+    pub(super) lin: Vec3,
+    pub(super) ang_a: Vec3,
+    pub(super) ang_b: Vec3,
     pub(super) c: f32,
     pub(super) kind: RowKind,
 }
@@ -127,7 +126,9 @@ impl JointRow {
     /// `Ċ` for the two bodies' velocities.
     #[inline]
     pub(super) fn velocity(&self, a: &SolverState, b: &SolverState) -> f32 {
-        let v = self.lin.dot((b.v - a.v).as_dvec3()) + self.ang_a.dot(a.w.as_dvec3()) + self.ang_b.dot(b.w.as_dvec3());
+        let v = self.lin.as_dvec3().dot((b.v - a.v).as_dvec3())
+            + self.ang_a.as_dvec3().dot(a.w.as_dvec3())
+            + self.ang_b.as_dvec3().dot(b.w.as_dvec3());
         v as f32
     }
 
@@ -179,7 +180,7 @@ impl JointRow {
     }
 
     fn set(lin: Vec3, ang_a: Vec3, ang_b: Vec3, c: f32, kind: RowKind) -> JointRow {
-        JointRow { lin: lin.as_dvec3(), ang_a: ang_a.as_dvec3(), ang_b: ang_b.as_dvec3(), c, kind }
+        JointRow { lin, ang_a, ang_b, c, kind }
     }
 
     /// The row negated (a limit from above).
@@ -245,9 +246,8 @@ fn twist_gradient(frame_a: Quat, q: Quat) -> Vec3 {
 /// The three locked rows `x_B − x_A = d` along the world axes, for anchors
 /// `r_a`, `r_b` from the centres of mass.
 fn point_rows(r_a: Vec3, r_b: Vec3, d: Vec3) -> [JointRow; 3] {
-    let (ra, rb) = (r_a.as_dvec3(), r_b.as_dvec3());
-    let row = |e: DVec3, c: f32| JointRow { lin: e, ang_a: -ra.cross(e), ang_b: rb.cross(e), c, kind: RowKind::Locked };
-    [row(DVec3::X, d.x), row(DVec3::Y, d.y), row(DVec3::Z, d.z)]
+    let row = |e: Vec3, c: f32| JointRow { lin: e, ang_a: -r_a.cross(e), ang_b: r_b.cross(e), c, kind: RowKind::Locked };
+    [row(Vec3::X, d.x), row(Vec3::Y, d.y), row(Vec3::Z, d.z)]
 }
 
 /// A joint position `x` against a range: the row `ẋ` (`lin`, `ang_a`,
@@ -434,13 +434,12 @@ impl JointConstraint {
     #[inline]
     pub(super) fn simple_rows(&self, a: &SolverState, b: &SolverState, elapsed: f32) -> Option<[JointRow; 3]> {
         let (r_a, r_b, d) = self.geometry(a, b);
-        let (ra, rb) = (r_a.as_dvec3(), r_b.as_dvec3());
         match self.row {
             Row::Distance { length, drive_rate, .. } => {
-                let n = d.normalize_or_zero().as_dvec3();
+                let n = d.normalize_or_zero();
                 let len = d.length();
                 let c = if len < 1e-6 { 0.0 } else { len - Self::rest_length(length, drive_rate, elapsed).0 };
-                let first = JointRow { lin: n, ang_a: -ra.cross(n), ang_b: rb.cross(n), c, kind: RowKind::Locked };
+                let first = JointRow { lin: n, ang_a: -r_a.cross(n), ang_b: r_b.cross(n), c, kind: RowKind::Locked };
                 Some([first, JointRow::default(), JointRow::default()])
             }
             Row::Ball => Some(point_rows(r_a, r_b, d)),
@@ -483,7 +482,7 @@ impl JointConstraint {
                 RowKind::Limit => r.c.min(0.0),
                 _ => 0.0,
             };
-            if r.lin == DVec3::ZERO {
+            if r.lin == Vec3::ZERO {
                 ang += c * c;
             } else {
                 lin += c * c;
@@ -499,7 +498,7 @@ impl JointConstraint {
         let (mut lin, mut ang, mut limit) = (0.0f32, 0.0f32, 0.0f32);
         for r in rows {
             match r.kind {
-                RowKind::Locked if r.lin == DVec3::ZERO => ang += r.c * r.c,
+                RowKind::Locked if r.lin == Vec3::ZERO => ang += r.c * r.c,
                 RowKind::Locked => lin += r.c * r.c,
                 RowKind::Limit => limit = limit.max(-r.c),
                 _ => {}
@@ -522,10 +521,10 @@ impl JointConstraint {
     /// a linear part, angular for the others.
     fn add_total(&mut self, row: &JointRow, lambda: f32) {
         let l = f64::from(lambda);
-        if row.lin == DVec3::ZERO {
-            self.total.1 += (row.ang_b * l).as_vec3();
+        if row.lin == Vec3::ZERO {
+            self.total.1 += (row.ang_b.as_dvec3() * l).as_vec3();
         } else {
-            self.total.0 += (row.lin * l).as_vec3();
+            self.total.0 += (row.lin.as_dvec3() * l).as_vec3();
         }
     }
 }
@@ -596,18 +595,21 @@ impl JointConstraint {
 #[inline]
 fn apply_row(row: &JointRow, lambda: f32, a: &mut SolverState, b: &mut SolverState, ma: &SolverMass, mb: &SolverMass) {
     let l = f64::from(lambda);
-    let lin = (row.lin * l).as_vec3();
+    let lin = (row.lin.as_dvec3() * l).as_vec3();
     a.v -= lin * ma.inv_mass;
     b.v += lin * mb.inv_mass;
-    a.w += ma.inv_i * (row.ang_a * l).as_vec3();
-    b.w += mb.inv_i * (row.ang_b * l).as_vec3();
+    a.w += ma.inv_i * (row.ang_a.as_dvec3() * l).as_vec3();
+    b.w += mb.inv_i * (row.ang_b.as_dvec3() * l).as_vec3();
 }
 
 /// `J_i M⁻¹ J_kᵀ` of two rows of one joint.
 #[inline]
 fn coupling(ri: &JointRow, rk: &JointRow, ma: &SolverMass, mb: &SolverMass) -> f64 {
     let (ia, ib) = (ma.inv_i.as_dmat3(), mb.inv_i.as_dmat3());
-    ri.lin.dot(rk.lin) * f64::from(ma.inv_mass + mb.inv_mass) + ri.ang_a.dot(ia * rk.ang_a) + ri.ang_b.dot(ib * rk.ang_b)
+    let (ri_lin, ri_a, ri_b) = (ri.lin.as_dvec3(), ri.ang_a.as_dvec3(), ri.ang_b.as_dvec3());
+    ri_lin.dot(rk.lin.as_dvec3()) * f64::from(ma.inv_mass + mb.inv_mass)
+        + ri_a.dot(ia * rk.ang_a.as_dvec3())
+        + ri_b.dot(ib * rk.ang_b.as_dvec3())
 }
 
 /// Re-applies the accumulated impulses of the iterative joints. Joints the
