@@ -55,7 +55,7 @@ use super::joint::{JointConstraint, JointRow, Row, RowKind};
 use super::state::{SolverMass, SolverState};
 use super::StepContext;
 use crate::math::recip_or_zero;
-use crate::{Quat, Vec3};
+use crate::{Mat3, Quat, Vec3};
 use glam::{DMat3, DVec3};
 
 /// Most Newton steps of one position projection. Most substeps need one;
@@ -111,8 +111,10 @@ struct Rows {
     /// Per end (A, B): the angular part, and `I⁻¹` times it.
     ang: [DMat3; 2],
     w_ang: [DMat3; 2],
-    /// Per end: the body's inverse mass.
+    /// Per end: the body's inverse mass and inverse inertia (as the
+    /// solver had them when this was made).
     inv_mass: [f64; 2],
+    inv_i: [Mat3; 2],
 }
 
 impl Rows {
@@ -412,19 +414,33 @@ impl JointForest {
         self.order.is_empty()
     }
 
-    /// Builds `S = J M⁻¹ Jᵀ` (plus the motors' compliance `γ` on the
-    /// diagonal) with the rows of a substep of `ctx.h` at the current poses
-    /// and factors it. One factorisation serves both the position
-    /// projection and the velocity solves (see [`Self::post_stabilize`]).
-    /// Returns the joint error at these poses, as [`Self::measure`] does,
-    /// with `−C` of the rows the projection holds in `x`.
-    pub(crate) fn factor(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], ctx: &StepContext, elapsed: f32) -> (f32, f32) {
-        let error = self.measure(joints, bodies, ctx.h, elapsed);
-        self.refactor(joints, masses);
-        error
+    /// At a step's start: factors unless the last factorisation was made
+    /// from the same inputs, within [`REUSE`] (the rows at these poses, the
+    /// motors' terms, every body's inverse mass and world inverse inertia),
+    /// as for a jointed tree at rest.
+    pub(crate) fn begin_step(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], ctx: &StepContext) {
+        self.factorizations = 0;
+        self.newton_steps = 0;
+        self.measure(joints, bodies, ctx.h, 0.0);
+        let moved_mass = self.order.iter().zip(&self.rows).any(|(n, r)| {
+            let j = &joints[n.joint as usize];
+            [j.a, j.b].iter().zip(r.inv_i.iter().zip(&r.inv_mass)).any(|(&body, (&inv_i, &inv_mass))| {
+                let m = &masses[body as usize];
+                let scale = inv_i.abs().to_cols_array().into_iter().fold(0.0, f32::max);
+                let change = (m.inv_i - inv_i).abs().to_cols_array().into_iter().fold(0.0, f32::max);
+                change > REUSE * scale || f64::from(m.inv_mass) != inv_mass
+            })
+        });
+        if self.stale() || moved_mass {
+            self.refactor(joints, masses);
+        }
     }
 
-    /// [`Self::factor`] with the rows the last [`Self::measure`] found.
+    /// Builds `S = J M⁻¹ Jᵀ` (plus the motors' compliance `γ` on the
+    /// diagonal) with the rows the last [`Self::measure`] found (a substep's
+    /// rows at the current poses) and factors it. One factorisation serves
+    /// both the position projection and the velocity solves (see
+    /// [`Self::post_stabilize`]); `x` gets the projection's right-hand side.
     fn refactor(&mut self, joints: &[JointConstraint], masses: &[SolverMass]) {
         self.factorizations += 1;
         self.bounded = false;
@@ -452,6 +468,7 @@ impl JointForest {
             r.ang = [cols(row[0].ang_a, row[1].ang_a, row[2].ang_a), cols(row[0].ang_b, row[1].ang_b, row[2].ang_b)];
             r.w_ang = [ma.inv_i.as_dmat3() * r.ang[0], mb.inv_i.as_dmat3() * r.ang[1]];
             r.inv_mass = [f64::from(ma.inv_mass), f64::from(mb.inv_mass)];
+            r.inv_i = [ma.inv_i, mb.inv_i];
             let angular = row.iter().all(|x| x.lin == Vec3::ZERO);
             let mut s = r.ang[0].transpose() * r.w_ang[0] + r.ang[1].transpose() * r.w_ang[1];
             if !angular {
@@ -590,6 +607,10 @@ impl JointForest {
             let size = joints[n.joint as usize].size();
             for (stored, fresh) in self.row[idx].iter_mut().zip(&fresh) {
                 if std::mem::discriminant(&stored.kind) == std::mem::discriminant(&fresh.kind) {
+                    // A motor whose terms changed (a new target or
+                    // stiffness, another step length) changes its
+                    // compliance on the diagonal.
+                    self.grew |= stored.kind != fresh.kind && stored.kind != RowKind::Limit;
                     stored.c = fresh.c;
                     // A row with a linear part has lever arms (m) in its
                     // angular parts; an angular row's are unit axes.

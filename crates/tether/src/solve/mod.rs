@@ -239,12 +239,11 @@ impl Solver {
             self.forest_version = version;
         }
         let direct = has_joints && !self.forest.is_empty();
-        // The direct solver's factorisation follows the poses: made here,
-        // and again each time positions move.
+        // The direct solver's factorisation follows the poses: made here
+        // (unless the last one still fits), and again each time positions
+        // move the Jacobian.
         if direct {
-            self.forest.factorizations = 0;
-            self.forest.newton_steps = 0;
-            self.forest.factor(&self.joints, &self.states, &self.masses, ctx, 0.0);
+            self.forest.begin_step(&self.joints, &self.states, &self.masses, ctx);
         }
         self.contacts.prepare(ctx, contact_set, bodies, &self.states, &self.masses);
 
