@@ -13,7 +13,11 @@ fn main() {
     let names = if names.is_empty() { support::SCENE_NAMES.iter().map(|s| s.to_string()).collect() } else { names };
     for name in names {
         let scene = support::scene(&name, Size::Full);
-        let mut engine = TetherEngine::new(&scene, &default_settings()).expect("scene builds");
+        let settings = match (std::env::var("ITER").ok().and_then(|v| v.parse().ok()), default_settings()) {
+            (Some(iterations), support::Settings::Tether { substeps, .. }) => support::Settings::Tether { substeps, iterations },
+            (_, s) => s,
+        };
+        let mut engine = TetherEngine::new(&scene, &settings).expect("scene builds");
         let mut sum = tether::StageTimes::default();
         let (mut factorizations, mut newton) = (0u64, 0u64);
         for _ in 0..scene.steps {

@@ -699,6 +699,13 @@ impl JointForest {
     /// instead of 0.45% (the ill-conditioned joint-space matrix amplifies
     /// even that small change of the Jacobian), and it needed 7.3 Newton
     /// steps per step instead of 4.
+    /// Also dropped: a first, quasi-Newton step along the factorisation from
+    /// before the position update, kept only if it reached the tolerance
+    /// (the poses put back otherwise). The 100-link chain took 6.7
+    /// factorisations per step instead of 9.2, but the 1:1000 chain 12.4
+    /// instead of 8.5: a step along the old Jacobian also slides the links
+    /// along the manifold, and that changed the motion enough to need more
+    /// Newton steps later.
     ///
     /// One step is enough while links turn little in a substep. The whip at
     /// the free end of a falling 500-link chain reaches 90 m/s, 0.75 rad of
