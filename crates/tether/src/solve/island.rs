@@ -422,16 +422,7 @@ impl JointForest {
         self.factorizations = 0;
         self.newton_steps = 0;
         self.measure(joints, bodies, ctx.h, 0.0);
-        let moved_mass = self.order.iter().zip(&self.rows).any(|(n, r)| {
-            let j = &joints[n.joint as usize];
-            [j.a, j.b].iter().zip(r.inv_i.iter().zip(&r.inv_mass)).any(|(&body, (&inv_i, &inv_mass))| {
-                let m = &masses[body as usize];
-                let scale = inv_i.abs().to_cols_array().into_iter().fold(0.0, f32::max);
-                let change = (m.inv_i - inv_i).abs().to_cols_array().into_iter().fold(0.0, f32::max);
-                change > REUSE * scale || f64::from(m.inv_mass) != inv_mass
-            })
-        });
-        if self.stale() || moved_mass {
+        if self.stale() || self.masses_moved(joints, masses) {
             self.refactor(joints, masses);
         }
     }
@@ -667,6 +658,22 @@ impl JointForest {
         self.spare = std::mem::replace(&mut self.x, step);
     }
 
+    /// Whether a body's inverse mass or world inverse inertia changed by
+    /// more than [`REUSE`] (relative) since the factorisation was made: a
+    /// body without symmetric inertia turning changes it, even about an
+    /// axis that leaves its rows as they were.
+    fn masses_moved(&self, joints: &[JointConstraint], masses: &[SolverMass]) -> bool {
+        self.order.iter().zip(&self.rows).any(|(n, r)| {
+            let j = &joints[n.joint as usize];
+            [j.a, j.b].iter().zip(r.inv_i.iter().zip(&r.inv_mass)).any(|(&body, (&inv_i, &inv_mass))| {
+                let m = &masses[body as usize];
+                let scale = inv_i.abs().to_cols_array().into_iter().fold(0.0, f32::max);
+                let change = (m.inv_i - inv_i).abs().to_cols_array().into_iter().fold(0.0, f32::max);
+                change > REUSE * scale || f64::from(m.inv_mass) != inv_mass
+            })
+        })
+    }
+
     /// Whether the factorisation no longer fits the poses, as the last
     /// [`Self::measure`] found them: a row's Jacobian changed by more than
     /// [`REUSE`] (relative to its joint's size) since it was made, or a
@@ -746,7 +753,7 @@ impl JointForest {
         elapsed: f32,
     ) {
         let mut error = self.measure(joints, bodies, ctx.h, elapsed);
-        if self.stale() {
+        if self.stale() || self.masses_moved(joints, masses) {
             self.refactor(joints, masses);
         }
         let done = |error: (f32, f32), limit: f32| error.1 <= NEWTON_TOLERANCE && limit <= LIMIT_TOLERANCE;
@@ -760,12 +767,12 @@ impl JointForest {
             if done(error, self.limit_error) || k + 1 == NEWTON_STEPS {
                 break;
             }
-            if self.stale() {
+            if self.stale() || self.masses_moved(joints, masses) {
                 self.refactor(joints, masses);
             }
         }
         self.error = (error.0, error.1.max(self.limit_error));
-        if self.stale() {
+        if self.stale() || self.masses_moved(joints, masses) {
             self.refactor(joints, masses);
         }
     }
@@ -790,7 +797,7 @@ impl JointForest {
         // from each tree that touches nothing (see `restore_energy`).
         let restore = !use_bias;
         if restore {
-            self.tree_energy(bodies, masses);
+            self.tree_energy(bodies, masses, touching);
         }
         self.velocity_rhs(joints, bodies, ctx, elapsed, use_bias);
         self.back_substitute();
@@ -810,7 +817,7 @@ impl JointForest {
             }
         }
         if restore {
-            self.restore_energy(bodies, masses, touching);
+            self.restore_energy(bodies, masses);
         }
     }
 
@@ -929,11 +936,18 @@ impl JointForest {
     }
 
     /// Each tree's kinetic energy `½ vᵀ M v` into `self.energy`.
-    fn tree_energy(&mut self, bodies: &[SolverState], masses: &[SolverMass]) {
+    fn tree_energy(&mut self, bodies: &[SolverState], masses: &[SolverMass], touching: &[bool]) {
         self.energy.clear();
-        for t in self.tree_first.windows(2) {
+        for (k, t) in self.tree_first.windows(2).enumerate() {
             let tree = &self.tree_bodies[t[0] as usize..t[1] as usize];
-            self.energy.push(tree.iter().map(|&i| kinetic_energy(&bodies[i as usize], &masses[i as usize])).sum());
+            // Only trees whose energy `restore_energy` may give back.
+            let touches = tree.iter().any(|&i| touching.get(i as usize).copied().unwrap_or(true));
+            let energy = if touches || self.driven.get(k).copied().unwrap_or(false) {
+                0.0
+            } else {
+                tree.iter().map(|&i| kinetic_energy(&bodies[i as usize], &masses[i as usize])).sum()
+            };
+            self.energy.push(energy);
         }
     }
 
@@ -948,15 +962,15 @@ impl JointForest {
     /// a contact impulse is a real inelastic exchange) and only when the
     /// loss is below 1% (larger ones are not curvature but an inconsistent
     /// velocity being made consistent, which must lose energy).
-    fn restore_energy(&mut self, bodies: &mut [SolverState], masses: &[SolverMass], touching: &[bool]) {
-        for (k, (t, &before)) in self.tree_first.windows(2).zip(&self.energy).enumerate() {
-            if self.driven.get(k).copied().unwrap_or(false) {
+    fn restore_energy(&mut self, bodies: &mut [SolverState], masses: &[SolverMass]) {
+        for (t, &before) in self.tree_first.windows(2).zip(&self.energy) {
+            // Zero for trees that touch something or are driven.
+            if before == 0.0 {
                 continue;
             }
             let tree = &self.tree_bodies[t[0] as usize..t[1] as usize];
             let after: f64 = tree.iter().map(|&i| kinetic_energy(&bodies[i as usize], &masses[i as usize])).sum();
-            let touches = tree.iter().any(|&i| touching.get(i as usize).copied().unwrap_or(true));
-            if !touches && after > 0.0 && after < before && before < 1.01 * after {
+            if after > 0.0 && after < before && before < 1.01 * after {
                 let scale = (before / after).sqrt() as f32;
                 for &i in tree {
                     let b = &mut bodies[i as usize];
