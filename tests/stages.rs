@@ -109,3 +109,27 @@ fn a_wheel_spinning_on_its_axle_keeps_its_factorisation() {
     let spin = w.body(wheel).unwrap().angular_velocity;
     assert!((spin.z - 30.0).abs() < 1e-3 && spin.x.abs() < 1e-4 && spin.y.abs() < 1e-4, "{spin:?}");
 }
+
+#[test]
+fn a_lopsided_rotor_refactors_as_its_inertia_turns() {
+    // A 1 × 0.2 × 0.2 m bar spinning at 10 rad/s about z on a hinge at its
+    // centre: its rows stay as they were, but its world inertia turns with
+    // it, and the factorisation (M⁻¹ Jᵀ) with it.
+    let config = WorldConfig { sleeping: false, gravity: Vec3::ZERO, ..WorldConfig::default() };
+    let mut w = World::new(config).unwrap();
+    let centre = Vec3::new(0.0, 2.0, 0.0);
+    let bar = Shape::Cuboid { half_extents: Vec3::new(0.5, 0.1, 0.1) };
+    let rotor = w.add_body(&BodyDesc::dynamic(bar).position(centre)).unwrap();
+    let hinge = HingeJointDesc::new(None, rotor, centre, Vec3::ZERO, Vec3::Z, Vec3::Z).motor(Motor::velocity(10.0));
+    w.add_joint(hinge).unwrap();
+    for step in 0..300 {
+        w.step(1.0 / 60.0).unwrap();
+        let s = w.stats();
+        if step > 0 {
+            assert!(s.joint_factorizations >= s.substeps, "step {step}: {} factorisations", s.joint_factorizations);
+        }
+        assert!(s.errors.max_joint_violation < 1e-5, "{:?}", s.errors);
+    }
+    let spin = w.body(rotor).unwrap().angular_velocity;
+    assert!((spin.z - 10.0).abs() < 1e-3 && spin.x.abs() < 1e-4 && spin.y.abs() < 1e-4, "{spin:?}");
+}
