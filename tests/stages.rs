@@ -61,14 +61,12 @@ fn chain(links: usize, swing: bool) -> World {
 #[test]
 fn a_jointed_tree_at_rest_reuses_its_factorisation() {
     let mut w = chain(5, false);
-    w.step(1.0 / 60.0).unwrap();
-    assert_eq!(w.stats().joint_factorizations, 1, "the first step factors");
     for _ in 0..600 {
         w.step(1.0 / 60.0).unwrap();
         let s = w.stats();
         // Nothing moves enough to change the Jacobian, and nothing needs
-        // projecting: the first step's factorisation serves every step.
-        assert_eq!((s.joint_factorizations, s.joint_newton_steps), (0, 0));
+        // projecting: the step's own factorisation serves all its substeps.
+        assert_eq!((s.joint_factorizations, s.joint_newton_steps), (1, 0));
         assert!(s.errors.max_joint_violation < 1e-5, "{:?}", s.errors);
     }
 }
@@ -79,9 +77,9 @@ fn a_swinging_tree_refactors_every_substep() {
     for _ in 0..120 {
         w.step(1.0 / 60.0).unwrap();
         let s = w.stats();
-        // Each substep's position update turns the links, and with them
-        // the Jacobian.
-        assert!(s.joint_factorizations >= s.substeps, "{} factorisations in {} substeps", s.joint_factorizations, s.substeps);
+        // The step's own, then each substep's position update turns the
+        // links, and with them the Jacobian.
+        assert!(s.joint_factorizations > s.substeps, "{} factorisations in {} substeps", s.joint_factorizations, s.substeps);
         assert!(s.joint_newton_steps >= 1);
         assert!(s.errors.max_joint_violation < 1e-4, "{:?}", s.errors);
     }
@@ -99,11 +97,10 @@ fn a_wheel_spinning_on_its_axle_keeps_its_factorisation() {
     let wheel = w.add_body(&BodyDesc::dynamic(Shape::Sphere { radius: 0.3 }).position(centre)).unwrap();
     let hinge = HingeJointDesc::new(None, wheel, centre, Vec3::ZERO, Vec3::Z, Vec3::Z).motor(Motor::velocity(30.0));
     w.add_joint(hinge).unwrap();
-    w.step(1.0 / 60.0).unwrap();
-    for step in 1..300 {
+    for step in 0..300 {
         w.step(1.0 / 60.0).unwrap();
         let s = w.stats();
-        assert_eq!(s.joint_factorizations, 0, "step {step}");
+        assert_eq!(s.joint_factorizations, 1, "step {step}");
         assert!(s.errors.max_joint_violation < 1e-5, "{:?}", s.errors);
     }
     let spin = w.body(wheel).unwrap().angular_velocity;
@@ -126,7 +123,7 @@ fn a_lopsided_rotor_refactors_as_its_inertia_turns() {
         w.step(1.0 / 60.0).unwrap();
         let s = w.stats();
         if step > 0 {
-            assert!(s.joint_factorizations >= s.substeps, "step {step}: {} factorisations", s.joint_factorizations);
+            assert!(s.joint_factorizations > s.substeps, "step {step}: {} factorisations", s.joint_factorizations);
         }
         assert!(s.errors.max_joint_violation < 1e-5, "{:?}", s.errors);
     }

@@ -305,11 +305,11 @@ pub struct StepStats {
     /// spin fast, see [`WorldConfig::substeps`]).
     pub substeps: u32,
     /// Factorisations of the direct joint solver's joint-space matrix in
-    /// the step: at its start, after each substep's position update and
-    /// after each Newton step of its projection, but each only where the
+    /// the step: one at its start, then after each substep's position
+    /// update and after each Newton step of its projection, but only where the
     /// Jacobian (or a body's mass or inertia, or a motor) changed since the
-    /// last: a jointed tree at rest, or a wheel spinning on its axle, reuses
-    /// one step after step. 0 without tree-shaped jointed islands.
+    /// last: a jointed tree at rest, or a wheel spinning on its axle, needs
+    /// only the step's first. 0 without tree-shaped jointed islands.
     pub joint_factorizations: u32,
     /// Newton steps of the direct joint solver's position projection in the
     /// step (usually about one per substep; more for fast or stiff trees).

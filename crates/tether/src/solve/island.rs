@@ -414,17 +414,16 @@ impl JointForest {
         self.order.is_empty()
     }
 
-    /// At a step's start: factors unless the last factorisation was made
-    /// from the same inputs, within [`REUSE`] (the rows at these poses, the
-    /// motors' terms, every body's inverse mass and world inverse inertia),
-    /// as for a jointed tree at rest.
+    /// At a step's start: factors, always. (Reusing the last step's
+    /// factorisation where it still fitted saved a rested tree its one
+    /// factorisation per step, but a world restored from a snapshot, which
+    /// has none to reuse, then continued differently in the last bits:
+    /// snapshot, restore and continue must give what continuing gives.)
     pub(crate) fn begin_step(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], ctx: &StepContext) {
         self.factorizations = 0;
         self.newton_steps = 0;
         self.measure(joints, bodies, ctx.h, 0.0);
-        if self.stale() || self.masses_moved(joints, masses) {
-            self.refactor(joints, masses);
-        }
+        self.refactor(joints, masses);
     }
 
     /// Builds `S = J M⁻¹ Jᵀ` (plus the motors' compliance `γ` on the
@@ -1036,6 +1035,14 @@ fn projection_rhs(row: &[JointRow; 3]) -> DVec3 {
 /// major) by Cholesky, in place; a pivot that is not positive gets a tiny
 /// one.
 pub(super) fn dense_spd_solve(g: &mut [f64], b: &mut [f64], m: usize) {
+    dense_cholesky(g, m);
+    dense_substitute(g, b, m);
+}
+
+/// The lower Cholesky factor of a symmetric positive definite `m × m` `G`
+/// (row major), in place (its lower triangle); a pivot that is not
+/// positive gets a tiny one.
+pub(super) fn dense_cholesky(g: &mut [f64], m: usize) {
     let scale = (0..m).map(|i| g[i * m + i].abs()).fold(1e-300, f64::max);
     let floor = 1e-12 * scale;
     for j in 0..m {
@@ -1053,6 +1060,10 @@ pub(super) fn dense_spd_solve(g: &mut [f64], b: &mut [f64], m: usize) {
             g[i * m + j] = s / l;
         }
     }
+}
+
+/// Solves `L Lᵀ μ = b` in place for a factor from [`dense_cholesky`].
+pub(super) fn dense_substitute(g: &[f64], b: &mut [f64], m: usize) {
     for i in 0..m {
         let mut s = b[i];
         for p in 0..i {
