@@ -96,7 +96,6 @@ fn big_dt_chain_holds() {
 
 /// Four 1 m boxes of 1, 10, 100, 1000 kg from the bottom up stand, the top sinking ≤ 1 cm.
 #[test]
-#[ignore = "topples: the top box moves 4.5 m (rapier: 5.1 m)"]
 fn heavy_tower_stands() {
     let m = run("heavy_tower");
     assert!(m.rest_drift <= 0.01, "rest drift {:.3e} m", m.rest_drift);
@@ -104,7 +103,6 @@ fn heavy_tower_stands() {
 
 /// A 100 kg box on a 1 kg box overlaps it by at most 5 mm.
 #[test]
-#[ignore = "overlap 8.0 mm (rapier: 27.9 mm)"]
 fn heavy_pair_overlap() {
     let m = run("heavy_pair");
     assert!(m.max_penetration <= 0.005, "overlap {:.3e} m", m.max_penetration);

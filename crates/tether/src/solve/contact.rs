@@ -34,6 +34,7 @@
 //! or an empty row (mass zero, so no impulse) where that manifold has fewer.
 
 use super::graph::{Colouring, OVERFLOW};
+use super::stack::{Selection, StackSolver};
 use super::lane::{BodyIndex, Real, Velocity, M3, READ_ONLY, V3};
 use super::row::Row;
 use super::state::{SolverMass, SolverState};
@@ -49,11 +50,11 @@ const COLLISION_PASSES: usize = 16;
 
 /// The contact manifolds of one lane type, and the points they share.
 #[derive(Clone, Debug)]
-struct Blocks<S: Real> {
+pub(super) struct Blocks<S: Real> {
     /// Whether any block has restitution.
     bouncy: bool,
-    blocks: Vec<Block<S>>,
-    points: Vec<Point<S>>,
+    pub(super) blocks: Vec<Block<S>>,
+    pub(super) points: Vec<Point<S>>,
     /// Per block and lane: the manifold's index in the step's contact set
     /// (`u32::MAX` for an empty lane).
     source: Vec<[u32; 4]>,
@@ -74,17 +75,17 @@ impl<S: Real> Default for Blocks<S> {
 /// centre). Three rows instead of two per point, solved in the relax pass
 /// only, where the normal impulses have converged most.
 #[derive(Copy, Clone, Debug)]
-struct Block<S: Real> {
-    a: S::Index,
-    b: S::Index,
-    normal: V3<S>,
+pub(super) struct Block<S: Real> {
+    pub(super) a: S::Index,
+    pub(super) b: S::Index,
+    pub(super) normal: V3<S>,
     tangents: [V3<S>; 2],
-    inv_mass_a: S,
-    inv_mass_b: S,
+    pub(super) inv_mass_a: S,
+    pub(super) inv_mass_b: S,
     friction: S,
     restitution: S,
-    slop: S,
-    soft: Soft<S>,
+    pub(super) slop: S,
+    pub(super) soft: Soft<S>,
     tangent: [Row<S>; 2],
     twist: Row<S>,
     tangent_impulse: [S; 2],
@@ -95,6 +96,9 @@ struct Block<S: Real> {
     twists: bool,
     /// Whether any lane has restitution.
     bouncy: bool,
+    /// Whether [`StackSolver`] solves its normal rows (then the passes
+    /// here solve only its friction).
+    exact: bool,
     first: u32,
     count: u32,
 }
@@ -102,21 +106,21 @@ struct Block<S: Real> {
 impl<S: Real> Block<S> {
     /// Where the block's points are in its `Blocks::points`.
     #[inline]
-    fn points(&self) -> std::ops::Range<usize> {
+    pub(super) fn points(&self) -> std::ops::Range<usize> {
         self.first as usize..(self.first + self.count) as usize
     }
 }
 
 /// Point `k` of each lane's manifold.
 #[derive(Copy, Clone, Debug, Default)]
-struct Point<S> {
-    normal: Row<S>,
+pub(super) struct Point<S> {
+    pub(super) normal: Row<S>,
     /// Separation at detection time.
     separation: S,
     /// Separation now, updated after each position integration.
-    current: S,
-    normal_impulse: S,
-    max_normal_impulse: S,
+    pub(super) current: S,
+    pub(super) normal_impulse: S,
+    pub(super) max_normal_impulse: S,
     /// Normal velocity at the step start (for restitution).
     relative_velocity: S,
     /// The normal impulse applied over the whole step so far, N·s: each
@@ -133,6 +137,13 @@ pub(crate) struct ContactConstraints {
     colours: Vec<u8>,
     order: Vec<u32>,
     colouring: Colouring,
+    /// Islands of large mass ratios, solved exactly (their manifolds are
+    /// scalar blocks with `exact` set), and per manifold whether it is in
+    /// one, and the island's id.
+    stack: StackSolver,
+    selection: Selection,
+    exact: Vec<bool>,
+    island: Vec<u32>,
 }
 
 /// The small rotation `θ` with `q = exp(θ/2)`.
@@ -168,6 +179,7 @@ impl ContactConstraints {
         bodies: &[Body],
         states: &[SolverState],
         masses: &[SolverMass],
+        jointed: &[bool],
     ) {
         let dynamic = |i: u32| bodies[i as usize].is_dynamic().then_some(i);
         self.colouring.colour(
@@ -175,6 +187,20 @@ impl ContactConstraints {
             set.manifolds.iter().map(|m| (dynamic(m.a), dynamic(m.b))),
             &mut self.colours,
         );
+        self.selection.select(
+            bodies.len(),
+            set.manifolds.iter().map(|m| (m.a, m.b, m.count)),
+            |i| bodies[i as usize].is_dynamic().then(|| 1.0 / masses[i as usize].inv_mass),
+            |i| jointed.get(i as usize).copied().unwrap_or(false),
+            &mut self.exact,
+            &mut self.island,
+        );
+        // The exact islands' manifolds are solved one at a time (scalar).
+        for (c, &exact) in self.colours.iter_mut().zip(&self.exact) {
+            if exact {
+                *c = OVERFLOW;
+            }
+        }
         // Manifolds by colour, in contact-set order within a colour.
         self.order.clear();
         self.order.extend(0..set.manifolds.len() as u32);
@@ -192,6 +218,24 @@ impl ContactConstraints {
         self.overflow.clear();
         for &i in rest {
             self.overflow.push(&input, &[i]);
+        }
+        self.stack.clear();
+        if self.exact.iter().any(|&e| e) {
+            // Each island's blocks together, islands in order of their id.
+            let mut members: Vec<(u32, u32)> = rest
+                .iter()
+                .enumerate()
+                .filter(|&(_, &m)| self.exact[m as usize])
+                .map(|(k, &m)| (self.island[m as usize], k as u32))
+                .collect();
+            members.sort_unstable();
+            for run in members.chunk_by(|x, y| x.0 == y.0) {
+                let blocks: Vec<u32> = run.iter().map(|&(_, k)| k).collect();
+                for &k in &blocks {
+                    self.overflow.blocks[k as usize].exact = true;
+                }
+                self.stack.push(&self.overflow, &blocks);
+            }
         }
     }
 
@@ -214,8 +258,9 @@ impl ContactConstraints {
     /// velocity error a pushing point had before this pass corrected it
     /// (m/s): how far the pass before it was from converged.
     pub(crate) fn solve(&mut self, states: &mut [SolverState], ctx: &StepContext, use_bias: bool, friction: bool) -> f32 {
+        let exact = if self.stack.is_empty() { 0.0 } else { self.stack.solve(&mut self.overflow, states, ctx, use_bias) };
         let a = self.wide.solve(states, ctx, use_bias, friction);
-        a.max(self.overflow.solve(states, ctx, use_bias, friction))
+        a.max(self.overflow.solve(states, ctx, use_bias, friction)).max(exact)
     }
 
     /// Collisions, before the first substep's solve (after its gravity):
@@ -403,6 +448,7 @@ impl<S: Real> Blocks<S> {
             twist_radius: S::from_fn(|i| radius[i]),
             twists: radius.iter().any(|&r| r > 0.0),
             bouncy: restitution.iter().any(|&e| e > 0.0),
+            exact: false,
             first,
             count,
         });
@@ -464,7 +510,7 @@ impl<S: Real> Blocks<S> {
             let (mut va, mut vb) = (S::gather(states, blk.a), S::gather(states, blk.b));
             let n = blk.normal;
             let range = blk.points();
-            let points = &mut self.points[range];
+            let points = &mut self.points[if blk.exact { 0..0 } else { range }];
             for p in points.iter_mut() {
                 let s = p.current;
                 // Apart: close the gap within the substep, rigidly. Overlapping:

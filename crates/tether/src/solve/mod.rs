@@ -28,6 +28,7 @@ mod joint;
 mod lane;
 mod row;
 mod soft;
+mod stack;
 mod state;
 
 pub(crate) use joint::{joint_coordinate, joint_errors};
@@ -136,6 +137,8 @@ pub(crate) struct Solver {
     forest_version: Option<u64>,
     /// Per solver body: whether it has a contact this step.
     touching: Vec<bool>,
+    /// Per body: whether a joint holds it.
+    jointed: Vec<bool>,
 }
 
 #[derive(Copy, Clone, Debug)]
@@ -245,7 +248,18 @@ impl Solver {
         if direct {
             self.forest.begin_step(&self.joints, &self.states, &self.masses, ctx);
         }
-        self.contacts.prepare(ctx, contact_set, bodies, &self.states, &self.masses);
+        // Bodies with joints: their contacts stay with the passes (the exact
+        // contact solve of `stack` knows nothing of joints).
+        self.jointed.clear();
+        self.jointed.resize(self.states.len(), false);
+        for j in &self.joints {
+            for body in [j.a, j.b] {
+                if let Some(x) = self.jointed.get_mut(body as usize) {
+                    *x = true;
+                }
+            }
+        }
+        self.contacts.prepare(ctx, contact_set, bodies, &self.states, &self.masses, &self.jointed);
 
         if direct {
             self.touching.clear();
