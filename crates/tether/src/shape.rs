@@ -6,8 +6,9 @@ use crate::math::{finite_vec, size, unit_vec};
 use crate::{Error, Quat, Vec3};
 use parry3d::bounding_volume::Aabb;
 use parry3d::math::Pose;
-use parry3d::shape::{HeightFieldFlags, SharedShape, Triangle, TriMeshFlags};
+use parry3d::shape::{HeightFieldFlags, SharedShape, Triangle, TriMeshFlags, TrianglePseudoNormals};
 use parry3d::utils::Array2;
+use std::sync::Arc;
 
 /// A triangle whose height over its longest edge is below this fraction of
 /// that edge is refused as degenerate: its normal would be mostly round-off
@@ -153,7 +154,15 @@ pub(crate) struct Collider {
     /// The radius of a sphere bounding the shape around the body origin
     /// (infinite for a plane), used to bound how fast its points move.
     pub(crate) bounding_radius: f32,
+    /// A heightfield's normal cones, one per triangle (see
+    /// [`Collider::triangle_cone`]); empty for other shapes.
+    cones: Arc<[Option<TrianglePseudoNormals>]>,
 }
+
+/// A heightfield with at most this many triangles keeps their normal cones
+/// (52 bytes each: 13 MB at the cap, 0.4 MB for the 8,192 of the terrain
+/// scene); a larger one has them rebuilt per contact test as before.
+const MAX_CACHED_CONES: usize = 1 << 18;
 
 impl Shape {
     /// Validates the shape and returns it in canonical form (unit plane
@@ -226,7 +235,17 @@ impl Shape {
                 local.mins.abs().max(local.maxs.abs()).length()
             }
         };
-        Ok((shape, Collider { shape: parry, bounding_radius }))
+        // parry rebuilds a heightfield triangle's cone from the four
+        // triangles around it (with three square roots) on every call: that
+        // was a quarter of the terrain scene's narrow phase. They depend on
+        // the triangle alone, so they are built once here.
+        let cones = match parry.as_heightfield() {
+            Some(field) if 2 * field.nrows() * field.ncols() <= MAX_CACHED_CONES => {
+                (0..(2 * field.nrows() * field.ncols()) as u32).map(|id| field.triangle_normal_constraints(id)).collect()
+            }
+            _ => Arc::from([]),
+        };
+        Ok((shape, Collider { shape: parry, bounding_radius, cones }))
     }
 
     /// Whether this is a plane (an unbounded half-space).
@@ -332,6 +351,20 @@ fn heightfield(heights: &[f32], rows: usize, cols: usize, scale: Vec3) -> Result
 }
 
 impl Collider {
+    /// The normal cone of triangle `id` of a triangle mesh or heightfield
+    /// (its face normal and its edges' pseudo-normals, from the triangles
+    /// beside it), inside which contact normals on it are kept; `None` for
+    /// other shapes and for degenerate triangles.
+    pub(crate) fn triangle_cone(&self, id: u32) -> Option<TrianglePseudoNormals> {
+        if let Some(cone) = self.cones.get(id as usize) {
+            return cone.clone();
+        }
+        match self.shape.as_trimesh() {
+            Some(mesh) => mesh.triangle_normal_constraints(id),
+            None => self.shape.as_heightfield().and_then(|f| f.triangle_normal_constraints(id)),
+        }
+    }
+
     /// The world bounding box of the shape at the given pose.
     pub(crate) fn aabb(&self, position: Vec3, rotation: Quat) -> Aabb {
         self.shape.compute_aabb(&Pose::from_parts(position, rotation))

@@ -18,7 +18,7 @@ use parry3d::bounding_volume::BoundingVolume;
 use parry3d::math::Pose;
 use parry3d::query::details::NormalConstraints;
 use parry3d::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
-use parry3d::shape::{Triangle, TrianglePseudoNormals};
+use parry3d::shape::Triangle;
 
 /// One contact point of a manifold.
 #[derive(Copy, Clone, Debug, PartialEq)]
@@ -479,11 +479,16 @@ impl NarrowPhase {
         self.triangles.dedup_by_key(|t| t.0);
         let inv_rot_a = a.rotation.inverse();
         let (first_manifold, first_point) = (out.manifolds.len(), out.points.len());
+        let test = ReachTest::new(b.collider.shape.as_ref(), b.collider.bounding_radius, &pos12, reach);
         for &(id, triangle) in &self.triangles {
-            let cone: Option<TrianglePseudoNormals> = match shape.as_trimesh() {
-                Some(mesh) => mesh.triangle_normal_constraints(id),
-                None => shape.as_heightfield().and_then(|f| f.triangle_normal_constraints(id)),
-            };
+            // Most triangles whose boxes meet B's are out of reach (three
+            // in four in the terrain scene): a separating axis shows it for
+            // a fraction of parry's manifold and of the cone (a
+            // heightfield builds its neighbours' triangles for it).
+            if test.out_of_reach(&triangle) {
+                continue;
+            }
+            let cone = a.collider.triangle_cone(id);
             let m = &mut self.scratch;
             m.clear();
             m.local_n1 = Vec3::ZERO;
@@ -596,23 +601,30 @@ impl NarrowPhase {
             return;
         }
         let points = &out.points[first_point..];
-        self.owner.clear();
-        for (k, m) in manifolds.iter().enumerate() {
-            self.owner.extend(std::iter::repeat_n(k as u32, m.count as usize));
-        }
         let tol2 = (DUPLICATE_DISTANCE * b.collider.bounding_radius).powi(2);
         let cos = DUPLICATE_ANGLE.cos();
         self.keep.clear();
         self.keep.resize(points.len(), true);
-        for (i, p) in points.iter().enumerate() {
-            let mi = &manifolds[self.owner[i] as usize];
-            self.keep[i] = !points.iter().enumerate().any(|(j, q)| {
-                let mj = &manifolds[self.owner[j] as usize];
-                self.owner[j] != self.owner[i]
-                    && q.local_b.distance_squared(p.local_b) <= tol2
-                    && mi.local_normal.dot(mj.local_normal) >= cos
-                    && (q.separation < p.separation || (q.separation == p.separation && j < i))
-            });
+        // By pairs of manifolds whose normals agree, then their points: the
+        // normals are compared once per pair of manifolds, not of points.
+        let range = |m: &Manifold| m.first as usize - first_point..(m.first + m.count) as usize - first_point;
+        for (k, mi) in manifolds.iter().enumerate() {
+            for (l, mj) in manifolds.iter().enumerate() {
+                if k == l || mi.local_normal.dot(mj.local_normal) < cos {
+                    continue;
+                }
+                for i in range(mi) {
+                    if !self.keep[i] {
+                        continue;
+                    }
+                    let p = &points[i];
+                    self.keep[i] = !range(mj).any(|j| {
+                        let q = &points[j];
+                        q.local_b.distance_squared(p.local_b) <= tol2
+                            && (q.separation < p.separation || (q.separation == p.separation && j < i))
+                    });
+                }
+            }
         }
         if self.keep.iter().all(|&k| k) {
             return;
@@ -697,6 +709,85 @@ impl NarrowPhase {
                 }
                 push_parry_points(a, b, &pose_a, &pose_b, m, points);
                 Some(normal)
+            }
+        }
+    }
+}
+
+/// A cheap test of whether a triangle is out of a convex shape's reach,
+/// set up once per pair in the triangles' frame: an axis that separates
+/// them by more than the reach means parry would find no point within it.
+/// The axes are the triangle's normal, a cuboid's three face normals
+/// (parry's own first SAT axes for a cuboid) and, for a ball, the line
+/// from the triangle's nearest point to its centre (exactly parry's test).
+/// Edge–edge axes and the normal cones are left to parry.
+struct ReachTest<'a> {
+    /// The shape's origin, in the triangles' frame.
+    center: Vec3,
+    /// A radius bounding the shape around its origin.
+    radius: f32,
+    reach: f32,
+    kind: ReachShape<'a>,
+}
+
+enum ReachShape<'a> {
+    /// A ball: its bounding sphere is the shape.
+    Ball,
+    /// A cuboid's axes (in the triangles' frame) and half extents.
+    Cuboid([Vec3; 3], Vec3),
+    /// Any other shape, by its support function at its pose (if convex).
+    Other(Option<&'a dyn parry3d::shape::SupportMap>, &'a Pose),
+}
+
+impl<'a> ReachTest<'a> {
+    fn new(shape: &'a dyn parry3d::shape::Shape, radius: f32, pose: &'a Pose, reach: f32) -> Self {
+        let kind = if shape.as_ball().is_some() {
+            ReachShape::Ball
+        } else if let Some(cuboid) = shape.as_cuboid() {
+            ReachShape::Cuboid([Vec3::X, Vec3::Y, Vec3::Z].map(|u| pose.rotation * u), cuboid.half_extents)
+        } else {
+            ReachShape::Other(shape.as_support_map(), pose)
+        };
+        ReachTest { center: pose.translation, radius, reach, kind }
+    }
+
+    fn out_of_reach(&self, t: &Triangle) -> bool {
+        use parry3d::query::PointQuery;
+        let c = self.center;
+        let n = (t.b - t.a).cross(t.c - t.a).normalize_or_zero();
+        let d = n.dot(c - t.a);
+        if d.abs() > self.radius + self.reach {
+            return true;
+        }
+        match &self.kind {
+            // parry projects the centre on the triangle anyway, before
+            // anything else: doing it here too only costs.
+            ReachShape::Ball => false,
+            ReachShape::Cuboid(axes, h) => {
+                // The cuboid's extent along the normal, on the centre's
+                // side: beyond reach, all of it is.
+                let extent = h.x * axes[0].dot(n).abs() + h.y * axes[1].dot(n).abs() + h.z * axes[2].dot(n).abs();
+                if d.abs() - extent > self.reach {
+                    return true;
+                }
+                for (k, u) in axes.iter().enumerate() {
+                    let (pa, pb, pc) = (u.dot(t.a - c), u.dot(t.b - c), u.dot(t.c - c));
+                    let limit = h[k] + self.reach;
+                    if pa.min(pb).min(pc) > limit || pa.max(pb).max(pc) < -limit {
+                        return true;
+                    }
+                }
+                t.distance_to_local_point(c, true) > self.radius + self.reach
+            }
+            ReachShape::Other(support, pose) => {
+                if let (Some(support), true) = (support, n != Vec3::ZERO) {
+                    let side = if d >= 0.0 { 1.0 } else { -1.0 };
+                    let p = support.support_point(pose, -side * n);
+                    if side * n.dot(p - t.a) > self.reach {
+                        return true;
+                    }
+                }
+                t.distance_to_local_point(c, true) > self.radius + self.reach
             }
         }
     }
