@@ -200,6 +200,9 @@ pub(crate) struct NarrowPhase {
     merged_manifolds: Vec<Manifold>,
     merged_points: Vec<ManifoldPoint>,
     group: Vec<ManifoldPoint>,
+    /// A composite pair's points in order along x in B's frame (looking
+    /// for repeats).
+    order: Vec<u64>,
 }
 
 /// Points of B closer than this fraction of its bounding radius, on two
@@ -601,30 +604,50 @@ impl NarrowPhase {
             return;
         }
         let points = &out.points[first_point..];
+        self.owner.clear();
+        for (k, m) in manifolds.iter().enumerate() {
+            self.owner.extend(std::iter::repeat_n(k as u32, m.count as usize));
+        }
         let tol2 = (DUPLICATE_DISTANCE * b.collider.bounding_radius).powi(2);
         let cos = DUPLICATE_ANGLE.cos();
+        // The points in order of their x in B's frame: a point's repeats lie
+        // within the tolerance of it along x, so each point looks only at a
+        // window of that order, not at every other point (a box on a
+        // heightfield has some forty points on up to ten triangles; the
+        // search over all pairs was 8% of the terrain scene's step).
+        // Sorted as integers: x's bits in `f32::total_cmp`'s order, then the
+        // index (twice as fast as comparing through the points).
+        self.order.clear();
+        self.order.extend(points.iter().enumerate().map(|(i, p)| {
+            let bits = p.local_b.x.to_bits() as i32;
+            let ordered = (bits ^ ((((bits >> 31) as u32) >> 1) as i32)) as u32 ^ 0x8000_0000;
+            (u64::from(ordered) << 32) | i as u64
+        }));
+        self.order.sort_unstable();
         self.keep.clear();
         self.keep.resize(points.len(), true);
-        // By pairs of manifolds whose normals agree, then their points: the
-        // normals are compared once per pair of manifolds, not of points.
-        let range = |m: &Manifold| m.first as usize - first_point..(m.first + m.count) as usize - first_point;
-        for (k, mi) in manifolds.iter().enumerate() {
-            for (l, mj) in manifolds.iter().enumerate() {
-                if k == l || mi.local_normal.dot(mj.local_normal) < cos {
-                    continue;
+        let (owner, order) = (&self.owner, &self.order);
+        for (r, &i) in order.iter().enumerate() {
+            let (i, p) = (i as u32 as usize, &points[i as u32 as usize]);
+            let mi = &manifolds[owner[i] as usize];
+            // Whether `j` repeats `i`, deeper or earlier; `None` once `j` is
+            // farther along x than the tolerance (as is every point after
+            // it): then `d² ≥ dx² > tol²`, in floating point too.
+            let repeats = |j: u64| {
+                let (j, q) = (j as u32 as usize, &points[j as u32 as usize]);
+                let dx = q.local_b.x - p.local_b.x;
+                if dx * dx > tol2 {
+                    return None;
                 }
-                for i in range(mi) {
-                    if !self.keep[i] {
-                        continue;
-                    }
-                    let p = &points[i];
-                    self.keep[i] = !range(mj).any(|j| {
-                        let q = &points[j];
-                        q.local_b.distance_squared(p.local_b) <= tol2
-                            && (q.separation < p.separation || (q.separation == p.separation && j < i))
-                    });
-                }
-            }
+                Some(
+                    owner[j] != owner[i]
+                        && q.local_b.distance_squared(p.local_b) <= tol2
+                        && mi.local_normal.dot(manifolds[owner[j] as usize].local_normal) >= cos
+                        && (q.separation < p.separation || (q.separation == p.separation && j < i)),
+                )
+            };
+            let after = order[r + 1..].iter().map_while(|&j| repeats(j)).any(|d| d);
+            self.keep[i] = !(after || order[..r].iter().rev().map_while(|&j| repeats(j)).any(|d| d));
         }
         if self.keep.iter().all(|&k| k) {
             return;
