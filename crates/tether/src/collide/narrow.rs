@@ -16,9 +16,9 @@ use crate::body::Body;
 use crate::{Quat, Shape, Vec3};
 use parry3d::bounding_volume::BoundingVolume;
 use parry3d::math::Pose;
-use parry3d::query::details::NormalConstraints;
+use parry3d::query::details::{contact_manifold_convex_ball, contact_manifold_cuboid_triangle, NormalConstraints};
 use parry3d::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
-use parry3d::shape::Triangle;
+use parry3d::shape::{Ball, Cuboid, Triangle};
 
 /// One contact point of a manifold.
 #[derive(Copy, Clone, Debug, PartialEq)]
@@ -483,11 +483,18 @@ impl NarrowPhase {
         let inv_rot_a = a.rotation.inverse();
         let (first_manifold, first_point) = (out.manifolds.len(), out.points.len());
         let test = ReachTest::new(b.collider.shape.as_ref(), b.collider.bounding_radius, &pos12, reach);
+        let pos21 = pos12.inverse();
+        let shape_b = b.collider.shape.as_ref();
+        let pair_shape = match (shape_b.as_ball(), shape_b.as_cuboid()) {
+            (Some(ball), _) => PairShape::Ball(ball),
+            (None, Some(cuboid)) => PairShape::Cuboid(cuboid),
+            (None, None) => PairShape::Other(shape_b),
+        };
         for &(id, triangle) in &self.triangles {
-            // Most triangles whose boxes meet B's are out of reach (three
-            // in four in the terrain scene): a separating axis shows it for
-            // a fraction of parry's manifold and of the cone (a
-            // heightfield builds its neighbours' triangles for it).
+            // Many triangles whose boxes meet B's are out of reach (of a
+            // box's, a third in the terrain scene, 60% in the mesh bowl): a
+            // separating axis shows it for a fraction of the cost of
+            // parry's manifold.
             if test.out_of_reach(&triangle) {
                 continue;
             }
@@ -496,15 +503,22 @@ impl NarrowPhase {
             m.clear();
             m.local_n1 = Vec3::ZERO;
             m.local_n2 = Vec3::ZERO;
-            let found = DefaultQueryDispatcher.contact_manifold_convex_convex(
-                &pos12,
-                &triangle,
-                b.collider.shape.as_ref(),
-                cone.as_ref().map(|c| c as &dyn NormalConstraints),
-                None,
-                reach,
-                m,
-            );
+            let cone = cone.as_ref().map(|c| c as &dyn NormalConstraints);
+            // What parry's dispatcher would call, without its look-ups and
+            // the inverse pose it takes per triangle.
+            let found = match pair_shape {
+                PairShape::Ball(ball) => {
+                    contact_manifold_convex_ball(&pos12, &triangle, ball, cone, None, reach, m, false);
+                    Ok(())
+                }
+                PairShape::Cuboid(cuboid) => {
+                    contact_manifold_cuboid_triangle(&pos21, &pos12, cuboid, &triangle, None, cone, reach, m, true);
+                    Ok(())
+                }
+                PairShape::Other(shape) => {
+                    DefaultQueryDispatcher.contact_manifold_convex_convex(&pos12, &triangle, shape, cone, None, reach, m)
+                }
+            };
             if found.is_err() || m.points.is_empty() {
                 continue;
             }
@@ -735,6 +749,15 @@ impl NarrowPhase {
             }
         }
     }
+}
+
+/// The convex shape of a composite pair, as parry's manifold functions for
+/// it against a triangle take it.
+#[derive(Copy, Clone)]
+enum PairShape<'a> {
+    Ball(&'a Ball),
+    Cuboid(&'a Cuboid),
+    Other(&'a dyn parry3d::shape::Shape),
 }
 
 /// A cheap test of whether a triangle is out of a convex shape's reach,
