@@ -800,9 +800,14 @@ impl<'a> ReachTest<'a> {
     fn out_of_reach(&self, t: &Triangle) -> bool {
         use parry3d::query::PointQuery;
         let c = self.center;
-        let n = (t.b - t.a).cross(t.c - t.a).normalize_or_zero();
-        let d = n.dot(c - t.a);
-        if d.abs() > self.radius + self.reach {
+        // The normal is left unnormalised (every test below is scaled by
+        // its length, and compared squared): the square root and division
+        // were a quarter of this test's time.
+        let n = (t.b - t.a).cross(t.c - t.a);
+        let n2 = n.length_squared();
+        let d = n.dot(c - t.a).abs();
+        let far = |gap: f32, limit: f32| gap > 0.0 && gap * gap > limit * limit * n2;
+        if far(d, self.radius + self.reach) {
             return true;
         }
         match &self.kind {
@@ -813,7 +818,7 @@ impl<'a> ReachTest<'a> {
                 // The cuboid's extent along the normal, on the centre's
                 // side: beyond reach, all of it is.
                 let extent = h.x * axes[0].dot(n).abs() + h.y * axes[1].dot(n).abs() + h.z * axes[2].dot(n).abs();
-                if d.abs() - extent > self.reach {
+                if far(d - extent, self.reach) {
                     return true;
                 }
                 for (k, u) in axes.iter().enumerate() {
@@ -826,8 +831,9 @@ impl<'a> ReachTest<'a> {
                 t.distance_to_local_point(c, true) > self.radius + self.reach
             }
             ReachShape::Other(support, pose) => {
-                if let (Some(support), true) = (support, n != Vec3::ZERO) {
-                    let side = if d >= 0.0 { 1.0 } else { -1.0 };
+                if let (Some(support), true) = (support, n2 > 0.0) {
+                    let n = n / n2.sqrt();
+                    let side = if n.dot(c - t.a) >= 0.0 { 1.0 } else { -1.0 };
                     let p = support.support_point(pose, -side * n);
                     if side * n.dot(p - t.a) > self.reach {
                         return true;
