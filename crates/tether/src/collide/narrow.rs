@@ -9,7 +9,8 @@
 //! tested as a convex triangle whose contact normals parry keeps inside the
 //! normal cone of its edges (pseudo-normals from the neighbouring triangles),
 //! so a body sliding or rolling across an edge inside a flat or convex
-//! surface gets the face normal, never a bump from the edge.
+//! surface gets the face normal, never a bump from the edge. A triangle a
+//! cheap separating axis puts out of reach (`ReachTest`) skips parry.
 
 use super::{sphere_plane, sphere_sphere_or, ContactData};
 use crate::body::Body;
@@ -755,27 +756,34 @@ impl NarrowPhase {
 /// it against a triangle take it.
 #[derive(Copy, Clone)]
 enum PairShape<'a> {
+    /// parry's `contact_manifold_convex_ball`.
     Ball(&'a Ball),
+    /// parry's `contact_manifold_cuboid_triangle`.
     Cuboid(&'a Cuboid),
+    /// Whatever parry's dispatcher picks.
     Other(&'a dyn parry3d::shape::Shape),
 }
 
 /// A cheap test of whether a triangle is out of a convex shape's reach,
 /// set up once per pair in the triangles' frame: an axis that separates
 /// them by more than the reach means parry would find no point within it.
-/// The axes are the triangle's normal, a cuboid's three face normals
-/// (parry's own first SAT axes for a cuboid) and, for a ball, the line
-/// from the triangle's nearest point to its centre (exactly parry's test).
-/// Edge–edge axes and the normal cones are left to parry.
+/// The axes are the triangle's normal (against the shape's bounding
+/// sphere, then its support point), a cuboid's three face normals (parry's
+/// own first SAT axes for a cuboid) and the line from the triangle's
+/// nearest point to the shape's origin (against the bounding sphere).
+/// A ball gets the first only: parry's ball test starts with the nearest
+/// point. Edge–edge axes and the normal cones are left to parry.
 struct ReachTest<'a> {
     /// The shape's origin, in the triangles' frame.
     center: Vec3,
     /// A radius bounding the shape around its origin.
     radius: f32,
+    /// How far apart points are still made.
     reach: f32,
     kind: ReachShape<'a>,
 }
 
+/// What [`ReachTest`] knows of the shape beyond its bounding sphere.
 enum ReachShape<'a> {
     /// A ball: its bounding sphere is the shape.
     Ball,
