@@ -9,16 +9,17 @@
 //! tested as a convex triangle whose contact normals parry keeps inside the
 //! normal cone of its edges (pseudo-normals from the neighbouring triangles),
 //! so a body sliding or rolling across an edge inside a flat or convex
-//! surface gets the face normal, never a bump from the edge.
+//! surface gets the face normal, never a bump from the edge. A triangle a
+//! cheap separating axis puts out of reach (`ReachTest`) skips parry.
 
 use super::{sphere_plane, sphere_sphere_or, ContactData};
 use crate::body::Body;
 use crate::{Quat, Shape, Vec3};
 use parry3d::bounding_volume::BoundingVolume;
 use parry3d::math::Pose;
-use parry3d::query::details::NormalConstraints;
+use parry3d::query::details::{contact_manifold_convex_ball, contact_manifold_cuboid_triangle, NormalConstraints};
 use parry3d::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
-use parry3d::shape::{Triangle, TrianglePseudoNormals};
+use parry3d::shape::{Ball, Cuboid, Triangle};
 
 /// One contact point of a manifold.
 #[derive(Copy, Clone, Debug, PartialEq)]
@@ -200,6 +201,9 @@ pub(crate) struct NarrowPhase {
     merged_manifolds: Vec<Manifold>,
     merged_points: Vec<ManifoldPoint>,
     group: Vec<ManifoldPoint>,
+    /// A composite pair's points in order along x in B's frame (looking
+    /// for repeats).
+    order: Vec<u64>,
 }
 
 /// Points of B closer than this fraction of its bounding radius, on two
@@ -479,24 +483,43 @@ impl NarrowPhase {
         self.triangles.dedup_by_key(|t| t.0);
         let inv_rot_a = a.rotation.inverse();
         let (first_manifold, first_point) = (out.manifolds.len(), out.points.len());
+        let test = ReachTest::new(b.collider.shape.as_ref(), b.collider.bounding_radius, &pos12, reach);
+        let pos21 = pos12.inverse();
+        let shape_b = b.collider.shape.as_ref();
+        let pair_shape = match (shape_b.as_ball(), shape_b.as_cuboid()) {
+            (Some(ball), _) => PairShape::Ball(ball),
+            (None, Some(cuboid)) => PairShape::Cuboid(cuboid),
+            (None, None) => PairShape::Other(shape_b),
+        };
         for &(id, triangle) in &self.triangles {
-            let cone: Option<TrianglePseudoNormals> = match shape.as_trimesh() {
-                Some(mesh) => mesh.triangle_normal_constraints(id),
-                None => shape.as_heightfield().and_then(|f| f.triangle_normal_constraints(id)),
-            };
+            // Many triangles whose boxes meet B's are out of reach (of a
+            // box's, a third in the terrain scene, 60% in the mesh bowl): a
+            // separating axis shows it for a fraction of the cost of
+            // parry's manifold.
+            if test.out_of_reach(&triangle) {
+                continue;
+            }
+            let cone = a.collider.triangle_cone(id);
             let m = &mut self.scratch;
             m.clear();
             m.local_n1 = Vec3::ZERO;
             m.local_n2 = Vec3::ZERO;
-            let found = DefaultQueryDispatcher.contact_manifold_convex_convex(
-                &pos12,
-                &triangle,
-                b.collider.shape.as_ref(),
-                cone.as_ref().map(|c| c as &dyn NormalConstraints),
-                None,
-                reach,
-                m,
-            );
+            let cone = cone.as_ref().map(|c| c as &dyn NormalConstraints);
+            // What parry's dispatcher would call, without its look-ups and
+            // the inverse pose it takes per triangle.
+            let found = match pair_shape {
+                PairShape::Ball(ball) => {
+                    contact_manifold_convex_ball(&pos12, &triangle, ball, cone, None, reach, m, false);
+                    Ok(())
+                }
+                PairShape::Cuboid(cuboid) => {
+                    contact_manifold_cuboid_triangle(&pos21, &pos12, cuboid, &triangle, None, cone, reach, m, true);
+                    Ok(())
+                }
+                PairShape::Other(shape) => {
+                    DefaultQueryDispatcher.contact_manifold_convex_convex(&pos12, &triangle, shape, cone, None, reach, m)
+                }
+            };
             if found.is_err() || m.points.is_empty() {
                 continue;
             }
@@ -602,17 +625,44 @@ impl NarrowPhase {
         }
         let tol2 = (DUPLICATE_DISTANCE * b.collider.bounding_radius).powi(2);
         let cos = DUPLICATE_ANGLE.cos();
+        // The points in order of their x in B's frame: a point's repeats lie
+        // within the tolerance of it along x, so each point looks only at a
+        // window of that order, not at every other point (a box on a
+        // heightfield has some forty points on up to ten triangles; the
+        // search over all pairs was 8% of the terrain scene's step).
+        // Sorted as integers: x's bits in `f32::total_cmp`'s order, then the
+        // index (twice as fast as comparing through the points).
+        self.order.clear();
+        self.order.extend(points.iter().enumerate().map(|(i, p)| {
+            let bits = p.local_b.x.to_bits() as i32;
+            let ordered = (bits ^ ((((bits >> 31) as u32) >> 1) as i32)) as u32 ^ 0x8000_0000;
+            (u64::from(ordered) << 32) | i as u64
+        }));
+        self.order.sort_unstable();
         self.keep.clear();
         self.keep.resize(points.len(), true);
-        for (i, p) in points.iter().enumerate() {
-            let mi = &manifolds[self.owner[i] as usize];
-            self.keep[i] = !points.iter().enumerate().any(|(j, q)| {
-                let mj = &manifolds[self.owner[j] as usize];
-                self.owner[j] != self.owner[i]
-                    && q.local_b.distance_squared(p.local_b) <= tol2
-                    && mi.local_normal.dot(mj.local_normal) >= cos
-                    && (q.separation < p.separation || (q.separation == p.separation && j < i))
-            });
+        let (owner, order) = (&self.owner, &self.order);
+        for (r, &i) in order.iter().enumerate() {
+            let (i, p) = (i as u32 as usize, &points[i as u32 as usize]);
+            let mi = &manifolds[owner[i] as usize];
+            // Whether `j` repeats `i`, deeper or earlier; `None` once `j` is
+            // farther along x than the tolerance (as is every point after
+            // it): then `d² ≥ dx² > tol²`, in floating point too.
+            let repeats = |j: u64| {
+                let (j, q) = (j as u32 as usize, &points[j as u32 as usize]);
+                let dx = q.local_b.x - p.local_b.x;
+                if dx * dx > tol2 {
+                    return None;
+                }
+                Some(
+                    owner[j] != owner[i]
+                        && q.local_b.distance_squared(p.local_b) <= tol2
+                        && mi.local_normal.dot(manifolds[owner[j] as usize].local_normal) >= cos
+                        && (q.separation < p.separation || (q.separation == p.separation && j < i)),
+                )
+            };
+            let after = order[r + 1..].iter().map_while(|&j| repeats(j)).any(|d| d);
+            self.keep[i] = !(after || order[..r].iter().rev().map_while(|&j| repeats(j)).any(|d| d));
         }
         if self.keep.iter().all(|&k| k) {
             return;
@@ -697,6 +747,107 @@ impl NarrowPhase {
                 }
                 push_parry_points(a, b, &pose_a, &pose_b, m, points);
                 Some(normal)
+            }
+        }
+    }
+}
+
+/// The convex shape of a composite pair, as parry's manifold functions for
+/// it against a triangle take it.
+#[derive(Copy, Clone)]
+enum PairShape<'a> {
+    /// parry's `contact_manifold_convex_ball`.
+    Ball(&'a Ball),
+    /// parry's `contact_manifold_cuboid_triangle`.
+    Cuboid(&'a Cuboid),
+    /// Whatever parry's dispatcher picks.
+    Other(&'a dyn parry3d::shape::Shape),
+}
+
+/// A cheap test of whether a triangle is out of a convex shape's reach,
+/// set up once per pair in the triangles' frame: an axis that separates
+/// them by more than the reach means parry would find no point within it.
+/// The axes are the triangle's normal (against the shape's bounding
+/// sphere, then its support point), a cuboid's three face normals (parry's
+/// own first SAT axes for a cuboid) and the line from the triangle's
+/// nearest point to the shape's origin (against the bounding sphere).
+/// A ball gets the first only: parry's ball test starts with the nearest
+/// point. Edge–edge axes and the normal cones are left to parry.
+struct ReachTest<'a> {
+    /// The shape's origin, in the triangles' frame.
+    center: Vec3,
+    /// A radius bounding the shape around its origin.
+    radius: f32,
+    /// How far apart points are still made.
+    reach: f32,
+    kind: ReachShape<'a>,
+}
+
+/// What [`ReachTest`] knows of the shape beyond its bounding sphere.
+enum ReachShape<'a> {
+    /// A ball: its bounding sphere is the shape.
+    Ball,
+    /// A cuboid's axes (in the triangles' frame) and half extents.
+    Cuboid([Vec3; 3], Vec3),
+    /// Any other shape, by its support function at its pose (if convex).
+    Other(Option<&'a dyn parry3d::shape::SupportMap>, &'a Pose),
+}
+
+impl<'a> ReachTest<'a> {
+    fn new(shape: &'a dyn parry3d::shape::Shape, radius: f32, pose: &'a Pose, reach: f32) -> Self {
+        let kind = if shape.as_ball().is_some() {
+            ReachShape::Ball
+        } else if let Some(cuboid) = shape.as_cuboid() {
+            ReachShape::Cuboid([Vec3::X, Vec3::Y, Vec3::Z].map(|u| pose.rotation * u), cuboid.half_extents)
+        } else {
+            ReachShape::Other(shape.as_support_map(), pose)
+        };
+        ReachTest { center: pose.translation, radius, reach, kind }
+    }
+
+    fn out_of_reach(&self, t: &Triangle) -> bool {
+        use parry3d::query::PointQuery;
+        let c = self.center;
+        // The normal is left unnormalised (every test below is scaled by
+        // its length, and compared squared): the square root and division
+        // were a quarter of this test's time.
+        let n = (t.b - t.a).cross(t.c - t.a);
+        let n2 = n.length_squared();
+        let d = n.dot(c - t.a).abs();
+        let far = |gap: f32, limit: f32| gap > 0.0 && gap * gap > limit * limit * n2;
+        if far(d, self.radius + self.reach) {
+            return true;
+        }
+        match &self.kind {
+            // parry projects the centre on the triangle anyway, before
+            // anything else: doing it here too only costs.
+            ReachShape::Ball => false,
+            ReachShape::Cuboid(axes, h) => {
+                // The cuboid's extent along the normal, on the centre's
+                // side: beyond reach, all of it is.
+                let extent = h.x * axes[0].dot(n).abs() + h.y * axes[1].dot(n).abs() + h.z * axes[2].dot(n).abs();
+                if far(d - extent, self.reach) {
+                    return true;
+                }
+                for (k, u) in axes.iter().enumerate() {
+                    let (pa, pb, pc) = (u.dot(t.a - c), u.dot(t.b - c), u.dot(t.c - c));
+                    let limit = h[k] + self.reach;
+                    if pa.min(pb).min(pc) > limit || pa.max(pb).max(pc) < -limit {
+                        return true;
+                    }
+                }
+                t.distance_to_local_point(c, true) > self.radius + self.reach
+            }
+            ReachShape::Other(support, pose) => {
+                if let (Some(support), true) = (support, n2 > 0.0) {
+                    let n = n / n2.sqrt();
+                    let side = if n.dot(c - t.a) >= 0.0 { 1.0 } else { -1.0 };
+                    let p = support.support_point(pose, -side * n);
+                    if side * n.dot(p - t.a) > self.reach {
+                        return true;
+                    }
+                }
+                t.distance_to_local_point(c, true) > self.radius + self.reach
             }
         }
     }
