@@ -1440,7 +1440,15 @@ impl World {
             if b.kind != BodyKind::Fixed {
                 let speed = b.linear_velocity.length() + ctx.gravity.length() * b.gravity_scale.abs() * dt;
                 let spin = b.angular_velocity.length();
-                sweep = speed * dt + if spin > 0.0 { spin * b.collider.bounding_radius * dt } else { 0.0 };
+                // Turning about its centre of mass, a ball centred there
+                // covers the same space: only its centre's offset from the
+                // centre of mass sweeps (twice the reach for a rolling
+                // ball otherwise).
+                let lever = match b.shape {
+                    Shape::Sphere { .. } => b.center.distance(b.position()),
+                    _ => b.collider.bounding_radius,
+                };
+                sweep = speed * dt + if spin > 0.0 { spin * lever * dt } else { 0.0 };
             }
             s.sweeps.push(sweep);
             s.proxies.push(match &b.shape {
