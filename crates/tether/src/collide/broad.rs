@@ -1,5 +1,5 @@
 //! Broad phase: a uniform grid over the bodies' swept, inflated bounding
-//! boxes, with the seed's AABB test on the pairs that share a cell. Planes
+//! boxes, with the seed's AABB test on the pairs in neighbouring cells. Planes
 //! have no bounded box; they are tested against each body's box directly. The candidate list comes out sorted, so everything downstream
 //! runs in the same order every time.
 
@@ -48,16 +48,16 @@ pub(crate) enum Proxy {
 /// Reusable buffers, so a step allocates nothing once warmed up.
 #[derive(Default, Clone)]
 pub(crate) struct BroadPhase {
-    /// (cell key, box index) for every cell a regular box overlaps.
-    entries: Vec<(u64, u32)>,
+    /// The regular boxes, each in the cell of its lower corner, sorted by
+    /// cell; and per occupied cell its key and its boxes' range there.
+    entries: Vec<Entry>,
+    cells: Vec<(u64, u32, u32)>,
     /// Boxes much larger than a cell (walls, the ground as a box), tested
     /// against every box directly.
     large: Vec<u32>,
     planes: Vec<u32>,
     sizes: Vec<f32>,
     is_large: Vec<bool>,
-    /// Per box: the cell of its lower corner.
-    low_cell: Vec<glam::IVec3>,
 }
 
 /// Cells per axis are numbered within ±2²⁰; a box outside that range is
@@ -69,18 +69,52 @@ fn cell_key(x: i32, y: i32, z: i32) -> u64 {
     (pack(x) << 42) | (pack(y) << 21) | pack(z)
 }
 
+/// The 13 neighbours of a cell after it: half of the 26 around it, so that
+/// each pair of neighbouring cells is visited once.
+const FORWARD: [(i32, i32, i32); 13] = [
+    (0, 0, 1),
+    (0, 1, -1),
+    (0, 1, 0),
+    (0, 1, 1),
+    (1, -1, -1),
+    (1, -1, 0),
+    (1, -1, 1),
+    (1, 0, -1),
+    (1, 0, 0),
+    (1, 0, 1),
+    (1, 1, -1),
+    (1, 1, 0),
+    (1, 1, 1),
+];
+
+/// A box in the grid: its cell's key, its proxy's index, and what the
+/// pair test reads.
+#[derive(Copy, Clone, Debug)]
+struct Entry {
+    key: u64,
+    index: u32,
+    center: Vec3,
+    half: Vec3,
+    activity: Activity,
+    sensor: bool,
+}
+
 impl BroadPhase {
     /// Appends every pair `(i, j)`, `i < j`, whose proxies overlap and are
     /// [`pairable`], to `pairs`, sorted. Returns how many box pairs were
     /// tested.
     ///
-    /// Boxes go into a uniform grid whose cell is twice the median box size:
-    /// a typical box touches at most 8 cells and meets only its neighbours,
-    /// so the cost is O(n log n) for the sort plus the number of close
-    /// pairs. (A sweep along one axis, tried first, tested 77 000 pairs per
-    /// step for 1000 balls in a pit: everything in the same x slab.) A pair
-    /// sharing several cells is reported once, by the cell holding the
-    /// lower corner of the two boxes' intersection.
+    /// Boxes go into a uniform grid, each into the one cell of its lower
+    /// corner. The cell is as large as the largest box no more than twice
+    /// the median size (larger boxes, walls or the ground as a box, are
+    /// tested against every box): two boxes that overlap then have lower
+    /// corners at most one cell apart on each axis, so a cell's boxes meet
+    /// those of its own cell and of the 13 neighbours after it, each pair
+    /// once. The cost is O(n log n) for the sort plus the boxes near each
+    /// other. (A sweep along one axis, tried first, tested 77,000 pairs per
+    /// step for 1000 balls in a pit: everything in the same x slab. Each box
+    /// in every cell it touched, with cells of twice the median size, took
+    /// 30% of that scene's step: a pair was met in up to eight cells.)
     pub(crate) fn find_pairs(&mut self, proxies: &[Proxy], pairs: &mut Vec<(u32, u32)>) -> usize {
         pairs.clear();
         self.entries.clear();
@@ -89,8 +123,7 @@ impl BroadPhase {
         self.sizes.clear();
         self.is_large.clear();
         self.is_large.resize(proxies.len(), false);
-        self.low_cell.clear();
-        self.low_cell.resize(proxies.len(), glam::IVec3::ZERO);
+        self.cells.clear();
         for p in proxies {
             if let Proxy::Box { half, .. } = p {
                 self.sizes.push(2.0 * half.max_element());
@@ -101,63 +134,74 @@ impl BroadPhase {
         } else {
             let mid = self.sizes.len() / 2;
             let (_, median, _) = self.sizes.select_nth_unstable_by(mid, f32::total_cmp);
-            2.0 * median.max(1e-6)
+            let limit = 2.0 * *median;
+            self.sizes.iter().copied().filter(|&x| x <= limit).fold(0.0, f32::max).max(1e-6)
         };
         let inv = 1.0 / cell;
         for (i, p) in proxies.iter().enumerate() {
             match *p {
-                Proxy::Box { center, half, .. } => {
+                Proxy::Box { center, half, activity, sensor } => {
                     let lo = ((center - half) * inv).floor();
-                    let hi = ((center + half) * inv).floor();
-                    let span = hi - lo;
-                    if span.max_element() > 3.0 || lo.min_element() < -CELL_RANGE || hi.max_element() >= CELL_RANGE {
+                    if 2.0 * half.max_element() > cell || lo.min_element() < -CELL_RANGE || lo.max_element() >= CELL_RANGE {
                         self.large.push(i as u32);
                         self.is_large[i] = true;
                         continue;
                     }
-                    let (lo, hi) = (lo.as_ivec3(), hi.as_ivec3());
-                    self.low_cell[i] = lo;
-                    for x in lo.x..=hi.x {
-                        for y in lo.y..=hi.y {
-                            for z in lo.z..=hi.z {
-                                self.entries.push((cell_key(x, y, z), i as u32));
-                            }
-                        }
-                    }
+                    let lo = lo.as_ivec3();
+                    self.entries.push(Entry { key: cell_key(lo.x, lo.y, lo.z), index: i as u32, center, half, activity, sensor });
                 }
                 Proxy::Plane { .. } => self.planes.push(i as u32),
             }
         }
-        // By cell only: the order within a cell does not matter, as the pair
-        // list is sorted at the end.
-        self.entries.sort_unstable_by_key(|e| e.0);
-        let mut tested = 0;
+        // By cell; within a cell by index, so the cells' runs are the same
+        // whatever order the proxies came in (the pair list is sorted at the
+        // end anyway).
+        self.entries.sort_unstable_by_key(|e| (e.key, e.index));
         let mut start = 0;
         while start < self.entries.len() {
-            let key = self.entries[start].0;
-            let end = start + self.entries[start..].partition_point(|e| e.0 == key);
-            let run = &self.entries[start..end];
-            for (k, &(_, i)) in run.iter().enumerate() {
-                let Proxy::Box { center: ca, half: ha, activity: ma, sensor: sa } = proxies[i as usize] else { continue };
-                for &(_, j) in &run[k + 1..] {
-                    let Proxy::Box { center: cb, half: hb, activity: mb, sensor: sb } = proxies[j as usize] else { continue };
-                    if !pairable(ma, mb, sa || sb) {
-                        continue;
-                    }
-                    // Only the cell holding the intersection's lower corner
-                    // reports the pair (floor is monotonic, so that cell is
-                    // the larger of the two boxes' lower-corner cells).
-                    let corner = self.low_cell[i as usize].max(self.low_cell[j as usize]);
-                    if cell_key(corner.x, corner.y, corner.z) != key {
-                        continue;
-                    }
-                    tested += 1;
-                    if aabb_overlap(ca, ha, cb, hb) {
-                        pairs.push((i.min(j), i.max(j)));
+            let key = self.entries[start].key;
+            let end = start + self.entries[start..].partition_point(|e| e.key == key);
+            self.cells.push((key, start as u32, end as u32));
+            start = end;
+        }
+        let mut tested = 0;
+        let entries = &self.entries;
+        let mut test = |a: &Entry, b: &Entry, pairs: &mut Vec<(u32, u32)>| {
+            if !pairable(a.activity, b.activity, a.sensor || b.sensor) {
+                return;
+            }
+            tested += 1;
+            if aabb_overlap(a.center, a.half, b.center, b.half) {
+                pairs.push((a.index.min(b.index), a.index.max(b.index)));
+            }
+        };
+        // Keys add like the cells they pack (away from the grid's edge), so
+        // each neighbour's key is the cell's plus a constant, and as the
+        // cells go up so do their neighbours: one cursor per direction.
+        let mut cursor = [0usize; 13];
+        let cells = &self.cells;
+        for &(key, first, end) in cells {
+            let run = &entries[first as usize..end as usize];
+            for (k, a) in run.iter().enumerate() {
+                for b in &run[k + 1..] {
+                    test(a, b, pairs);
+                }
+            }
+            for (c, (dx, dy, dz)) in cursor.iter_mut().zip(FORWARD) {
+                let other = (key as i64 + (i64::from(dx) << 42) + (i64::from(dy) << 21) + i64::from(dz)) as u64;
+                while *c < cells.len() && cells[*c].0 < other {
+                    *c += 1;
+                }
+                if *c == cells.len() || cells[*c].0 != other {
+                    continue;
+                }
+                let (_, o_first, o_end) = cells[*c];
+                for a in run {
+                    for b in &entries[o_first as usize..o_end as usize] {
+                        test(a, b, pairs);
                     }
                 }
             }
-            start = end;
         }
         for &l in &self.large {
             let Proxy::Box { center: ca, half: ha, activity: ma, sensor: sa } = proxies[l as usize] else { continue };
