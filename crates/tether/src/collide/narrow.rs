@@ -427,6 +427,14 @@ impl NarrowPhase {
         } else {
             let first = out.points.len() as u32;
             let Some(normal) = self.collide_pair(ba, bb, reach, &mut out.points) else { return };
+            if out.points.len() - first as usize > 4 {
+                // Two aligned faces clip to up to eight points, four of them
+                // doubles of the others: four span the same support.
+                self.group.clear();
+                self.group.extend(out.points.drain(first as usize..));
+                reduce_to_four(&mut self.group, normal);
+                out.points.extend_from_slice(&self.group);
+            }
             let count = out.points.len() as u32 - first;
             if count == 0 {
                 return;
