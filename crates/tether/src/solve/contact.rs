@@ -34,7 +34,7 @@
 //! or an empty row (mass zero, so no impulse) where that manifold has fewer.
 
 use super::graph::{Colouring, OVERFLOW};
-use super::stack::{Selection, StackSolver};
+use super::stack::{Selection, StackSolver, MASS_RATIO};
 use super::lane::{BodyIndex, Real, Velocity, M3, READ_ONLY, V3};
 use super::row::Row;
 use super::state::{SolverMass, SolverState};
@@ -187,14 +187,23 @@ impl ContactConstraints {
             set.manifolds.iter().map(|m| (dynamic(m.a), dynamic(m.b))),
             &mut self.colours,
         );
-        self.selection.select(
-            bodies.len(),
-            set.manifolds.iter().map(|m| (m.a, m.b, m.count)),
-            |i| bodies[i as usize].is_dynamic().then(|| 1.0 / masses[i as usize].inv_mass),
-            |i| jointed.get(i as usize).copied().unwrap_or(false),
-            &mut self.exact,
-            &mut self.island,
-        );
+        // Only a world whose dynamic masses differ that much can have such
+        // an island (most have none, and skip the search).
+        let (light, heavy) = masses
+            .iter()
+            .filter(|m| m.inv_mass > 0.0)
+            .fold((f32::INFINITY, 0.0f32), |(l, h), m| (l.min(1.0 / m.inv_mass), h.max(1.0 / m.inv_mass)));
+        self.exact.clear();
+        if heavy >= MASS_RATIO * light {
+            self.selection.select(
+                bodies.len(),
+                set.manifolds.iter().map(|m| (m.a, m.b, m.count)),
+                |i| bodies[i as usize].is_dynamic().then(|| 1.0 / masses[i as usize].inv_mass),
+                |i| jointed.get(i as usize).copied().unwrap_or(false),
+                &mut self.exact,
+                &mut self.island,
+            );
+        }
         // The exact islands' manifolds are solved one at a time (scalar).
         for (c, &exact) in self.colours.iter_mut().zip(&self.exact) {
             if exact {

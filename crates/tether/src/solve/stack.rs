@@ -9,7 +9,7 @@
 //! 100 kg box sank 8 mm into a 1 kg one, and the 1:10:100:1,000 tower sank
 //! 8 cm per box and toppled. Stiffening the spring with the load (so it
 //! sinks no deeper than the slop) took the 100:1 pair to 4 mm, but the
-//! passes then rang: its rest drift grew from 1 mm to 0.5 m.
+//! passes then rang: its rest drift grew from 16 mm to 0.5 m.
 //!
 //! Here every normal row of such an island is solved together, exactly:
 //! with `S = J M⁻¹ Jᵀ` over the island's normal rows (the seed's constraint
@@ -33,7 +33,7 @@
 
 use super::contact::{Block, Blocks};
 use super::island::{dense_cholesky, dense_substitute};
-use super::lane::READ_ONLY;
+use super::lane::{Velocity, READ_ONLY};
 use super::state::SolverState;
 use super::StepContext;
 use crate::Vec3;
@@ -186,8 +186,13 @@ impl StackSolver {
             // The largest error of a row that must act: one pushing, or one
             // approaching.
             let mut error = 0.0f32;
+            // Velocities before any change: each block's bodies read once.
+            let (mut last, mut va, mut vb) = (u32::MAX, Velocity::default(), Velocity::default());
             for r in &self.rows[first..first + n] {
                 let blk = &scalar.blocks[r.block as usize];
+                if r.block != last {
+                    (last, va, vb) = (r.block, read(states, blk.a), read(states, blk.b));
+                }
                 let p = &scalar.points[r.point as usize];
                 let s = p.current;
                 let bias = if s > 0.0 {
@@ -198,7 +203,7 @@ impl StackSolver {
                 } else {
                     0.0
                 };
-                let jv = p.normal.velocity(blk.normal, &read(states, blk.a), &read(states, blk.b));
+                let jv = p.normal.velocity(blk.normal, &va, &vb);
                 if p.normal_impulse > 0.0 {
                     residual = residual.max((jv + bias).abs());
                     error = error.max((jv + bias).abs());
@@ -213,14 +218,21 @@ impl StackSolver {
                 continue;
             }
             self.solve_island(scalar, k);
-            for (i, r) in self.rows[first..first + n].iter().enumerate() {
-                let lambda = self.delta[i] as f32;
-                let blk = scalar.blocks[r.block as usize];
-                let p = &mut scalar.points[r.point as usize];
-                p.normal_impulse = (p.normal_impulse + lambda).max(0.0);
-                p.max_normal_impulse = p.max_normal_impulse.max(p.normal_impulse);
+            // Applied block by block (blocks share bodies: each writes its
+            // bodies back before the next reads them).
+            let mut i = 0;
+            while i < n {
+                let b = self.rows[first + i].block;
+                let blk = scalar.blocks[b as usize];
                 let (mut va, mut vb) = (read(states, blk.a), read(states, blk.b));
-                p.normal.apply(blk.normal, blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, lambda);
+                while i < n && self.rows[first + i].block == b {
+                    let lambda = self.delta[i] as f32;
+                    let p = &mut scalar.points[self.rows[first + i].point as usize];
+                    p.normal_impulse = (p.normal_impulse + lambda).max(0.0);
+                    p.max_normal_impulse = p.max_normal_impulse.max(p.normal_impulse);
+                    p.normal.apply(blk.normal, blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, lambda);
+                    i += 1;
+                }
                 write(states, blk.a, &va);
                 write(states, blk.b, &vb);
             }
@@ -305,12 +317,12 @@ impl StackSolver {
 }
 
 /// A body's velocity (a fixed body's is zero).
-fn read(states: &[SolverState], index: u32) -> super::lane::Velocity<f32> {
+fn read(states: &[SolverState], index: u32) -> Velocity<f32> {
     <f32 as super::lane::Real>::gather(states, index)
 }
 
 /// Writes a velocity back (not to fixed or kinematic bodies).
-fn write(states: &mut [SolverState], index: u32, v: &super::lane::Velocity<f32>) {
+fn write(states: &mut [SolverState], index: u32, v: &Velocity<f32>) {
     <f32 as super::lane::Real>::scatter(states, index, v);
 }
 
