@@ -115,6 +115,8 @@ struct Rows {
     /// solver had them when this was made).
     inv_mass: [f64; 2],
     inv_i: [Mat3; 2],
+    /// Whether `lin` is the identity (three point rows).
+    point: bool,
 }
 
 impl Rows {
@@ -127,8 +129,15 @@ impl Rows {
         if angular {
             return ang;
         }
-        let sign = if ep == eq { 1.0 } else { -1.0 };
-        ang + self.lin.transpose() * q.lin * (sign * q.inv_mass[eq])
+        let c = if ep == eq { 1.0 } else { -1.0 } * q.inv_mass[eq];
+        // Point rows (a ball's, a hinge's first three) have the identity
+        // for their linear part.
+        match (self.point, q.point) {
+            (true, true) => ang + DMat3::from_diagonal(DVec3::splat(c)),
+            (true, false) => ang + q.lin * c,
+            (false, true) => ang + self.lin.transpose() * c,
+            (false, false) => ang + self.lin.transpose() * q.lin * c,
+        }
     }
 }
 
@@ -460,8 +469,11 @@ impl JointForest {
             r.inv_mass = [f64::from(ma.inv_mass), f64::from(mb.inv_mass)];
             r.inv_i = [ma.inv_i, mb.inv_i];
             let angular = row.iter().all(|x| x.lin == Vec3::ZERO);
+            r.point = r.lin == DMat3::IDENTITY;
             let mut s = r.ang[0].transpose() * r.w_ang[0] + r.ang[1].transpose() * r.w_ang[1];
-            if !angular {
+            if r.point {
+                s += DMat3::from_diagonal(DVec3::splat(r.inv_mass[0] + r.inv_mass[1]));
+            } else if !angular {
                 s += r.lin.transpose() * r.lin * (r.inv_mass[0] + r.inv_mass[1]);
             }
             self.row[idx] = row;
@@ -571,7 +583,7 @@ impl JointForest {
             for (end, body) in [(0, j.a), (1, j.b)] {
                 if Some(body) == n.up || body == n.down {
                     let sign = if end == 0 { -1.0 } else { 1.0 };
-                    let dv = rows.lin * l * (sign * rows.inv_mass[end]);
+                    let dv = if rows.point { l } else { rows.lin * l } * (sign * rows.inv_mass[end]);
                     apply(body, dv.as_vec3(), (rows.w_ang[end] * l).as_vec3());
                 }
             }
