@@ -132,6 +132,33 @@ fn hinge_limits_hold() {
     assert!(lin < 1e-4 && ang < 1e-3, "anchor {lin:e} m, axis and limit {ang:e} rad");
 }
 
+/// A rod that has fallen onto its hinge's lower limit rests there: every
+/// step's hinge impulse is its weight `m g dt` (0.1%), it stays still, and
+/// the step needs no Newton step. (A limit a hair inside after the
+/// projection used to drop out of the rows for a substep: the rod
+/// alternated between rest and 0.02 m/s into the limit, and its impulse
+/// between 0.88 and 1.13 of its weight.)
+#[test]
+fn a_rod_rests_on_its_hinge_limit() {
+    let mut w = world();
+    let body = rod(&mut w, 0.5, 1.0, Vec3::new(0.5, 2.0, 0.0));
+    let desc = HingeJointDesc::new(None, body, Vec3::new(0.0, 2.0, 0.0), Vec3::new(-0.5, 0.0, 0.0), Vec3::Z, Vec3::Z)
+        .limits(-0.5, 0.5)
+        .motor(Motor::velocity(0.0).max_force(0.5));
+    let j = w.add_joint(desc).unwrap();
+    run(&mut w, &[j], 10.0, |w, step| {
+        if step < 120 {
+            return;
+        }
+        let (impulse, _) = w.joint_impulse(j).unwrap();
+        assert!((impulse.length() - G * DT).abs() < 1e-3 * G * DT, "step {step}: impulse {}", impulse.length());
+        assert!(w.body(body).unwrap().linear_velocity.length() < 1e-4, "step {step}");
+        assert_eq!(w.stats().joint_newton_steps, 0, "step {step}");
+    });
+    let (angle, _) = w.joint_position(j).unwrap().unwrap();
+    assert!((angle + 0.5).abs() < 1e-3, "angle {angle}");
+}
+
 /// A wheel on a velocity motor reaches its target speed within 0.1% and
 /// holds it; with a torque limit it accelerates no faster than
 /// `τ_max / I` (1% margin) and reports at most `τ_max dt` of impulse.

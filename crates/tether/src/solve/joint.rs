@@ -250,6 +250,19 @@ fn point_rows(r_a: Vec3, r_b: Vec3, d: Vec3) -> [JointRow; 3] {
     [row(Vec3::X, d.x), row(Vec3::Y, d.y), row(Vec3::Z, d.z)]
 }
 
+/// Distance inside a limit (rad, or m for a slider) within which it is a
+/// row even while the joint is not moving toward it: a joint resting on its
+/// limit, a hair inside it after the projection, would otherwise lose the
+/// row for a substep and sink into it again (a rod resting on a hinge limit
+/// alternated between rest and 0.02 m/s into it, step after step).
+const LIMIT_MARGIN: f32 = 1e-3;
+
+/// Whether a limit `c` inside (rate `c_rate`) is a row this substep: it is
+/// passed, or will be within the substep, or is within [`LIMIT_MARGIN`].
+fn reached(c: f32, c_rate: f32, h: f32) -> bool {
+    c < LIMIT_MARGIN || c + h * c_rate < 0.0
+}
+
 /// A joint position `x` against a range: the row `ẋ` (`lin`, `ang_a`,
 /// `ang_b` of `ẋ`) as a limit on the nearer side, if the joint would pass it
 /// within the substep `h` at its current rate `rate`, else `None` (with
@@ -259,7 +272,7 @@ fn limit_row(x: f32, (lo, hi): (f32, f32), row: JointRow, rate: f32, h: f32) -> 
         return Some(JointRow { c: x - lo, kind: RowKind::Locked, ..row });
     }
     let (c, c_rate, upper) = if x - lo < hi - x { (x - lo, rate, false) } else { (hi - x, -rate, true) };
-    if h > 0.0 && c >= 0.0 && c + h * c_rate >= 0.0 {
+    if h > 0.0 && !reached(c, c_rate, h) {
         return None;
     }
     let r = JointRow { c, kind: RowKind::Limit, ..row };
@@ -390,7 +403,7 @@ impl JointConstraint {
                                 let n = n / sin;
                                 // C = cone − θ, Ċ = −n·(ω_B − ω_A).
                                 let row = JointRow::set(Vec3::ZERO, n, -n, cone - angle, RowKind::Limit);
-                                if h == 0.0 || row.c < 0.0 || row.c + h * row.velocity(a, b) < 0.0 {
+                                if h == 0.0 || reached(row.c, row.velocity(a, b), h) {
                                     rows[3] = row;
                                 }
                             }
