@@ -4,6 +4,26 @@ pub use glam::{Mat3, Quat, Vec3};
 
 use crate::Error;
 
+/// The root of `i` in a union-find forest over dense indices (`parent[i] ==
+/// i` at a root), halving the path on the way.
+pub(crate) fn find_root(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let up = parent[parent[i as usize] as usize];
+        parent[i as usize] = up;
+        i = up;
+    }
+    i
+}
+
+/// Joins the sets of `a` and `b`; the smaller root becomes the root, so the
+/// result does not depend on the order of the links.
+pub(crate) fn union_min(parent: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find_root(parent, a), find_root(parent, b));
+    if ra != rb {
+        parent[ra.max(rb) as usize] = ra.min(rb);
+    }
+}
+
 /// The largest and smallest values the world accepts. Beyond them f32
 /// arithmetic in the solver and in parry's collision queries overflows or
 /// loses all precision (measured: a box of half extent 1e30 made parry's EPA

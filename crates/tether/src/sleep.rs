@@ -25,6 +25,7 @@
 use crate::body::NO_ISLAND;
 use crate::collide::broad::Activity;
 use crate::{BodyHandle, Error, Vec3, World};
+use crate::math::{find_root, union_min};
 
 /// The sleeping islands, by id: each the slots of its bodies.
 #[derive(Clone, Debug, Default)]
@@ -55,25 +56,6 @@ impl Islands {
     }
 }
 
-/// Union-find over dense indices, with path halving.
-fn find(parent: &mut [u32], mut i: u32) -> u32 {
-    while parent[i as usize] != i {
-        let up = parent[parent[i as usize] as usize];
-        parent[i as usize] = up;
-        i = up;
-    }
-    i
-}
-
-fn union(parent: &mut [u32], a: u32, b: u32) {
-    let (ra, rb) = (find(parent, a), find(parent, b));
-    if ra != rb {
-        // The smaller index becomes the root: the result does not depend
-        // on the order of the links.
-        let (lo, hi) = (ra.min(rb), ra.max(rb));
-        parent[hi as usize] = lo;
-    }
-}
 
 impl World {
     /// Whether the body is asleep (always false for fixed and kinematic
@@ -304,7 +286,7 @@ impl World {
         let awake = |w: &World, i: u32| w.bodies[i as usize].is_awake_dynamic();
         for m in &self.contacts.manifolds {
             if awake(self, m.a) && awake(self, m.b) {
-                union(&mut parent, m.a, m.b);
+                union_min(&mut parent, m.a, m.b);
             }
         }
         for j in &self.joints {
@@ -312,7 +294,7 @@ impl World {
             let b = self.body_slots.get(j.body_b.index, j.body_b.generation);
             if let (Some(a), Some(b)) = (a, b) {
                 if awake(self, a as u32) && awake(self, b as u32) {
-                    union(&mut parent, a as u32, b as u32);
+                    union_min(&mut parent, a as u32, b as u32);
                 }
             }
         }
@@ -320,7 +302,7 @@ impl World {
         let mut rest = vec![f32::INFINITY; n];
         for i in 0..n {
             if self.bodies[i].is_awake_dynamic() {
-                let r = find(&mut parent, i as u32) as usize;
+                let r = find_root(&mut parent, i as u32) as usize;
                 rest[r] = rest[r].min(self.bodies[i].sleep_time);
             }
         }
@@ -330,7 +312,7 @@ impl World {
             if !self.bodies[i].is_awake_dynamic() {
                 continue;
             }
-            let r = find(&mut parent, i as u32) as usize;
+            let r = find_root(&mut parent, i as u32) as usize;
             if rest[r] < self.config.sleep_time {
                 continue;
             }
@@ -356,7 +338,7 @@ impl World {
         let asleep = |w: &World, i: usize| w.bodies[i].asleep;
         for m in &self.contacts.manifolds {
             if asleep(self, m.a as usize) && asleep(self, m.b as usize) {
-                union(&mut parent, m.a, m.b);
+                union_min(&mut parent, m.a, m.b);
             }
         }
         for j in &self.joints {
@@ -364,7 +346,7 @@ impl World {
             let b = self.body_slots.get(j.body_b.index, j.body_b.generation);
             if let (Some(a), Some(b)) = (a, b) {
                 if asleep(self, a) && asleep(self, b) {
-                    union(&mut parent, a as u32, b as u32);
+                    union_min(&mut parent, a as u32, b as u32);
                 }
             }
         }
@@ -374,7 +356,7 @@ impl World {
             if !self.bodies[i].asleep {
                 continue;
             }
-            let r = find(&mut parent, i as u32) as usize;
+            let r = find_root(&mut parent, i as u32) as usize;
             if island_of[r] == u32::MAX {
                 island_of[r] = groups.len() as u32;
                 groups.push(Vec::new());
@@ -383,7 +365,7 @@ impl World {
         }
         for (i, b) in self.bodies.iter_mut().enumerate() {
             if b.asleep {
-                let r = find(&mut parent, i as u32) as usize;
+                let r = find_root(&mut parent, i as u32) as usize;
                 b.island = island_of[r];
             }
         }

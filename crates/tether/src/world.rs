@@ -19,7 +19,7 @@ use crate::joint::{Joint, JointKind, JointPlacement};
 use crate::query::QueryCache;
 use crate::sleep::Islands;
 use crate::math::limits::{MAX_ANCHOR_REACH, MAX_COORDINATE, MAX_DT, MAX_GRAVITY, MAX_IMPULSE, MAX_SPEED};
-use crate::math::{bounded_vec, coordinate, non_negative, positive_at_most, unit_quat};
+use crate::math::{bounded_vec, coordinate, find_root, non_negative, positive_at_most, union_min, unit_quat};
 use crate::solve::{Soft, Solver, StepContext};
 use crate::{BodyDesc, BodyHandle, BodyKind, BodyState, Error, JointDesc, JointHandle, JointType, Motor, Quat, Shape, Vec3};
 use std::collections::HashMap;
@@ -1318,17 +1318,9 @@ impl World {
         // Islands: dynamic bodies linked by this step's contacts and joints.
         let n = self.bodies.len();
         let mut parent: Vec<u32> = (0..n as u32).collect();
-        fn root(parent: &mut [u32], mut i: u32) -> u32 {
-            while parent[i as usize] != i {
-                parent[i as usize] = parent[parent[i as usize] as usize];
-                i = parent[i as usize];
-            }
-            i
-        }
         let link = |parent: &mut Vec<u32>, a: usize, b: usize| {
             if self.bodies[a].is_dynamic() && self.bodies[b].is_dynamic() {
-                let (ra, rb) = (root(parent, a as u32), root(parent, b as u32));
-                parent[ra.max(rb) as usize] = ra.min(rb);
+                union_min(parent, a as u32, b as u32);
             }
         };
         for m in &self.contacts.manifolds {
@@ -1344,7 +1336,7 @@ impl World {
         let mut cause_of_root: HashMap<u32, usize> = HashMap::new();
         let mut events: Vec<Quarantine> = Vec::new();
         for &(i, reason) in &bad {
-            let r = root(&mut parent, i as u32);
+            let r = find_root(&mut parent, i as u32);
             cause_of_root.entry(r).or_insert_with(|| {
                 events.push(Quarantine { cause: self.body_handle(self.bodies[i].slot), reason, bodies: Vec::new() });
                 events.len() - 1
@@ -1352,7 +1344,7 @@ impl World {
         }
         let mut in_quarantine = vec![false; n];
         for (i, quarantined) in in_quarantine.iter_mut().enumerate() {
-            let r = root(&mut parent, i as u32);
+            let r = find_root(&mut parent, i as u32);
             if let Some(&e) = cause_of_root.get(&r) {
                 *quarantined = true;
                 events[e].bodies.push(self.body_handle(self.bodies[i].slot));

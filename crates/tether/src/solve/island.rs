@@ -54,7 +54,7 @@
 use super::joint::{JointConstraint, JointRow, Row, RowKind};
 use super::state::{SolverMass, SolverState};
 use super::StepContext;
-use crate::math::recip_or_zero;
+use crate::math::{find_root as find, recip_or_zero};
 use crate::{Mat3, Quat, Vec3};
 use glam::{DMat3, DVec3};
 
@@ -218,15 +218,6 @@ pub(crate) struct JointForest {
     /// second right-hand side for measuring after it.
     saved: Vec<(Vec3, Quat)>,
     spare: Vec<DVec3>,
-}
-
-fn find(parent: &mut [u32], mut i: u32) -> u32 {
-    while parent[i as usize] != i {
-        let up = parent[parent[i as usize] as usize];
-        parent[i as usize] = up;
-        i = up;
-    }
-    i
 }
 
 impl JointForest {

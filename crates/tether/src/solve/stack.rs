@@ -36,6 +36,7 @@ use super::island::{dense_cholesky, dense_substitute};
 use super::lane::{Velocity, READ_ONLY};
 use super::state::SolverState;
 use super::StepContext;
+use crate::math::{find_root as find, union_min};
 use crate::Vec3;
 
 /// Islands whose largest dynamic mass is at least this many times their
@@ -336,15 +337,6 @@ pub(super) struct Selection {
     joints: Vec<bool>,
 }
 
-fn find(parent: &mut [u32], mut i: u32) -> u32 {
-    while parent[i as usize] != i {
-        let up = parent[parent[i as usize] as usize];
-        parent[i as usize] = up;
-        i = up;
-    }
-    i
-}
-
 impl Selection {
     /// Which manifolds `(a, b, points)` of a contact set belong to an island
     /// to solve exactly (into `out`, with the island's id into `island_of`):
@@ -365,10 +357,7 @@ impl Selection {
         parent.extend(0..bodies as u32);
         for (a, b, _) in manifolds.clone() {
             if mass(a).is_some() && mass(b).is_some() {
-                let (ra, rb) = (find(parent, a), find(parent, b));
-                if ra != rb {
-                    parent[ra.max(rb) as usize] = ra.min(rb);
-                }
+                union_min(parent, a, b);
             }
         }
         let reset = |v: &mut Vec<f32>, x: f32| {
