@@ -755,6 +755,9 @@ impl JointForest {
         elapsed: f32,
     ) {
         let mut error = self.measure(joints, bodies, ctx.h, elapsed);
+        // The masses change only with the position update before this
+        // (the inertia turns with its body); after a factorisation here
+        // they are its own, so only the rows need checking again.
         if self.stale() || self.masses_moved(joints, masses) {
             self.refactor(joints, masses);
         }
@@ -769,12 +772,12 @@ impl JointForest {
             if done(error, self.limit_error) || k + 1 == NEWTON_STEPS {
                 break;
             }
-            if self.stale() || self.masses_moved(joints, masses) {
+            if self.stale() {
                 self.refactor(joints, masses);
             }
         }
         self.error = (error.0, error.1.max(self.limit_error));
-        if self.stale() || self.masses_moved(joints, masses) {
+        if self.stale() {
             self.refactor(joints, masses);
         }
     }

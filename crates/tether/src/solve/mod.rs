@@ -251,7 +251,9 @@ impl Solver {
         // Bodies with joints: their contacts stay with the passes (the exact
         // contact solve of `stack` knows nothing of joints).
         self.jointed.clear();
-        self.jointed.resize(self.states.len(), false);
+        if has_joints {
+            self.jointed.resize(self.states.len(), false);
+        }
         for j in &self.joints {
             for body in [j.a, j.b] {
                 if let Some(x) = self.jointed.get_mut(body as usize) {
