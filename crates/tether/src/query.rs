@@ -135,6 +135,18 @@ fn pose(b: &Body) -> Pose {
     Pose::from_parts(b.position(), b.rotation)
 }
 
+/// How far along `dir` a ball of `radius` at `origin` travels before it
+/// touches the half-space `n·x < d`: zero if it already does, `None` if it
+/// does not close on it (a radius of zero is a ray).
+fn plane_reach(n: Vec3, d: f32, origin: Vec3, radius: f32, dir: Vec3) -> Option<f32> {
+    let height = n.dot(origin) - d;
+    if height <= radius {
+        return Some(0.0);
+    }
+    let closing = -n.dot(dir);
+    (closing > 0.0).then(|| (height - radius) / closing)
+}
+
 /// A plane body's world normal and offset (`n·x = d`, solid below).
 fn plane_of(b: &Body) -> Option<(Vec3, f32)> {
     match &b.shape {
@@ -406,16 +418,9 @@ impl World {
                 continue;
             }
             let (n, d) = plane_of(b).expect("planes hold planes");
-            let height = n.dot(origin) - d;
-            let (distance, normal) = if height <= 0.0 {
-                (0.0, -dir)
-            } else {
-                let closing = -n.dot(dir);
-                if closing <= 0.0 {
-                    continue;
-                }
-                (height / closing, n)
-            };
+            let Some(distance) = plane_reach(n, d, origin, 0.0, dir) else { continue };
+            // From inside the half-space the ray is against its own direction.
+            let normal = if distance == 0.0 { -dir } else { n };
             if distance <= max_distance {
                 Best::offer(&best, Best { distance, dense, point: origin + dir * distance, normal });
             }
@@ -463,16 +468,7 @@ impl World {
                 continue;
             }
             let (n, d) = plane_of(b).expect("planes hold planes");
-            let height = n.dot(origin) - d;
-            let distance = if height <= radius {
-                0.0
-            } else {
-                let closing = -n.dot(dir);
-                if closing <= 0.0 {
-                    continue;
-                }
-                (height - radius) / closing
-            };
+            let Some(distance) = plane_reach(n, d, origin, radius, dir) else { continue };
             if distance <= max_distance {
                 let centre = origin + dir * distance;
                 let point = centre - n * (n.dot(centre) - d);
