@@ -309,10 +309,15 @@ pub struct StepStats {
     /// update and after each Newton step of its projection, but only where the
     /// Jacobian (or a body's mass or inertia, or a motor) changed since the
     /// last: a jointed tree at rest, or a wheel spinning on its axle, needs
-    /// only the step's first. 0 without tree-shaped jointed islands.
+    /// only the step's first. Each tree is factored on its own; this counts
+    /// those of the tree that needed the most in each substep (the whole
+    /// forest is factored once at the step's start). 0 without tree-shaped
+    /// jointed islands.
     pub joint_factorizations: u32,
     /// Newton steps of the direct joint solver's position projection in the
-    /// step (usually about one per substep; more for fast or stiff trees).
+    /// step (usually about one per substep; more for fast or stiff trees),
+    /// counted like [`StepStats::joint_factorizations`]: each substep adds
+    /// those of the tree that needed the most.
     pub joint_newton_steps: u32,
     /// The step's own error figures, from work the solver already does
     /// (no extra pass): watch them to see error against run time in any

@@ -746,11 +746,12 @@ impl NarrowPhase {
                         m,
                     )
                     .ok()?;
-                if m.points.is_empty() {
-                    return None;
-                }
                 let normal = (a.rotation * m.local_n1).normalize_or_zero();
-                if normal == Vec3::ZERO {
+                // As for a triangle (see `collide_composite`): the corners
+                // of a clipped face farther than the bodies can close this
+                // step only cost solver time.
+                m.points.retain(|p| p.dist <= reach);
+                if m.points.is_empty() || normal == Vec3::ZERO {
                     return None;
                 }
                 push_parry_points(a, b, &pose_a, &pose_b, m, points);

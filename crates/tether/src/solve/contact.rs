@@ -210,11 +210,20 @@ impl ContactConstraints {
                 *c = OVERFLOW;
             }
         }
-        // Manifolds by colour, in contact-set order within a colour.
+        // Manifolds by colour, and within a colour by their number of
+        // points, most first: a block solves as many rows as its largest
+        // lane has points, so lanes of alike manifolds waste fewer. (Within
+        // a colour no two share a moving body, so the order changes no
+        // result; the overflow, solved one manifold after another, keeps
+        // the contact set's order.)
         self.order.clear();
         self.order.extend(0..set.manifolds.len() as u32);
         let colours = &self.colours;
-        self.order.sort_by_key(|&i| colours[i as usize]);
+        let manifolds = &set.manifolds;
+        self.order.sort_by_key(|&i| {
+            let c = colours[i as usize];
+            (c, if c == OVERFLOW { 0 } else { u32::MAX - manifolds[i as usize].count }, i)
+        });
         let split = self.order.partition_point(|&i| colours[i as usize] != OVERFLOW);
         let (coloured, rest) = self.order.split_at(split);
         let input = Input { ctx, set, bodies, states, masses };
@@ -635,9 +644,12 @@ impl<S: Real> Blocks<S> {
             let (mut va, mut vb) = (S::gather(states, blk.a), S::gather(states, blk.b));
             let range = blk.points();
             for p in &mut self.points[range] {
-                // Only where the point approached fast and was pushed.
+                // Only where the point approached fast and was pushed, on a
+                // bouncy pair (a lane of a pair without restitution, in a
+                // block with one that has it, is left as the solve left it).
                 let pushed = p.max_normal_impulse.gt_select(zero, S::splat(1.0), zero);
                 let fast = threshold.gt_select(p.relative_velocity, pushed, zero);
+                let fast = blk.restitution.gt_select(zero, fast, zero);
                 let vn = p.normal.velocity(blk.normal, &va, &vb);
                 let lambda = -(p.normal.mass * (vn + blk.restitution * p.relative_velocity)) * fast;
                 let total = (p.normal_impulse + lambda).max(zero);
