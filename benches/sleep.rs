@@ -6,10 +6,10 @@
 //! and solved). The asleep step must cost at most 5% of the awake one. Run with
 //! `cargo bench --bench sleep`.
 //!
-//! The pyramid settles at 8 substeps: at the default 4 it never comes to rest (measured: its
-//! boxes still move at 0.2–0.5 m/s after 20 s while it spreads by 1.4 m; at 8 substeps they
-//! are below 2 mm/s after 9 s, as with 4 substeps and 4 iterations or 6 relax passes), so it
-//! would never fall asleep.
+//! The pyramid settles at the defaults (2 biased and 2 relax passes per substep: its boxes
+//! move at under 1.2 mm/s from 6 s on). With the passes of before, 1 biased and 3 relax, it
+//! never came to rest: its boxes still moved at 0.2–0.5 m/s after 20 s while it spread by
+//! 1.4 m, and this benchmark settled it at 8 substeps.
 
 mod support;
 
@@ -25,13 +25,11 @@ pub fn settled_pyramid() -> (World, usize) {
     let mut engine = TetherEngine::new(&scene, &Settings::default_for(EngineKind::Tether)).expect("the scene builds");
     let world = engine.world_mut();
     let defaults = *world.config();
-    world.set_config(WorldConfig { sleeping: true, substeps: 8, ..defaults }).expect("valid settings");
+    world.set_config(WorldConfig { sleeping: true, ..defaults }).expect("valid settings");
     let dynamic = scene.dynamic_count();
     for steps in 1..=3600 {
         world.step(scene.dt).expect("the world steps");
         if world.sleeping_body_count() == dynamic {
-            // Back to the defaults (with sleeping): nothing wakes.
-            world.set_config(WorldConfig { sleeping: true, ..defaults }).expect("valid settings");
             return (world.clone(), steps);
         }
     }

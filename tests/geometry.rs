@@ -294,8 +294,19 @@ fn boxes_capsules_and_hulls_settle_on_a_mesh_as_on_a_plane() {
             let (p, q, speed) = settle(ground, &drop);
             assert!(speed < 5e-3, "{what} on the {name} still moves at {speed}");
             // It settles where and as it does on a plane, to within 1 cm and
-            // 0.01 rad (the path there differs by round-off).
-            assert!(p.distance(p0) < 0.01, "{what} on the {name}: at {p}, on a plane at {p0}");
+            // 0.01 rad (the path there differs by round-off). A capsule lying
+            // down is in neutral equilibrium across its axis (it rolls that
+            // way freely), so how far it rolled before stopping depends on
+            // the path: only its place along its axis and its height count.
+            let offset = match what {
+                "capsule" => {
+                    let roll = (q0 * Vec3::Y).cross(Vec3::Y).normalize();
+                    let d = p - p0;
+                    d - roll * d.dot(roll)
+                }
+                _ => p - p0,
+            };
+            assert!(offset.length() < 0.01, "{what} on the {name}: at {p}, on a plane at {p0}");
             // A ball may rest turned any way, a capsule turned about its axis.
             let turned = match what {
                 "ball" => 0.0,

@@ -244,8 +244,11 @@ fn version_3_snapshots_are_read_and_continue_as_that_tether_would() {
     assert_eq!(u32_at(&blob, 8), 3);
     let mut old = World::restore(&blob).unwrap();
     assert!(!old.config().sleeping, "a world of format 3 never slept, and goes on so");
-    // The same scene built now, sleeping off, stepped as far: the same bits.
-    let mut now = fixture_scene(WorldConfig { sleeping: false, ..WorldConfig::default() });
+    // The same scene built now with the settings it was saved with (sleeping
+    // off, and the solver passes of that time: 1 biased and 3 relax, since
+    // changed to 2 and 2), stepped as far: the same bits.
+    assert_eq!((old.config().iterations, old.config().relax_iterations), (1, 3));
+    let mut now = fixture_scene(*old.config());
     for _ in 0..30 {
         now.step(1.0 / 60.0).unwrap();
     }

@@ -49,15 +49,22 @@ pub struct WorldConfig {
     /// fast enough to turn by more than 0.5 rad in one; [`StepStats::substeps`]
     /// tells. Default 4.
     pub substeps: u32,
-    /// Solver passes with bias per substep (≥ 1). Default 1.
+    /// Solver passes with bias per substep (≥ 1): the velocities the
+    /// positions move with. Default 2. With 1 (and 3 relax passes), a
+    /// 40-row pyramid of 820 boxes never came to rest: one pass left the
+    /// impulses through its 40 rows too far from converged when positions
+    /// moved, its top box slid off at 0.5 m/s and it spread by 0.4 m in 5 s;
+    /// with 2 its boxes are below 1.2 mm/s from 6 s on and it falls asleep
+    /// after 1.5 s.
     pub iterations: u32,
     /// Passes without bias per substep, after positions move (friction is
-    /// solved in these only; the exact tree solve of joints runs after the
-    /// last). Default 3, chosen by measurement with the lane-wide contact
-    /// solver: the boxes of a resting 210-box pyramid kept moving at up to
-    /// 37 mm/s with 2 passes, 4.6 mm/s with 3 and 2.4 mm/s with 4, a
-    /// 205-brick wall at 12, 2.6 and 3.9 mm/s; the third pass costs 15–25%
-    /// of the step in contact-heavy scenes.
+    /// solved in these only; the exact tree solve of joints runs in the
+    /// last). Default 2, chosen by measurement with the lane-wide contact
+    /// solver and 2 biased passes: the boxes of a resting 210-box pyramid
+    /// move at up to 2.4 mm/s (3.0 with 1 pass; 4.6 with the 1 biased and
+    /// 3 relax passes of before), a 205-brick wall at 0.6 mm/s (8.1 with 1
+    /// pass; 3.2 before). A biased pass has no friction rows, so 2 + 2
+    /// passes cost less than 1 + 3.
     pub relax_iterations: u32,
     /// Stiffness of contact position correction, Hz (capped at a quarter of
     /// the substep rate). Default 60, the cap at 4 substeps of 1/60 s: a soft
@@ -112,8 +119,8 @@ impl Default for WorldConfig {
         WorldConfig {
             gravity: Vec3::new(0.0, -9.81, 0.0),
             substeps: 4,
-            iterations: 1,
-            relax_iterations: 3,
+            iterations: 2,
+            relax_iterations: 2,
             contact_hertz: 60.0,
             contact_damping_ratio: 10.0,
             joint_hertz: 60.0,

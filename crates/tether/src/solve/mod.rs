@@ -292,8 +292,14 @@ impl Solver {
             if has_contacts && substep == 0 {
                 self.contacts.collide(&mut self.states, ctx);
             }
-            for _ in 0..ctx.iterations {
-                self.solve_pass(ctx, elapsed, true, direct, has_contacts);
+            for pass in 0..ctx.iterations {
+                // The exact tree solve runs in every biased pass when
+                // contacts act between them (only in the last one, it let
+                // the contacts of a ragdoll pile open the joints more: 8.0
+                // Newton steps per step instead of 4.7), once without
+                // contacts (it is exact: again, it would change nothing).
+                let tree_pass = direct && (has_contacts || pass + 1 == ctx.iterations);
+                self.solve_pass(ctx, elapsed, true, tree_pass, has_contacts);
             }
             lap(&mut t, &mut times.solve);
             self.integrate_positions(ctx, has_joints);
