@@ -18,6 +18,7 @@ fn main() {
             (_, s) => s,
         };
         let mut engine = TetherEngine::new(&scene, &settings).expect("scene builds");
+        engine.world_mut().set_profiling(true);
         let mut sum = tether::StageTimes::default();
         let (mut factorizations, mut newton) = (0u64, 0u64);
         for _ in 0..scene.steps {

@@ -130,3 +130,36 @@ fn a_lopsided_rotor_refactors_as_its_inertia_turns() {
     let spin = w.body(rotor).unwrap().angular_velocity;
     assert!((spin.z - 10.0).abs() < 1e-3 && spin.x.abs() < 1e-4 && spin.y.abs() < 1e-4, "{spin:?}");
 }
+
+/// Stage times are measured only while the world profiles (the total
+/// always), and profiling changes no result.
+#[test]
+fn stage_times_only_while_profiling_and_the_same_results() {
+    let build = || {
+        let mut w = World::new(WorldConfig::default()).unwrap();
+        w.add_body(&BodyDesc::fixed(Shape::Plane { normal: Vec3::Y })).unwrap();
+        for i in 0..5 {
+            let at = Vec3::new(0.3 * i as f32, 0.5 + 1.1 * i as f32, 0.0);
+            w.add_body(&BodyDesc::dynamic(Shape::Cuboid { half_extents: Vec3::splat(0.5) }).position(at)).unwrap();
+        }
+        w
+    };
+    let (mut quiet, mut profiled) = (build(), build());
+    assert!(!quiet.profiling(), "off by default");
+    profiled.set_profiling(true);
+    assert!(profiled.profiling());
+    for _ in 0..30 {
+        quiet.step(1.0 / 60.0).unwrap();
+        profiled.step(1.0 / 60.0).unwrap();
+    }
+    let t = quiet.stats().times;
+    assert!(t.total > Duration::ZERO);
+    assert_eq!(tether::StageTimes { total: Duration::ZERO, ..t }, tether::StageTimes::default(), "no stage timed: {t:?}");
+    let t = profiled.stats().times;
+    for (name, d) in [("broad", t.broad_phase), ("narrow", t.narrow_phase), ("prepare", t.prepare), ("integrate", t.integrate), ("relax", t.relax)] {
+        assert!(d > Duration::ZERO, "{name} timed while profiling");
+    }
+    assert!(t.broad_phase + t.narrow_phase + t.prepare + t.integrate + t.relax <= t.total);
+    let states = |w: &World| w.body_handles().map(|h| w.body(h).unwrap()).collect::<Vec<_>>();
+    assert_eq!(states(&quiet), states(&profiled), "profiling changes no result");
+}

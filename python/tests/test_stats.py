@@ -2,6 +2,8 @@
 
 import math
 
+import pytest
+
 import tether
 
 
@@ -27,3 +29,26 @@ def test_stats_report_the_steps_errors() -> None:
     # The rope's violation as the step reports it matches the constraint's own.
     assert abs(s["max_joint_violation"] - rope.violation) < 1e-5
     assert abs(s["max_joint_violation_relative"] - s["max_joint_violation"] / 1.5) < 1e-5
+
+
+def test_profiling_times_the_stages_and_changes_nothing() -> None:
+    def build() -> tether.World:
+        w = tether.World()
+        w.add_plane(normal=(0, 1, 0))
+        for i in range(4):
+            w.add_box(half_extents=(0.5, 0.5, 0.5), position=(0.3 * i, 0.5 + 1.1 * i, 0))
+        return w
+
+    quiet, profiled = build(), build()
+    assert quiet.profiling is False
+    profiled.profiling = True
+    assert profiled.profiling is True
+    quiet.step(steps=20)
+    profiled.step(steps=20)
+    q, p = quiet.stats()["times"], profiled.stats()["times"]
+    assert q["total"] > 0 and all(v == 0 for k, v in q.items() if k != "total")
+    assert p["narrow_phase"] > 0 and p["relax"] > 0 and p["integrate"] > 0
+    assert [b.position for b in quiet.bodies()] == [b.position for b in profiled.bodies()]
+    with pytest.raises(TypeError, match="profiling"):
+        profiled.profiling = 1  # type: ignore[assignment]
+    assert profiled.profiling is True

@@ -76,6 +76,11 @@ class World:
     def time(self) -> float:
         """Simulated time so far, in seconds."""
     @property
+    def profiling(self) -> bool:
+        """Whether steps measure their stage times into stats()["times"] (off by default; "total" always)."""
+    @profiling.setter
+    def profiling(self, value: bool) -> None: ...
+    @property
     def dt(self) -> float:
         """The default step length in seconds."""
     @dt.setter
@@ -260,7 +265,8 @@ class World:
         joint solver's work (joint_factorizations, joint_newton_steps), its own
         error figures (max_penetration, max_joint_violation,
         max_joint_violation_relative, max_velocity_residual); "quarantined"
-        counts the bodies the quarantine put back in the last step() call."""
+        counts the bodies the quarantine put back in the last step() call;
+        "times" holds seconds per stage, all but "total" 0 unless profiling."""
     def apply_forces(self, bodies: Sequence[Body], forces: _Rows) -> None:
         """Applies an (N, 3) array of forces to N bodies for the next step."""
     def cast_ray(

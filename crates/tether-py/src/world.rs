@@ -10,9 +10,9 @@ use crate::objects::{PyBody, PyConstraint, PyContact};
 use crate::snapshot::{self, ConstraintIds, Header};
 use numpy::ndarray::Array2;
 use numpy::PyArray2;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyTuple};
+use pyo3::types::{PyBool, PyBytes, PyDict, PyTuple};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use tether::{
@@ -539,6 +539,22 @@ impl PyWorld {
         self.core.time()
     }
 
+    /// Whether each step measures the time of its stages into
+    /// stats()["times"] (off by default: the clock reads cost about a sixth
+    /// of a one-pendulum step; "total" is measured either way). Assignable
+    /// (a bool); it changes no result and is not saved in snapshots.
+    #[getter]
+    fn get_profiling(&self) -> bool {
+        self.core.profiling()
+    }
+
+    #[setter]
+    fn set_profiling(&mut self, on: Bound<'_, PyAny>) -> PyResult<()> {
+        let on = on.cast::<PyBool>().map_err(|_| PyTypeError::new_err("profiling must be a bool"))?;
+        self.core.set_profiling(on.is_true());
+        Ok(())
+    }
+
     /// The default step length in seconds, used by `step()` when no dt is
     /// given. Assignable; must be finite and > 0.
     #[getter]
@@ -1008,7 +1024,8 @@ impl PyWorld {
     /// by the quarantine in all steps of the last step() call; see
     /// quarantined()), and times (seconds per stage: broad_phase,
     /// narrow_phase, prepare, integrate, warm_start, solve, relax,
-    /// restitution, store, sensors, events, sleep, and total).
+    /// restitution, store, sensors, events, sleep, and total; all but total
+    /// are 0 unless the world's profiling is on).
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.core.stats();
         let d = PyDict::new(py);

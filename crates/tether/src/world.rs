@@ -20,7 +20,7 @@ use crate::query::QueryCache;
 use crate::sleep::Islands;
 use crate::math::limits::{MAX_ANCHOR_REACH, MAX_COORDINATE, MAX_DT, MAX_GRAVITY, MAX_IMPULSE, MAX_SPEED};
 use crate::math::{bounded_vec, coordinate, find_root, non_negative, positive_at_most, union_min, unit_quat};
-use crate::solve::{Soft, Solver, StepContext};
+use crate::solve::{Laps, Soft, Solver, StepContext};
 use crate::{BodyDesc, BodyHandle, BodyKind, BodyState, Error, JointDesc, JointHandle, JointType, Motor, Quat, Shape, Vec3};
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
@@ -218,7 +218,8 @@ pub struct Contact {
 }
 
 /// Time spent in each stage of the last step. Stages that had nothing to do
-/// took no time.
+/// took no time. Only `total` is measured unless the world profiles
+/// ([`World::set_profiling`]); the others are zero then.
 #[derive(Copy, Clone, Debug, Default, PartialEq)]
 pub struct StageTimes {
     /// Building bounding boxes and finding candidate pairs.
@@ -333,7 +334,8 @@ pub struct StepStats {
     /// Bodies the quarantine put back to where they were at the step's start
     /// (see [`World::quarantined`]); 0 in a healthy step.
     pub quarantined: usize,
-    /// Where the time went.
+    /// Where the time went (stage by stage only while the world profiles,
+    /// see [`World::set_profiling`]).
     pub times: StageTimes,
 }
 
@@ -418,6 +420,8 @@ pub struct World {
     pub(crate) topology: u64,
     scratch: Scratch,
     stats: StepStats,
+    /// Whether steps measure their stage times (see [`World::set_profiling`]).
+    profiling: bool,
 }
 
 /// Buffers reused from step to step.
@@ -499,6 +503,7 @@ impl World {
             topology: 0,
             scratch: Scratch::default(),
             stats: StepStats::default(),
+            profiling: false,
         })
     }
 
@@ -524,7 +529,24 @@ impl World {
         self.time
     }
 
-    /// Counts and timings of the last step.
+    /// Whether each step measures the time of its stages into
+    /// [`StepStats::times`]. Off by default: reading the clock costs some
+    /// 30 ns, and a step reads it about thirty times, which is a sixth of
+    /// the step of a single pendulum (rapier's counters are off by default
+    /// for the same reason). [`StageTimes::total`] is measured either way.
+    /// Not part of the settings or of a snapshot: it is how the world is
+    /// watched, not what it does, and changes no result.
+    pub fn set_profiling(&mut self, on: bool) {
+        self.profiling = on;
+    }
+
+    /// Whether steps measure their stage times (see [`World::set_profiling`]).
+    pub fn profiling(&self) -> bool {
+        self.profiling
+    }
+
+    /// Counts and timings of the last step (the stage times only while
+    /// [`World::profiling`]).
     pub fn stats(&self) -> &StepStats {
         &self.stats
     }
@@ -1079,13 +1101,11 @@ impl World {
             self.move_kinematic(ctx.dt, ctx.substeps);
         }
         self.finish_targets();
-        let t = Instant::now();
+        let mut clock = Laps::start(self.profiling);
         self.sense();
-        let t1 = Instant::now();
-        stats.times.sensors = t1 - t;
+        clock.lap(&mut stats.times.sensors);
         self.find_events();
-        let t2 = Instant::now();
-        stats.times.events = t2 - t1;
+        clock.lap(&mut stats.times.events);
         if self.config.sleeping {
             let activity = std::mem::take(&mut self.scratch.activity);
             stats.islands_slept = self.update_sleep(dt, &activity);
@@ -1102,7 +1122,7 @@ impl World {
                 }
             }
         }
-        stats.times.sleep = t2.elapsed();
+        clock.lap(&mut stats.times.sleep);
         stats.sleeping_bodies = self.islands.sleeping;
         stats.islands_woken = self.stats_woken;
         stats.sensor_pairs = self.scratch.sensor_pairs.len();
@@ -1402,6 +1422,7 @@ impl World {
             h,
             inv_h: 1.0 / h,
             substeps,
+            profile: self.profiling,
             iterations: c.iterations,
             relax_iterations: c.relax_iterations,
             gravity: c.gravity,
@@ -1431,7 +1452,7 @@ impl World {
         if !moving || self.bodies.len() < 2 {
             return;
         }
-        let t0 = Instant::now();
+        let mut clock = Laps::start(ctx.profile);
         let dt = ctx.dt;
         let margin = self.config.contact_margin;
         s.proxies.clear();
@@ -1486,8 +1507,7 @@ impl World {
             });
         }
         stats.pairs = s.pairs.len();
-        let t1 = Instant::now();
-        stats.times.broad_phase = t1 - t0;
+        clock.lap(&mut stats.times.broad_phase);
         if s.pairs.is_empty() && self.contacts.manifolds.is_empty() {
             return;
         }
@@ -1504,7 +1524,7 @@ impl World {
         std::mem::swap(&mut self.contacts, &mut s.next_contacts);
         stats.manifolds = self.contacts.manifolds.len();
         stats.contacts = self.contacts.points.len();
-        stats.times.narrow_phase = t1.elapsed();
+        clock.lap(&mut stats.times.narrow_phase);
         // A sleeping island that an awake or moving kinematic body touches
         // wakes, to be solved in this step.
         if self.islands.sleeping > 0 {

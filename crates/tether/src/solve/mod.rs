@@ -72,6 +72,8 @@ pub(crate) struct StepContext {
     pub(crate) h: f32,
     pub(crate) inv_h: f32,
     pub(crate) substeps: u32,
+    /// Whether the step measures its stage times.
+    pub(crate) profile: bool,
     pub(crate) iterations: u32,
     pub(crate) relax_iterations: u32,
     pub(crate) gravity: Vec3,
@@ -196,10 +198,26 @@ fn is_isotropic(m: Mat3) -> bool {
         && m.y_axis.x == 0.0 && m.z_axis.x == 0.0 && m.z_axis.y == 0.0
 }
 
-fn lap(t: &mut Instant, into: &mut Duration) {
-    let now = Instant::now();
-    *into += now - *t;
-    *t = now;
+/// The clock of a step's stage times, read only when the world profiles
+/// (see [`World::set_profiling`](crate::World::set_profiling)): a clock read
+/// costs some 30 ns, and a step reads it about thirty times, a sixth of a
+/// one-pendulum step.
+pub(crate) struct Laps(Option<Instant>);
+
+impl Laps {
+    /// Starts the clock, if `on`.
+    pub(crate) fn start(on: bool) -> Laps {
+        Laps(on.then(Instant::now))
+    }
+
+    /// Adds the time since the last lap (or the start) to `into`.
+    pub(crate) fn lap(&mut self, into: &mut Duration) {
+        if let Some(t) = &mut self.0 {
+            let now = Instant::now();
+            *into += now - *t;
+            *t = now;
+        }
+    }
 }
 
 impl Solver {
@@ -215,7 +233,7 @@ impl Solver {
         resolve: impl Fn(crate::BodyHandle) -> usize,
     ) -> SolverTimes {
         let mut times = SolverTimes::default();
-        let mut t = Instant::now();
+        let mut t = Laps::start(ctx.profile);
         self.load(bodies);
         let has_joints = !joints.is_empty();
         let has_contacts = !contact_set.manifolds.is_empty();
@@ -271,11 +289,11 @@ impl Solver {
                 self.touching[m.b as usize] = true;
             }
         }
-        lap(&mut t, &mut times.prepare);
+        t.lap(&mut times.prepare);
 
         for substep in 0..ctx.substeps {
             self.integrate_velocities(ctx, bodies);
-            lap(&mut t, &mut times.integrate);
+            t.lap(&mut times.integrate);
             let elapsed = ctx.h * (substep + 1) as f32;
             if has_joints {
                 joint::begin_substep(&mut self.joints);
@@ -287,7 +305,7 @@ impl Solver {
                 if has_contacts {
                     self.contacts.warm_start(&mut self.states);
                 }
-                lap(&mut t, &mut times.warm_start);
+                t.lap(&mut times.warm_start);
             }
             if has_contacts && substep == 0 {
                 self.contacts.collide(&mut self.states, ctx);
@@ -301,7 +319,7 @@ impl Solver {
                 let tree_pass = direct && (has_contacts || pass + 1 == ctx.iterations);
                 self.solve_pass(ctx, elapsed, true, tree_pass, has_contacts);
             }
-            lap(&mut t, &mut times.solve);
+            t.lap(&mut times.solve);
             self.integrate_positions(ctx, has_joints);
             if direct {
                 self.forest.post_stabilize(&self.joints, &mut self.states, &self.masses, ctx, elapsed);
@@ -312,7 +330,7 @@ impl Solver {
                 }
                 self.contacts.update_separations(&self.states, &self.theta);
             }
-            lap(&mut t, &mut times.integrate);
+            t.lap(&mut times.integrate);
             let last = substep + 1 == ctx.substeps;
             for pass in 0..ctx.relax_iterations {
                 // The exact tree solve runs once, in the last relax pass
@@ -327,7 +345,7 @@ impl Solver {
             if has_contacts {
                 self.contacts.end_substep(ctx.warm_starting);
             }
-            lap(&mut t, &mut times.relax);
+            t.lap(&mut times.relax);
         }
 
         if has_contacts {
@@ -342,14 +360,14 @@ impl Solver {
         }
         if has_contacts {
             self.contacts.restitution(&mut self.states, ctx);
-            lap(&mut t, &mut times.restitution);
+            t.lap(&mut times.restitution);
             self.contacts.store(contact_set, ctx.warm_starting);
         }
         if has_joints {
             joint::store(&self.joints, &self.forest.in_forest, joints, ctx);
         }
         self.write_back(bodies);
-        lap(&mut t, &mut times.store);
+        t.lap(&mut times.store);
         times
     }
 
