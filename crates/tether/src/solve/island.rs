@@ -117,6 +117,10 @@ struct Rows {
     inv_i: [Mat3; 2],
     /// Whether `lin` is the identity (three point rows).
     point: bool,
+    /// Whether only the first row is used (a distance joint's node): then
+    /// every block of `S` it is in has one row or column, and the
+    /// factorisation and solves touch only that.
+    single: bool,
 }
 
 impl Rows {
@@ -125,11 +129,14 @@ impl Rows {
     /// part).
     #[inline]
     fn coupling(&self, ep: usize, q: &Rows, eq: usize, angular: bool) -> DMat3 {
+        let c = if ep == eq { 1.0 } else { -1.0 } * q.inv_mass[eq];
+        if self.single || q.single {
+            return self.coupling_single(ep, q, eq, if angular { 0.0 } else { c });
+        }
         let ang = self.ang[ep].transpose() * q.w_ang[eq];
         if angular {
             return ang;
         }
-        let c = if ep == eq { 1.0 } else { -1.0 } * q.inv_mass[eq];
         // Point rows (a ball's, a hinge's first three) have the identity
         // for their linear part.
         match (self.point, q.point) {
@@ -138,6 +145,25 @@ impl Rows {
             (false, true) => ang + self.lin.transpose() * c,
             (false, false) => ang + self.lin.transpose() * q.lin * c,
         }
+    }
+
+    /// [`Self::coupling`] when either node uses only its first row: the
+    /// block's only non-zero row (this one single), column (`q` single) or
+    /// entry (both). `c` is the linear term's factor (0 for angular rows).
+    fn coupling_single(&self, ep: usize, q: &Rows, eq: usize, c: f64) -> DMat3 {
+        let lin = |r: &Rows, k: usize| if r.point { DVec3::AXES[k] } else { r.lin.col(k) };
+        let entry = |i: usize, j: usize| self.ang[ep].col(i).dot(q.w_ang[eq].col(j)) + c * lin(self, i).dot(lin(q, j));
+        let mut m = DMat3::ZERO;
+        match (self.single, q.single) {
+            (true, true) => m.x_axis.x = entry(0, 0),
+            (true, false) => {
+                for j in 0..3 {
+                    m.col_mut(j).x = entry(0, j);
+                }
+            }
+            _ => m.x_axis = DVec3::new(entry(0, 0), entry(1, 0), entry(2, 0)),
+        }
+        m
     }
 }
 
@@ -488,17 +514,30 @@ impl JointForest {
             let r = &mut self.rows[idx];
             r.lin = cols(row[0].lin, row[1].lin, row[2].lin);
             r.ang = [cols(row[0].ang_a, row[1].ang_a, row[2].ang_a), cols(row[0].ang_b, row[1].ang_b, row[2].ang_b)];
-            r.w_ang = [ma.inv_i.as_dmat3() * r.ang[0], mb.inv_i.as_dmat3() * r.ang[1]];
             r.inv_mass = [f64::from(ma.inv_mass), f64::from(mb.inv_mass)];
             r.inv_i = [ma.inv_i, mb.inv_i];
             let angular = row.iter().all(|x| x.lin == Vec3::ZERO);
             r.point = r.lin == DMat3::IDENTITY;
-            let mut s = r.ang[0].transpose() * r.w_ang[0] + r.ang[1].transpose() * r.w_ang[1];
-            if r.point {
-                s += DMat3::from_diagonal(DVec3::splat(r.inv_mass[0] + r.inv_mass[1]));
-            } else if !angular {
-                s += r.lin.transpose() * r.lin * (r.inv_mass[0] + r.inv_mass[1]);
-            }
+            r.single = row[0].kind != RowKind::Off && row[1].kind == RowKind::Off && row[2].kind == RowKind::Off;
+            let mut s = if r.single {
+                // One row: its 1×1 block, the other two padded below.
+                let first = |m: Mat3, a: DMat3| DMat3::from_cols(m.as_dmat3() * a.x_axis, DVec3::ZERO, DVec3::ZERO);
+                r.w_ang = [first(ma.inv_i, r.ang[0]), first(mb.inv_i, r.ang[1])];
+                let l = r.lin.x_axis;
+                let s00 = r.ang[0].x_axis.dot(r.w_ang[0].x_axis)
+                    + r.ang[1].x_axis.dot(r.w_ang[1].x_axis)
+                    + l.dot(l) * (r.inv_mass[0] + r.inv_mass[1]);
+                DMat3::from_diagonal(DVec3::new(s00, 0.0, 0.0))
+            } else {
+                r.w_ang = [ma.inv_i.as_dmat3() * r.ang[0], mb.inv_i.as_dmat3() * r.ang[1]];
+                let mut s = r.ang[0].transpose() * r.w_ang[0] + r.ang[1].transpose() * r.w_ang[1];
+                if r.point {
+                    s += DMat3::from_diagonal(DVec3::splat(r.inv_mass[0] + r.inv_mass[1]));
+                } else if !angular {
+                    s += r.lin.transpose() * r.lin * (r.inv_mass[0] + r.inv_mass[1]);
+                }
+                s
+            };
             self.row[idx] = row;
             self.empty[idx] = row.iter().all(|x| x.kind == RowKind::Off);
             self.angular[idx] = angular;
@@ -541,9 +580,33 @@ impl JointForest {
                 continue;
             }
             let n = self.order[idx];
-            let l = cholesky(&self.pivot[idx]);
+            let single = self.rows[idx].single;
+            let l = if single { cholesky_first(&self.pivot[idx]) } else { cholesky(&self.pivot[idx]) };
             self.pivot[idx] = l;
             let slots = n.first as usize..(n.first + n.count) as usize;
+            if single {
+                // Every block of its row is that row alone: scaled by the
+                // pivot, and each update an outer product.
+                for slot in slots.clone() {
+                    let o = &mut self.off[slot];
+                    (o.x_axis.x, o.y_axis.x, o.z_axis.x) = (o.x_axis.x * l.x_axis.x, o.y_axis.x * l.x_axis.x, o.z_axis.x * l.x_axis.x);
+                }
+                let row_of = |m: &DMat3| DVec3::new(m.x_axis.x, m.y_axis.x, m.z_axis.x);
+                let outer = |a: DVec3, b: DVec3| DMat3::from_cols(a * b.x, a * b.y, a * b.z);
+                let mut pair = self.pair_first[idx] as usize;
+                for (i, si) in slots.clone().enumerate() {
+                    let bi = row_of(&self.off[si]);
+                    let p = self.neighbours[si] as usize;
+                    self.pivot[p] -= outer(bi, bi);
+                    for sj in slots.clone().skip(i + 1) {
+                        let target = self.pairs[pair] as usize;
+                        let update = outer(bi, row_of(&self.off[sj]));
+                        self.off[target] -= update;
+                        pair += 1;
+                    }
+                }
+                continue;
+            }
             for slot in slots.clone() {
                 self.off[slot] = forward_cols(&l, &self.off[slot]);
             }
@@ -580,6 +643,13 @@ impl JointForest {
             let n = self.order[idx];
             let y = forward(&self.pivot[idx], x[idx - first]);
             x[idx - first] = y;
+            if self.rows[idx].single {
+                for slot in n.first..n.first + n.count {
+                    let (k, o) = (self.neighbours[slot as usize] as usize, &self.off[slot as usize]);
+                    x[k - first] -= DVec3::new(o.x_axis.x, o.y_axis.x, o.z_axis.x) * y.x;
+                }
+                continue;
+            }
             for slot in n.first..n.first + n.count {
                 let k = self.neighbours[slot as usize] as usize;
                 x[k - first] -= self.off[slot as usize].transpose() * y;
@@ -591,9 +661,16 @@ impl JointForest {
             }
             let n = self.order[idx];
             let mut t = x[idx - first];
-            for slot in n.first..n.first + n.count {
-                let k = self.neighbours[slot as usize] as usize;
-                t -= self.off[slot as usize] * x[k - first];
+            if self.rows[idx].single {
+                for slot in n.first..n.first + n.count {
+                    let (k, o) = (self.neighbours[slot as usize] as usize, &self.off[slot as usize]);
+                    t.x -= DVec3::new(o.x_axis.x, o.y_axis.x, o.z_axis.x).dot(x[k - first]);
+                }
+            } else {
+                for slot in n.first..n.first + n.count {
+                    let k = self.neighbours[slot as usize] as usize;
+                    t -= self.off[slot as usize] * x[k - first];
+                }
             }
             x[idx - first] = backward(&self.pivot[idx], t);
         }
@@ -1175,6 +1252,14 @@ fn cholesky(a: &DMat3) -> DMat3 {
     let l21 = (c1.z - l20 * l10) * i11;
     let i22 = inv_pivot(c2.z - l20 * l20 - l21 * l21);
     DMat3::from_cols(DVec3::new(i00, l10, l20), DVec3::new(0.0, i11, l21), DVec3::new(0.0, 0.0, i22))
+}
+
+/// [`cholesky`] of a pivot whose second and third rows are padding (the
+/// identity there, zeros beside it): the same factor, with one root.
+fn cholesky_first(a: &DMat3) -> DMat3 {
+    let d = a.x_axis.x;
+    let floor = 1e-12 * d.abs().max(1.0);
+    DMat3::from_diagonal(DVec3::new(1.0 / if d > floor { d } else { floor }.sqrt(), 1.0, 1.0))
 }
 
 /// `L⁻¹ b` for a factor from [`cholesky`].
