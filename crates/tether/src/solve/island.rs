@@ -239,11 +239,6 @@ pub(crate) struct JointForest {
     /// Per tree: what its last factorisation holds and what its last
     /// measure found against it.
     trees: Vec<TreeState>,
-    /// Whether any tree's factorisation holds a bounded row.
-    bounded: bool,
-    /// Per tree: whether a limit or motor acts in it (its energy is not
-    /// restored).
-    driven: Vec<bool>,
 
     /// Per node: the Cholesky factor of its pivot block.
     pivot: Vec<DMat3>,
@@ -454,7 +449,6 @@ impl JointForest {
         self.trees.resize(self.tree_first.len().saturating_sub(1), TreeState::default());
         self.empty.resize(n, false);
         self.angular.resize(n, false);
-        self.driven.resize(self.tree_first.len().saturating_sub(1), false);
         self.pivot.resize(n, DMat3::ZERO);
         self.off.resize(self.neighbours.len(), DMat3::ZERO);
         self.x.resize(n, DVec3::ZERO);
@@ -471,19 +465,22 @@ impl JointForest {
     /// has none to reuse, then continued differently in the last bits:
     /// snapshot, restore and continue must give what continuing gives.)
     pub(crate) fn begin_step(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], ctx: &StepContext) {
-        self.factorizations = 0;
         self.newton_steps = 0;
         for t in 0..self.trees.len() {
             self.measure(t, joints, bodies, ctx.h, 0.0);
             self.refactor(t, joints, masses);
         }
-        self.bounded = self.trees.iter().any(|t| t.bounded);
         self.factorizations = 1;
     }
 
     /// Tree `t`'s nodes, as positions in `order`.
     fn nodes(&self, t: usize) -> std::ops::Range<usize> {
         self.tree_nodes[t] as usize..self.tree_nodes[t + 1] as usize
+    }
+
+    /// Tree `t`'s bodies.
+    fn bodies(&self, t: usize) -> &[u32] {
+        &self.tree_bodies[self.tree_first[t] as usize..self.tree_first[t + 1] as usize]
     }
 
     /// Builds `S = J M⁻¹ Jᵀ` (plus the motors' compliance `γ` on the
@@ -550,7 +547,6 @@ impl JointForest {
             }
             self.pivot[idx] = s;
         }
-        self.driven[t] = bounded;
         self.trees[t] = TreeState { factored: true, grew: false, drift: 0.0, bounded, ..self.trees[t] };
         // S_jk for each later neighbour k (of the same tree): through the
         // upper body they share, or through both bodies for the joint's own
@@ -783,8 +779,7 @@ impl JointForest {
 
     /// Puts tree `t`'s bodies back where the last [`Self::correct`] found them.
     fn restore_poses(&self, t: usize, bodies: &mut [SolverState]) {
-        let tree = &self.tree_bodies[self.tree_first[t] as usize..self.tree_first[t + 1] as usize];
-        for (&i, &(dp, dq)) in tree.iter().zip(&self.saved) {
+        for (&i, &(dp, dq)) in self.bodies(t).iter().zip(&self.saved) {
             bodies[i as usize].dp = dp;
             bodies[i as usize].dq = dq;
         }
@@ -918,7 +913,6 @@ impl JointForest {
             factorizations = factorizations.max(f);
             newton_steps = newton_steps.max(n);
         }
-        self.bounded = self.trees.iter().any(|t| t.bounded);
         self.factorizations += factorizations;
         self.newton_steps += newton_steps;
     }
@@ -947,7 +941,7 @@ impl JointForest {
         }
         self.velocity_rhs(joints, bodies, ctx, elapsed, use_bias);
         self.back_substitute();
-        if self.bounded {
+        if self.trees.iter().any(|t| t.bounded) {
             self.hold_bounds(joints);
         }
         self.distribute(0..self.order.len(), joints, &self.x, 1.0, |body, dv, dw| {
@@ -1084,11 +1078,12 @@ impl JointForest {
     /// Each tree's kinetic energy `½ vᵀ M v` into `self.energy`.
     fn tree_energy(&mut self, bodies: &[SolverState], masses: &[SolverMass], touching: &[bool]) {
         self.energy.clear();
-        for (k, t) in self.tree_first.windows(2).enumerate() {
-            let tree = &self.tree_bodies[t[0] as usize..t[1] as usize];
-            // Only trees whose energy `restore_energy` may give back.
+        for t in 0..self.trees.len() {
+            let tree = self.bodies(t);
+            // Only trees whose energy `restore_energy` may give back: none
+            // that touches something, or where a limit or motor acts.
             let touches = tree.iter().any(|&i| touching.get(i as usize).copied().unwrap_or(true));
-            let energy = if touches || self.driven.get(k).copied().unwrap_or(false) {
+            let energy = if touches || self.trees[t].bounded {
                 0.0
             } else {
                 tree.iter().map(|&i| kinetic_energy(&bodies[i as usize], &masses[i as usize])).sum()
@@ -1109,12 +1104,12 @@ impl JointForest {
     /// loss is below 1% (larger ones are not curvature but an inconsistent
     /// velocity being made consistent, which must lose energy).
     fn restore_energy(&mut self, bodies: &mut [SolverState], masses: &[SolverMass]) {
-        for (t, &before) in self.tree_first.windows(2).zip(&self.energy) {
+        for (t, &before) in self.energy.iter().enumerate() {
             // Zero for trees that touch something or are driven.
             if before == 0.0 {
                 continue;
             }
-            let tree = &self.tree_bodies[t[0] as usize..t[1] as usize];
+            let tree = self.bodies(t);
             let after: f64 = tree.iter().map(|&i| kinetic_energy(&bodies[i as usize], &masses[i as usize])).sum();
             if after > 0.0 && after < before && before < 1.01 * after {
                 let scale = (before / after).sqrt() as f32;

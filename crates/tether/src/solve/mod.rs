@@ -260,9 +260,8 @@ impl Solver {
             self.forest_version = version;
         }
         let direct = has_joints && !self.forest.is_empty();
-        // The direct solver's factorisation follows the poses: made here
-        // (unless the last one still fits), and again each time positions
-        // move the Jacobian.
+        // The direct solver's factorisation follows the poses: made here,
+        // and again each time positions move the Jacobian.
         if direct {
             self.forest.begin_step(&self.joints, &self.states, &self.masses, ctx);
         }
