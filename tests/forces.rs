@@ -203,3 +203,28 @@ fn pushing_a_sleeping_body_wakes_its_island_and_a_zero_push_does_not() {
     w.apply_impulse(on_top, Vec3::new(0.0, 1.0, 0.0), None).unwrap();
     assert!(!w.is_sleeping(c).unwrap());
 }
+
+/// A force that moves a body farther in one step than the contact margin
+/// reaches is part of how far it may travel: the body stops at the wall it
+/// is pushed into instead of passing into it (the speculative contact is
+/// found because the sweep counts the force).
+#[test]
+fn a_body_pushed_hard_into_a_wall_stops_at_it() {
+    let mut w = space();
+    let dt = 1.0 / 60.0;
+    // A fixed slab 5 cm thick whose face is 10 cm from the cube's.
+    w.add_body(&BodyDesc::fixed(Shape::Cuboid { half_extents: Vec3::new(0.025, 2.0, 2.0) }).position(Vec3::new(0.625, 0.0, 0.0))).unwrap();
+    let c = cube(&mut w, Vec3::new(0.0, 0.0, 0.0));
+    // 2 kg at 1440 N: 720 m/s², 12 m/s and 20 cm in one step (semi-implicit
+    // Euler), twice the gap and far past the 2 cm margin.
+    w.apply_force(c, Vec3::new(1440.0, 0.0, 0.0), None).unwrap();
+    w.step(dt).unwrap();
+    let x = w.body(c).unwrap().position.x;
+    assert!(x <= 0.1 + 2e-3, "the cube's face went {} m into the slab", x - 0.1);
+    assert!(x > 0.09, "the cube stopped short, at {x}");
+    // The force is gone: it rests against the slab, pushed no farther.
+    for _ in 0..30 {
+        w.step(dt).unwrap();
+    }
+    assert!(w.body(c).unwrap().position.x <= 0.1 + 2e-3);
+}

@@ -171,6 +171,33 @@ fn cuboid_distance() {
     assert!((d - 0.005).abs() < 1e-5, "5 mm gap, got {d}");
 }
 
+/// The segment distance behind the ball and capsule overlaps agrees with closed forms
+/// (it replaces parry's general query, which put two nearly parallel capsules overlapping by
+/// 1.7 mm 20 mm deep).
+#[test]
+fn segment_distance() {
+    use glam::DVec3;
+    let d = support::metrics::segment_distance;
+    let v = DVec3::new;
+    // Parallel, side by side and overlapping along their length: the gap between the lines.
+    let e = d(v(0.0, 0.0, 0.0), v(0.32, 0.0, 0.0), v(0.05, 0.1, 0.0), v(0.37, 0.1, 0.0));
+    assert!((e - 0.1).abs() < 1e-12, "parallel: {e}");
+    // Nearly parallel (1e-4 rad): still the gap, to within the tilt times the length.
+    let e = d(v(0.0, 0.0, 0.0), v(0.32, 0.0, 0.0), v(0.0, 0.1, 0.0), v(0.32, 0.1 + 3.2e-5, 0.0));
+    assert!((e - 0.1).abs() < 1e-9, "nearly parallel: {e}");
+    // Crossing at right angles, one above the other.
+    let e = d(v(-1.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(0.3, 0.2, -1.0), v(0.3, 0.2, 1.0));
+    assert!((e - 0.2).abs() < 1e-12, "crossing: {e}");
+    // In line, end to end.
+    let e = d(v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(1.5, 0.0, 0.0), v(2.0, 0.0, 0.0));
+    assert!((e - 0.5).abs() < 1e-12, "end to end: {e}");
+    // A point (a ball's core) beside a segment, and two points.
+    let e = d(v(0.5, 0.3, 0.4), v(0.5, 0.3, 0.4), v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0));
+    assert!((e - 0.5).abs() < 1e-12, "point and segment: {e}");
+    let e = d(v(0.0, 0.0, 0.0), v(0.0, 0.0, 0.0), v(3.0, 4.0, 0.0), v(3.0, 4.0, 0.0));
+    assert!((e - 5.0).abs() < 1e-12, "two points: {e}");
+}
+
 /// 64 balls dropped into the pit: none leaves it, and the settled pile overlaps by at most
 /// 1 cm (4 % of a radius).
 #[test]

@@ -244,26 +244,39 @@ fn version_3_snapshots_are_read_and_continue_as_that_tether_would() {
     assert_eq!(u32_at(&blob, 8), 3);
     let mut old = World::restore(&blob).unwrap();
     assert!(!old.config().sleeping, "a world of format 3 never slept, and goes on so");
+    assert_eq!((old.config().iterations, old.config().relax_iterations), (1, 3));
     // The same scene built now with the settings it was saved with (sleeping
     // off, and the solver passes of that time: 1 biased and 3 relax, since
-    // changed to 2 and 2), stepped as far: the same bits.
-    assert_eq!((old.config().iterations, old.config().relax_iterations), (1, 3));
+    // changed to 2 and 2), stepped as far. Contacts have been reused longer
+    // since (a hair's motion, see the narrow phase), so the bits differ, but
+    // a field read wrong would be far off. A 4-box stack settling
+    // onto the floor turns chaotically by a few 1e-4 rad: within 1 mm, 0.01
+    // rad, 1 cm/s and 0.01 rad/s.
     let mut now = fixture_scene(*old.config());
     for _ in 0..30 {
         now.step(1.0 / 60.0).unwrap();
     }
     let states = |w: &World| w.body_handles().map(|h| w.body(h).unwrap()).collect::<Vec<_>>();
-    assert_eq!(states(&old), states(&now));
+    for (o, n) in states(&old).iter().zip(&states(&now)) {
+        assert_eq!((o.kind, o.mass), (n.kind, n.mass));
+        assert!(o.position.distance(n.position) < 1e-3, "{o:?} against {n:?}");
+        assert!(o.rotation.angle_between(n.rotation) < 1e-2, "{o:?} against {n:?}");
+        assert!(o.linear_velocity.distance(n.linear_velocity) < 1e-2, "{o:?} against {n:?}");
+        assert!(o.angular_velocity.distance(n.angular_velocity) < 1e-2, "{o:?} against {n:?}");
+    }
+    // Written as a current snapshot and read back, it goes on as itself,
+    // bit for bit, contacts and all (the handles differ only in their
+    // world's identity).
+    let mut again = World::restore(&old.snapshot()).unwrap();
     for _ in 0..60 {
         old.step(1.0 / 60.0).unwrap();
-        now.step(1.0 / 60.0).unwrap();
+        again.step(1.0 / 60.0).unwrap();
     }
-    assert_eq!(states(&old), states(&now));
-    // The same contacts (the handles differ only in their world's identity).
+    assert_eq!(states(&old), states(&again));
     let contacts = |w: &World| {
         w.contacts().iter().map(|c| (c.body_a.index(), c.body_b.index(), c.point, c.normal, c.depth, c.normal_impulse)).collect::<Vec<_>>()
     };
-    assert_eq!(contacts(&old), contacts(&now));
+    assert_eq!(contacts(&old), contacts(&again));
     // Written back, it is a current snapshot.
     assert_eq!(u32_at(&old.snapshot(), 8), 4);
 }

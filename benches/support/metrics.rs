@@ -5,7 +5,7 @@
 
 use super::engine::BodyState;
 use super::scene::{JointKind, MainMetric, Scene, ShapeDesc};
-use glam::{Mat3, Vec3};
+use glam::{DVec3, Mat3, Vec3};
 use parry3d::math::Pose;
 use parry3d::query;
 use parry3d::shape::{
@@ -115,7 +115,7 @@ fn pose(s: &BodyState) -> Pose {
 /// farther apart than `tol`. Planes are measured exactly from the other shape's support point,
 /// cuboid pairs with [`cuboid_cuboid`] (parry's cuboid–cuboid query returns false depths of
 /// metres between a 0.01 m and a 100 m box), every other pair with parry's contact query.
-fn signed_distance(
+pub fn signed_distance(
     geo: &Geometry,
     i: usize,
     si: &BodyState,
@@ -136,10 +136,57 @@ fn signed_distance(
     {
         return Some(cuboid_cuboid(*hi, si, *hj, sj));
     }
+    // Balls and capsules exactly, from their cores: parry's general query
+    // (GJK and EPA) put two nearly parallel capsules 1.7 mm deep 20 mm deep.
+    if let (Some((pi, qi, ri)), Some((pj, qj, rj))) = (core(&geo.descs[i], si), core(&geo.descs[j], sj)) {
+        return Some((segment_distance(pi, qi, pj, qj) - f64::from(ri + rj)) as f32);
+    }
     match query::contact(&pose(si), &*geo.shapes[i], &pose(sj), &*geo.shapes[j], tol) {
         Ok(Some(c)) => Some(c.dist),
         _ => None,
     }
+}
+
+/// A ball's or a capsule's core (a segment, world frame, in f64) and radius.
+fn core(shape: &ShapeDesc, s: &BodyState) -> Option<(DVec3, DVec3, f32)> {
+    let (half, radius) = match *shape {
+        ShapeDesc::Sphere { radius } => (0.0, radius),
+        ShapeDesc::Capsule { radius, half_height } => (half_height, radius),
+        _ => return None,
+    };
+    let axis = s.rotation * Vec3::Y * half;
+    Some(((s.position - axis).as_dvec3(), (s.position + axis).as_dvec3(), radius))
+}
+
+/// Distance between segments `p1 q1` and `p2 q2` (Ericson, *Real-Time
+/// Collision Detection*, 5.1.9: the closest parameters, clamped in turn).
+pub fn segment_distance(p1: DVec3, q1: DVec3, p2: DVec3, q2: DVec3) -> f64 {
+    let (d1, d2, r) = (q1 - p1, q2 - p2, p1 - p2);
+    let (a, e, f) = (d1.length_squared(), d2.length_squared(), d2.dot(r));
+    let (s, t) = if a <= 1e-18 && e <= 1e-18 {
+        (0.0, 0.0)
+    } else if a <= 1e-18 {
+        (0.0, (f / e).clamp(0.0, 1.0))
+    } else {
+        let c = d1.dot(r);
+        if e <= 1e-18 {
+            ((-c / a).clamp(0.0, 1.0), 0.0)
+        } else {
+            let b = d1.dot(d2);
+            let denom = a * e - b * b;
+            let mut s = if denom > 1e-18 { ((b * f - c * e) / denom).clamp(0.0, 1.0) } else { 0.0 };
+            let mut t = (b * s + f) / e;
+            if t < 0.0 {
+                t = 0.0;
+                s = (-c / a).clamp(0.0, 1.0);
+            } else if t > 1.0 {
+                t = 1.0;
+                s = ((b - c) / a).clamp(0.0, 1.0);
+            }
+            (s, t)
+        }
+    };
+    (p1 + d1 * s).distance(p2 + d2 * t)
 }
 
 /// The point of a shape farthest along `dir` (world frame).

@@ -1463,8 +1463,12 @@ impl World {
             // missed (speculative contacts).
             let mut sweep = 0.0;
             if b.kind != BodyKind::Fixed {
-                let speed = b.linear_velocity.length() + ctx.gravity.length() * b.gravity_scale.abs() * dt;
-                let spin = b.angular_velocity.length();
+                // What gravity and the applied force and torque add this
+                // step (the Frobenius norm bounds the inverse inertia's).
+                let push = ctx.gravity.length() * b.gravity_scale.abs() + b.force.length() * b.inv_mass;
+                let speed = b.linear_velocity.length() + push * dt;
+                let turn = b.torque.length() * b.inv_inertia_local.to_cols_array().iter().map(|x| x * x).sum::<f32>().sqrt();
+                let spin = b.angular_velocity.length() + turn * dt;
                 // Turning about its centre of mass, a ball centred there
                 // covers the same space: only its centre's offset from the
                 // centre of mass sweeps (twice the reach for a rolling

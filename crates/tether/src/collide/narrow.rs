@@ -165,12 +165,23 @@ fn warm_start(old: &[ManifoldPoint], taken: &mut [bool], new: &mut [ManifoldPoin
     }
 }
 
-/// How far (relative to the smaller body's size) and by what angle (rad)
-/// two bodies may move relative to each other and keep their manifold. At
-/// 0.002 a 20-box tower jittered at 0.17 m/s; at 0.0005 resting piles keep
-/// their metrics and the pyramid's narrow phase takes 0.26 ms instead of 0.70.
-const REUSE_DISTANCE: f32 = 0.0005;
-const REUSE_ANGLE: f32 = 0.0005;
+/// How far any point of B may have moved relative to A since a pair's points
+/// were found, relative to the smaller body's size, and the pair keep them
+/// (see `NarrowPhase::reused`). A reused point is exact for a corner on a
+/// face, but a point clipped where a triangle's edge crosses a box's moves
+/// along the box as it slides. Measured (terrain's deepest overlap at the
+/// end; the resting 210-box pyramid's jitter): 0.0005, 1.48 mm, 2.4 mm/s;
+/// 0.0015, 1.47 mm, 3.0 mm/s, and the mesh bowl's narrow phase 20% faster;
+/// 0.005, 1.83 mm; 0.02, 2.6 mm. (Before the points rode with their bodies
+/// as they do now: 0.0005 of the size and 0.0005 rad.)
+const REUSE_SIZE: f32 = 0.0015;
+/// ... and how far, with this step's sweep, it may have moved (a feature
+/// beyond the margin when the points were found must not touch before
+/// they are found again).
+const REUSE_REACH: f32 = 0.5;
+/// How much deeper than a reused manifold's deepest point, as a fraction of
+/// the contact margin, B's deepest point toward A may have come since.
+const REUSE_DEPTH: f32 = 0.005;
 
 /// Whether a pair goes to parry (the seed's analytic pairs are cheaper to
 /// recompute than to reuse).
@@ -220,6 +231,12 @@ const DUPLICATE_ANGLE: f32 = 0.2;
 /// and at rest at 0.01 rad).
 const MERGE_ANGLE: f32 = 0.01;
 
+/// Depths within this fraction of a manifold's extent count as equal when
+/// [`reduce_to_four`] picks its deepest point; a point of two that are one
+/// gains this fraction of its distance from B's centre as depth when
+/// `NarrowPhase::drop_duplicates` picks the one it keeps.
+const TIE: f32 = 1e-3;
+
 /// Keeps at most four of a manifold's points: the deepest, the one
 /// farthest from it across the normal, the one farthest from the line
 /// through those two, and the one that adds the most area on the other
@@ -242,9 +259,29 @@ fn reduce_to_four(points: &mut Vec<ManifoldPoint>, normal: Vec3) {
         }
         k
     };
-    let first = best(&|i| -points[i].separation);
+    // The deepest of `candidates`, of those within a hair of it the farthest
+    // from `from`.
+    let deepest_far = |candidates: &dyn Fn(usize) -> bool, from: Vec3, tie: f32| {
+        let deepest = (0..points.len()).filter(|&i| candidates(i)).map(|i| -points[i].separation).fold(f32::MIN, f32::max);
+        best(&|i| {
+            let near = candidates(i) && -points[i].separation >= deepest - tie;
+            if near { at(&points[i]).distance_squared(from) } else { -1.0 }
+        })
+    };
+    // The deepest point, of those within a hair of it (a face lying flat on
+    // another: all of them) the farthest from their centre: a corner, not a
+    // point along an edge.
+    let centre = points.iter().map(at).sum::<Vec3>() / points.len() as f32;
+    let extent = points.iter().map(|p| at(p).distance(centre)).fold(0.0, f32::max);
+    let tie = TIE * extent;
+    let first = deepest_far(&|_| true, centre, tie);
     let p0 = at(&points[first]);
-    let second = best(&|i| at(&points[i]).distance_squared(p0));
+    // The deepest of the points at least half as far from it as the
+    // farthest, not simply the farthest: a box lying across a ridge of a
+    // heightfield rests on the ridge's two ends, and keeping one of them
+    // and three corners, it rocked onto the other, 2.2 mm deep.
+    let far = points.iter().map(|p| at(p).distance_squared(p0)).fold(0.0, f32::max);
+    let second = deepest_far(&|i| at(&points[i]).distance_squared(p0) >= 0.25 * far, p0, tie);
     let p1 = at(&points[second]);
     let area = |i: usize, u: Vec3, v: Vec3| (u - at(&points[i])).cross(v - at(&points[i])).dot(normal);
     let third = best(&|i| area(i, p0, p1).abs());
@@ -338,7 +375,7 @@ impl NarrowPhase {
             cursor = olds_end;
             let was_touching = olds.iter().any(|m| m.touching);
             let new_from = out.manifolds.len();
-            self.collide_one(ba, bb, a, b, olds, margin + prediction[a as usize] + prediction[b as usize], previous, out);
+            self.collide_one(ba, bb, a, b, olds, margin, prediction[a as usize] + prediction[b as usize], previous, out);
             for m in &mut out.manifolds[new_from..] {
                 m.was_touching = was_touching;
             }
@@ -353,7 +390,8 @@ impl NarrowPhase {
 
     /// The manifolds of one pair (`a` the plane, mesh or heightfield, if
     /// any) into `out`, continuing `olds`, the pair's manifolds of the last
-    /// step; `reach` is how far apart points are still made.
+    /// step; points are made up to `margin + sweep` apart, `sweep` being how
+    /// far the two bodies may close this step.
     #[allow(clippy::too_many_arguments)]
     fn collide_one(
         &mut self,
@@ -362,50 +400,21 @@ impl NarrowPhase {
         a: u32,
         b: u32,
         olds: &[Manifold],
-        reach: f32,
+        margin: f32,
+        sweep: f32,
         previous: &ContactSet,
         out: &mut ContactSet,
     ) {
+        let reach = margin + sweep;
         let inv_rot_a = ba.rotation.inverse();
         let rel_position = inv_rot_a * (bb.center - ba.center);
         let rel_rotation = inv_rot_a * bb.rotation;
         let size = ba.collider.bounding_radius.min(bb.collider.bounding_radius);
-        // Shapes that barely moved relative to each other keep their
-        // manifolds: their points ride along with the bodies (parry's
-        // manifold computation was most of the narrow phase for resting
-        // piles). The tolerance is measured from when the points were
-        // computed, so the error never accumulates.
-        if olds.first().is_some_and(|m| {
-            uses_parry(ba, bb)
-                && (m.rel_position - rel_position).length() <= REUSE_DISTANCE * size
-                && m.rel_rotation.angle_between(rel_rotation) <= REUSE_ANGLE
-        }) {
-            // On a mesh or heightfield, both points follow B's centre
-            // (A's along the surface) and B's keeps the orientation it
-            // was found at, relative to A. Carried round with a rolling
-            // body instead, B's point turns behind its centre while A's
-            // stays put, and the contact's push, applied between them,
-            // spins the body faster: a ball resting in a heightfield
-            // groove turned 0.4 rad about the vertical rolled off along
-            // it, gaining 5 mm/s in 4.5 s.
-            let composite = ba.shape.is_composite();
-            let rotation_b = if composite { ba.rotation * olds[0].rel_rotation } else { bb.rotation };
-            for old in olds {
-                let first = out.points.len() as u32;
-                let normal = ba.rotation * old.local_normal;
-                let slide = if composite {
-                    let moved = rel_position - old.rel_position;
-                    moved - old.local_normal * old.local_normal.dot(moved)
-                } else {
-                    Vec3::ZERO
-                };
-                for p in previous.points_of(old) {
-                    let point_a = ba.center + ba.rotation * (p.local_a + slide);
-                    let point_b = bb.center + rotation_b * p.local_b;
-                    out.points.push(ManifoldPoint { point_a, point_b, separation: (point_b - point_a).dot(normal), ..*p });
-                }
-                out.manifolds.push(Manifold { a, b, normal, first, ..*old });
-            }
+        // Shapes that moved little relative to each other since their
+        // points were found keep them: the points ride along with the
+        // bodies (parry's manifold computation was most of the narrow
+        // phase of resting piles). See `reused` for when that is safe.
+        if uses_parry(ba, bb) && self.reused(ba, bb, a, b, olds, margin, sweep, previous, out) {
             return;
         }
         let template = Manifold {
@@ -464,6 +473,105 @@ impl NarrowPhase {
                 warm_start(&self.orphans, &mut self.orphans_taken, new, tolerance);
             }
         }
+    }
+
+    /// Continues a pair's old manifolds at the bodies' new poses into
+    /// `out`, if that is safe, and says whether it did.
+    ///
+    /// A's point rides with A (on a mesh or heightfield, it slides along
+    /// the triangle with B's centre), B's with B: a corner of a box is a
+    /// point of the box. A ball's or a capsule's point is its core's (the
+    /// centre, or the point of its segment) pushed out by the radius
+    /// against the normal, so a rolling body's point stays under its core.
+    /// (Carried round with a rolling ball, B's point turned behind its
+    /// centre, and the push, applied there, spun the ball faster: one
+    /// resting in a heightfield groove rolled off along it, gaining 5 mm/s
+    /// in 4.5 s. Keeping B's orientation for every shape instead, a box
+    /// resting on the heightfield, turned by 0.004 rad since its points
+    /// were found, sank 2.5 mm instead of 1.5.) The normal stays A's.
+    ///
+    /// Safe means, with `moved` a bound on how far any point of B has
+    /// moved relative to A since the points were found:
+    /// - `moved` is within [`REUSE_SIZE`] of the smaller body's size, which
+    ///   bounds the error of points that do not ride with a body (where an
+    ///   edge crosses a face);
+    /// - `moved` plus this step's sweep is within [`REUSE_REACH`] of the
+    ///   margin, so a feature out of reach then cannot touch before the
+    ///   next step;
+    /// - B's deepest point toward A has come no deeper, relative to the
+    ///   manifold's deepest point, than [`REUSE_DEPTH`] of the margin: a
+    ///   manifold keeps four points, and a turn lowers the corners left
+    ///   out.
+    #[allow(clippy::too_many_arguments)]
+    fn reused(
+        &mut self,
+        ba: &Body,
+        bb: &Body,
+        a: u32,
+        b: u32,
+        olds: &[Manifold],
+        margin: f32,
+        sweep: f32,
+        previous: &ContactSet,
+        out: &mut ContactSet,
+    ) -> bool {
+        let Some(first_old) = olds.first() else { return false };
+        let inv_rot_a = ba.rotation.inverse();
+        let rel_position = inv_rot_a * (bb.center - ba.center);
+        let rel_rotation = inv_rot_a * bb.rotation;
+        let turn = first_old.rel_rotation.angle_between(rel_rotation);
+        let lever = bb.collider.bounding_radius + bb.center.distance(bb.position());
+        let moved = (first_old.rel_position - rel_position).length() + turn * lever;
+        let size = ba.collider.bounding_radius.min(bb.collider.bounding_radius);
+        if moved > REUSE_SIZE * size || moved + sweep > REUSE_REACH * margin {
+            return false;
+        }
+        let Some(support_b) = bb.collider.shape.as_support_map() else { return false };
+        // Depth along `n` (B's frame) of B's deepest point toward A, less
+        // that of the manifold's deepest point.
+        let gap = |n: Vec3, points: &[ManifoldPoint]| {
+            let deepest = match bb.shape {
+                Shape::Cuboid { half_extents } => -n.abs().dot(half_extents) - bb.local_com.dot(n),
+                _ => (support_b.local_support_point(-n) - bb.local_com).dot(n),
+            };
+            deepest - points.iter().map(|p| p.local_b.dot(n)).fold(f32::MAX, f32::min)
+        };
+        let inv_rel = rel_rotation.inverse();
+        let tolerance = REUSE_DEPTH * margin;
+        let composite = ba.shape.is_composite();
+        let round = match bb.shape {
+            Shape::Sphere { radius } | Shape::Capsule { radius, .. } => radius,
+            _ => 0.0,
+        };
+        let (manifolds_from, points_from) = (out.manifolds.len(), out.points.len());
+        for old in olds {
+            let first = out.points.len() as u32;
+            let normal = ba.rotation * old.local_normal;
+            // The normal in B's frame when the points were found.
+            let normal_b = old.rel_rotation.inverse() * old.local_normal;
+            let slide = if composite {
+                let moved = rel_position - old.rel_position;
+                moved - old.local_normal * old.local_normal.dot(moved)
+            } else {
+                Vec3::ZERO
+            };
+            let old_points = previous.points_of(old);
+            for p in old_points {
+                let point_a = ba.center + ba.rotation * (p.local_a + slide);
+                let point_b = bb.center + bb.rotation * (p.local_b + round * normal_b) - round * normal;
+                out.points.push(ManifoldPoint { point_a, point_b, separation: (point_b - point_a).dot(normal), ..*p });
+            }
+            // A turn moves a point of B by at most `turn` times its
+            // distance from the manifold's, at most twice the lever.
+            let could_sink = round == 0.0 && 2.0 * turn * lever > tolerance;
+            if could_sink && gap(inv_rel * old.local_normal, old_points) < gap(normal_b, old_points) - tolerance {
+                out.manifolds.truncate(manifolds_from);
+                out.points.truncate(points_from);
+                return false;
+            }
+            out.manifolds.push(Manifold { a, b, normal, first, ..*old });
+        }
+        true
     }
 
     /// Appends one manifold per triangle of body A (a mesh or heightfield)
@@ -632,6 +740,13 @@ impl NarrowPhase {
             self.owner.extend(std::iter::repeat_n(k as u32, m.count as usize));
         }
         let tol2 = (DUPLICATE_DISTANCE * b.collider.bounding_radius).powi(2);
+        // The deeper point stays, and of two as deep the one farther out
+        // on B (by [`TIE`] of their distance from B's centre): of a box
+        // lying flat on a heightfield, its corner, not a point 4.5 mm in
+        // along its edge where a triangle's edge crosses it. (One score, so
+        // no three points can each drop the next: a tolerance on the
+        // depths dropped every point of a wheel over an edge.)
+        let score = |p: &ManifoldPoint| p.separation - TIE * p.local_b.length();
         let cos = DUPLICATE_ANGLE.cos();
         // The points in order of their x in B's frame: a point's repeats lie
         // within the tolerance of it along x, so each point looks only at a
@@ -653,7 +768,8 @@ impl NarrowPhase {
         for (r, &i) in order.iter().enumerate() {
             let (i, p) = (i as u32 as usize, &points[i as u32 as usize]);
             let mi = &manifolds[owner[i] as usize];
-            // Whether `j` repeats `i`, deeper or earlier; `None` once `j` is
+            // Whether `j` repeats `i` and scores better (or as well and
+            // comes earlier); `None` once `j` is
             // farther along x than the tolerance (as is every point after
             // it): then `d² ≥ dx² > tol²`, in floating point too.
             let repeats = |j: u64| {
@@ -666,7 +782,7 @@ impl NarrowPhase {
                     owner[j] != owner[i]
                         && q.local_b.distance_squared(p.local_b) <= tol2
                         && mi.local_normal.dot(manifolds[owner[j] as usize].local_normal) >= cos
-                        && (q.separation < p.separation || (q.separation == p.separation && j < i)),
+                        && (score(q) < score(p) || (score(q) == score(p) && j < i)),
                 )
             };
             let after = order[r + 1..].iter().map_while(|&j| repeats(j)).any(|d| d);
