@@ -14,8 +14,8 @@
 
 use super::{sphere_plane, sphere_sphere_or, ContactData};
 use crate::body::Body;
-use crate::{Quat, Shape, Vec3};
-use parry3d::bounding_volume::BoundingVolume;
+use crate::{Mat3, Quat, Shape, Vec3};
+use parry3d::bounding_volume::{Aabb, BoundingVolume};
 use parry3d::math::Pose;
 use parry3d::query::details::{contact_manifold_convex_ball, contact_manifold_cuboid_triangle, NormalConstraints};
 use parry3d::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
@@ -215,6 +215,61 @@ pub(crate) struct NarrowPhase {
     /// A composite pair's points in order along x in B's frame (looking
     /// for repeats).
     order: Vec<u64>,
+    /// What the last step learnt of pairs, by pair (see [`Clearance`]);
+    /// filled anew each step.
+    clearances: Vec<Clearance>,
+    next_clearances: Vec<Clearance>,
+    /// The world's topology they were learnt in: bodies keep their dense
+    /// indices, and shapes theirs, only while it holds.
+    clearance_version: u64,
+}
+
+/// What one step learnt of a pair that spares the next some work without
+/// changing what it finds: the narrow phase finds the same points with
+/// these as without (and a restored world, which has none, the same).
+#[derive(Copy, Clone, Debug)]
+struct Clearance {
+    key: (u32, u32),
+    kind: ClearanceKind,
+}
+
+#[derive(Copy, Clone, Debug)]
+enum ClearanceKind {
+    /// Two boxes apart: a face axis of A's (or B's, `of_b`) separated them
+    /// by more than the reach. While it still does (a few dot products),
+    /// parry's own test of that axis would put them apart too, and they
+    /// get no points without asking it.
+    Face { of_b: bool, axis: u8 },
+    /// A box (A's frame) around B's reach grown by a quarter of B's size,
+    /// in which a search of a mesh or heightfield A found no triangle:
+    /// while B's reach stays inside it, a search would find none.
+    Empty { region: Aabb },
+}
+
+/// How much beyond B's reach a composite pair's region reaches, as a
+/// fraction of B's bounding radius.
+const REGION_GROWTH: f32 = 0.25;
+
+/// The gap between two boxes along a face axis of A (`of_b` false: axis
+/// `i` of A's frame) or of B, `pos12` B's pose in A's frame: what parry's
+/// one-way separating-axis test of the cuboids computes for that axis.
+fn face_gap(ha: Vec3, hb: Vec3, pos12: &Pose, of_b: bool, i: usize) -> f32 {
+    let r = Mat3::from_quat(pos12.rotation);
+    let t = pos12.translation;
+    if of_b {
+        let t_b = r.transpose() * t;
+        let column = r.col(i);
+        t_b[i].abs() - hb[i] - (ha.x * column.x.abs() + ha.y * column.y.abs() + ha.z * column.z.abs())
+    } else {
+        let row = r.row(i);
+        t[i].abs() - ha[i] - (hb.x * row.x.abs() + hb.y * row.y.abs() + hb.z * row.z.abs())
+    }
+}
+
+/// How far past the reach a face gap must be to count: far more than
+/// round-off, so parry, computing the same gap its own way, agrees.
+fn face_gap_margin(ha: Vec3, hb: Vec3, pos12: &Pose, reach: f32) -> f32 {
+    1e-3 * reach + 1e-5 * (pos12.translation.length() + ha.max_element() + hb.max_element())
 }
 
 /// Points of B closer than this fraction of its bounding radius, on two
@@ -337,11 +392,18 @@ impl NarrowPhase {
         margin: f32,
         previous: &ContactSet,
         carry: impl Fn(&Manifold) -> bool,
+        version: u64,
         out: &mut ContactSet,
         ended: &mut Vec<(u32, u32)>,
     ) {
         out.manifolds.clear();
         out.points.clear();
+        if version != self.clearance_version {
+            self.clearances.clear();
+            self.clearance_version = version;
+        }
+        self.next_clearances.clear();
+        let mut known = 0;
         let mut cursor = 0;
         // An old manifold no pair continues: kept, or its pair ended.
         let leave = |m: &Manifold, out: &mut ContactSet, ended: &mut Vec<(u32, u32)>| {
@@ -375,7 +437,11 @@ impl NarrowPhase {
             cursor = olds_end;
             let was_touching = olds.iter().any(|m| m.touching);
             let new_from = out.manifolds.len();
-            self.collide_one(ba, bb, a, b, olds, margin, prediction[a as usize] + prediction[b as usize], previous, out);
+            while known < self.clearances.len() && self.clearances[known].key < key {
+                known += 1;
+            }
+            let clearance = self.clearances.get(known).filter(|c| c.key == key).map(|c| c.kind);
+            self.collide_one(ba, bb, a, b, olds, margin, prediction[a as usize] + prediction[b as usize], previous, clearance, out);
             for m in &mut out.manifolds[new_from..] {
                 m.was_touching = was_touching;
             }
@@ -386,6 +452,12 @@ impl NarrowPhase {
         for m in &previous.manifolds[cursor..] {
             leave(m, out, ended);
         }
+        std::mem::swap(&mut self.clearances, &mut self.next_clearances);
+    }
+
+    /// Keeps a clearance for the next step.
+    fn keep_clearance(&mut self, key: (u32, u32), kind: ClearanceKind) {
+        self.next_clearances.push(Clearance { key, kind });
     }
 
     /// The manifolds of one pair (`a` the plane, mesh or heightfield, if
@@ -403,9 +475,11 @@ impl NarrowPhase {
         margin: f32,
         sweep: f32,
         previous: &ContactSet,
+        clearance: Option<ClearanceKind>,
         out: &mut ContactSet,
     ) {
         let reach = margin + sweep;
+        let key = (a.min(b), a.max(b));
         let inv_rot_a = ba.rotation.inverse();
         let rel_position = inv_rot_a * (bb.center - ba.center);
         let rel_rotation = inv_rot_a * bb.rotation;
@@ -415,7 +489,22 @@ impl NarrowPhase {
         // bodies (parry's manifold computation was most of the narrow
         // phase of resting piles). See `reused` for when that is safe.
         if uses_parry(ba, bb) && self.reused(ba, bb, a, b, olds, margin, sweep, previous, out) {
+            if let Some(kind) = clearance {
+                self.keep_clearance(key, kind);
+            }
             return;
+        }
+        let boxes = match (&ba.shape, &bb.shape) {
+            (Shape::Cuboid { half_extents: ha }, Shape::Cuboid { half_extents: hb }) => Some((*ha, *hb)),
+            _ => None,
+        };
+        let pos12 = || Pose::from_parts(ba.position(), ba.rotation).inv_mul(&Pose::from_parts(bb.position(), bb.rotation));
+        if let (Some((ha, hb)), Some(ClearanceKind::Face { of_b, axis })) = (boxes, clearance) {
+            let pos12 = pos12();
+            if face_gap(ha, hb, &pos12, of_b, axis as usize) > reach + face_gap_margin(ha, hb, &pos12, reach) {
+                self.keep_clearance(key, ClearanceKind::Face { of_b, axis });
+                return;
+            }
         }
         let template = Manifold {
             a,
@@ -432,10 +521,27 @@ impl NarrowPhase {
         };
         let new_from = out.manifolds.len();
         if ba.shape.is_composite() {
-            self.collide_composite(ba, bb, reach, template, out);
+            if let Some(empty) = self.collide_composite(ba, bb, reach, clearance, template, out) {
+                self.next_clearances.push(Clearance { key, kind: empty });
+            }
         } else {
             let first = out.points.len() as u32;
-            let Some(normal) = self.collide_pair(ba, bb, reach, &mut out.points) else { return };
+            let Some(normal) = self.collide_pair(ba, bb, reach, &mut out.points) else {
+                // Two boxes apart: the face axis that shows it, if one does
+                // by more than the reach.
+                if let Some((ha, hb)) = boxes {
+                    let pos12 = pos12();
+                    let faces = (0..6).map(|k| (k >= 3, (k % 3) as u8));
+                    let (gap, of_b, axis) = faces.map(|(of_b, axis)| (face_gap(ha, hb, &pos12, of_b, axis as usize), of_b, axis)).fold(
+                        (f32::MIN, false, 0),
+                        |best, x| if x.0 > best.0 { x } else { best },
+                    );
+                    if gap > reach + face_gap_margin(ha, hb, &pos12, reach) {
+                        self.next_clearances.push(Clearance { key, kind: ClearanceKind::Face { of_b, axis } });
+                    }
+                }
+                return;
+            };
             if out.points.len() - first as usize > 4 {
                 // Two aligned faces clip to up to eight points, four of them
                 // doubles of the others: four span the same support.
@@ -577,7 +683,17 @@ impl NarrowPhase {
     /// Appends one manifold per triangle of body A (a mesh or heightfield)
     /// that body B (a convex shape) touches or nearly touches, in triangle
     /// order.
-    fn collide_composite(&mut self, a: &Body, b: &Body, reach: f32, template: Manifold, out: &mut ContactSet) {
+    ///
+    /// Returns a region around B's reach found empty, for the next step.
+    fn collide_composite(
+        &mut self,
+        a: &Body,
+        b: &Body,
+        reach: f32,
+        clearance: Option<ClearanceKind>,
+        template: Manifold,
+        out: &mut ContactSet,
+    ) -> Option<ClearanceKind> {
         let pose_a = Pose::from_parts(a.position(), a.rotation);
         let pose_b = Pose::from_parts(b.position(), b.rotation);
         let pos12 = pose_a.inv_mul(&pose_b);
@@ -586,13 +702,31 @@ impl NarrowPhase {
         let near = b.collider.shape.compute_aabb(&pos12).loosened(reach);
         self.triangles.clear();
         let shape = a.collider.shape.as_ref();
-        if let Some(mesh) = shape.as_trimesh() {
-            let n = mesh.num_triangles() as u32;
-            // The BVH may pad its leaves with ids past the last triangle.
-            self.triangles.extend(mesh.bvh().intersect_aabb(&near).filter(|&id| id < n).map(|id| (id, mesh.triangle(id))));
-        } else if let Some(field) = shape.as_heightfield() {
-            let triangles = &mut self.triangles;
-            field.map_elements_in_local_aabb(&near, &mut |id, t| triangles.push((id, *t)));
+        // Nothing near B while its reach stays inside a region found empty.
+        if let Some(ClearanceKind::Empty { region }) = clearance {
+            if region.contains(&near) {
+                return Some(ClearanceKind::Empty { region });
+            }
+        }
+        let search = |region: &Aabb, triangles: &mut Vec<(u32, Triangle)>| {
+            if let Some(mesh) = shape.as_trimesh() {
+                let n = mesh.num_triangles() as u32;
+                // The BVH may pad its leaves with ids past the last triangle.
+                triangles.extend(mesh.bvh().intersect_aabb(region).filter(|&id| id < n).map(|id| (id, mesh.triangle(id))));
+            } else if let Some(field) = shape.as_heightfield() {
+                field.map_elements_in_local_aabb(region, &mut |id, t| triangles.push((id, *t)));
+            }
+        };
+        search(&near, &mut self.triangles);
+        if self.triangles.is_empty() {
+            // A search finds all it found in a smaller box (the BVH's boxes,
+            // the heightfield's cells), so nothing in a grown one means
+            // nothing while B's reach stays inside it.
+            let region = near.loosened(REGION_GROWTH * b.collider.bounding_radius);
+            search(&region, &mut self.triangles);
+            let found = !self.triangles.is_empty();
+            self.triangles.clear();
+            return (!found).then_some(ClearanceKind::Empty { region });
         }
         // In triangle order, whatever order the search found them in.
         self.triangles.sort_unstable_by_key(|t| t.0);
@@ -658,6 +792,7 @@ impl NarrowPhase {
         }
         self.drop_duplicates(b, first_manifold, first_point, out);
         self.merge_manifolds(a, first_manifold, first_point, out);
+        None
     }
 
     /// Merges the manifolds of a composite pair whose normals are within
