@@ -74,11 +74,18 @@ fn a_jointed_tree_at_rest_reuses_its_factorisation() {
 #[test]
 fn a_swinging_tree_refactors_every_substep() {
     let mut w = chain(5, true);
-    for _ in 0..120 {
+    for step in 0..120 {
         w.step(1.0 / 60.0).unwrap();
         let s = w.stats();
         // The step's own, then each substep's position update turns the
-        // links, and with them the Jacobian.
+        // links, and with them the Jacobian, by more than an even-mass
+        // tree's 1e-3 of a link: all but the first substep of all, which
+        // starts from rest (4 cm/s after one substep of gravity, 3e-4 of a
+        // link).
+        if step == 0 {
+            assert!(s.joint_factorizations >= s.substeps, "{} factorisations in {} substeps", s.joint_factorizations, s.substeps);
+            continue;
+        }
         assert!(s.joint_factorizations > s.substeps, "{} factorisations in {} substeps", s.joint_factorizations, s.substeps);
         assert!(s.joint_newton_steps >= 1);
         assert!(s.errors.max_joint_violation < 1e-4, "{:?}", s.errors);

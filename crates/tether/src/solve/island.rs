@@ -79,6 +79,19 @@ const LIMIT_TOLERANCE: f32 = 1e-4;
 /// Change of a row's Jacobian since the last factorisation (relative to
 /// its joint's size) below which the factorisation is reused.
 const REUSE: f32 = 1e-5;
+/// The same for a tree whose bodies' masses are within [`EVEN_MASSES`] of
+/// each other. Its joint-space matrix is well conditioned, so velocities
+/// solved along a Jacobian that far off stay that close to exact (the next
+/// substep's bias takes the rest), and the projection still holds every
+/// joint to [`NEWTON_TOLERANCE`]. Measured against 1e-5: ragdolls with
+/// limits 10% faster per step and the 100-link chain 15%, joint errors
+/// 1.8e-6 and 1.1e-5 as before, the pendulum's period 1.8e-5 off instead
+/// of 1.5e-5. (For every tree, 1e-3 doubled the 1:1000 chain's Newton
+/// steps and raised its energy drift from 0.45% to 2.9%.)
+const REUSE_EVEN: f32 = 1e-3;
+/// The largest ratio of two body masses of a tree that [`REUSE_EVEN`]
+/// holds for.
+const EVEN_MASSES: f32 = 30.0;
 /// Most rounds of the active set of one velocity solve whose bounded rows
 /// (limits, motors) left their bounds.
 const ACTIVE_SET_ROUNDS: usize = 3;
@@ -184,6 +197,9 @@ struct TreeState {
     limit_error: f32,
     /// Whether its factorisation holds a bounded row.
     bounded: bool,
+    /// How much its rows' Jacobians may change before it is factored again
+    /// ([`REUSE`], or [`REUSE_EVEN`] for a tree of even masses).
+    reuse: f32,
 }
 
 impl TreeState {
@@ -194,7 +210,7 @@ impl TreeState {
     /// its joint leaves free (a wheel on its hinge, a ball anchored at its
     /// centre) changes nothing, and keeps the factorisation.
     fn stale(&self) -> bool {
-        !self.factored || self.grew || self.drift > REUSE
+        !self.factored || self.grew || self.drift > self.reuse
     }
 }
 
@@ -467,6 +483,9 @@ impl JointForest {
     pub(crate) fn begin_step(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], ctx: &StepContext) {
         self.newton_steps = 0;
         for t in 0..self.trees.len() {
+            let (most, least) = self.bodies(t).iter().map(|&i| masses[i as usize].inv_mass).filter(|&m| m > 0.0).fold((0.0f32, f32::INFINITY), |(a, b), m| (a.max(m), b.min(m)));
+            // Inverse masses: the lightest body's is the most.
+            self.trees[t].reuse = if most <= EVEN_MASSES * least { REUSE_EVEN } else { REUSE };
             self.measure(t, joints, bodies, ctx.h, 0.0);
             self.refactor(t, joints, masses);
         }
@@ -797,7 +816,7 @@ impl JointForest {
                 let m = &masses[body as usize];
                 let scale = inv_i.abs().to_cols_array().into_iter().fold(0.0, f32::max);
                 let change = (m.inv_i - inv_i).abs().to_cols_array().into_iter().fold(0.0, f32::max);
-                change > REUSE * scale || f64::from(m.inv_mass) != inv_mass
+                change > self.trees[t].reuse * scale || f64::from(m.inv_mass) != inv_mass
             })
         })
     }
