@@ -23,6 +23,7 @@ use crate::math::{bounded_vec, coordinate, find_root, non_negative, positive_at_
 use crate::solve::{Laps, Soft, Solver, StepContext};
 use crate::{BodyDesc, BodyHandle, BodyKind, BodyState, Error, JointDesc, JointHandle, JointType, Motor, Quat, Shape, Vec3};
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 use std::time::{Duration, Instant};
 
 /// Upper bound of substeps and solver passes.
@@ -389,7 +390,7 @@ pub struct World {
     pub(crate) contacts: ContactSet,
     /// Body slot pairs that joints keep from colliding, with how many joints
     /// do so.
-    pub(crate) no_collide: HashMap<(u32, u32), u32>,
+    pub(crate) no_collide: HashMap<(u32, u32), u32, BuildHasherDefault<PairHasher>>,
     /// Per body slot: the joints attached to the body.
     pub(crate) body_joints: HashMap<u32, Vec<JointHandle>>,
     /// Dead entries in `bodies` and `joints` waiting for [`World::compact`].
@@ -462,6 +463,34 @@ fn pair_key(a: u32, b: u32) -> (u32, u32) {
     (a.min(b), a.max(b))
 }
 
+/// A hash of body slot pairs for the broad phase's look-up of pairs that
+/// joints keep apart, once per candidate pair and step: a multiply and a
+/// rotate per slot instead of SipHash (whose keys guard maps filled from
+/// outside, which this is not). Nothing iterates the map, so its order
+/// cannot reach a result.
+#[derive(Default, Clone, Copy)]
+pub(crate) struct PairHasher(u64);
+
+impl Hasher for PairHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+
+    fn write_u32(&mut self, x: u32) {
+        self.write_u64(u64::from(x));
+    }
+
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(26) ^ x).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    }
+}
+
 /// What a body does this step, for pairing.
 fn activity(b: &Body) -> Activity {
     match b.kind {
@@ -486,7 +515,7 @@ impl World {
             joints: Vec::new(),
             joint_slots: Slots::default(),
             contacts: ContactSet::default(),
-            no_collide: HashMap::new(),
+            no_collide: HashMap::default(),
             body_joints: HashMap::new(),
             removed_bodies: 0,
             removed_joints: 0,
