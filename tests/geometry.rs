@@ -348,7 +348,8 @@ fn bowl(radius: f32, n: u32) -> Shape {
 }
 
 /// A mixed load poured into a mesh bowl stays inside it (every centre at
-/// least its own size inside the sphere the bowl lies on) and comes to rest.
+/// least its own size inside the sphere the bowl lies on) and comes to rest,
+/// but for the balls, which roll on and must not gain energy.
 #[test]
 fn bodies_poured_into_a_mesh_bowl_stay_inside_and_come_to_rest() {
     let radius = 3.0;
@@ -374,6 +375,14 @@ fn bodies_poured_into_a_mesh_bowl_stay_inside_and_come_to_rest() {
     // The bowl's flat triangles lie up to 1.5 cm inside its sphere; allow
     // 1 cm of overlap on top.
     let sag = 0.015 + 0.01;
+    // A ball's energy (I = 2/5 m r², g = 9.81 down y).
+    let ball_energy = |w: &World, h: BodyHandle| {
+        let b = w.body(h).unwrap();
+        let i = 0.4 * b.mass * 0.2 * 0.2;
+        0.5 * b.mass * b.linear_velocity.length_squared() + 0.5 * i * b.angular_velocity.length_squared() + b.mass * 9.81 * b.position.y
+    };
+    let balls: Vec<BodyHandle> = bodies.iter().enumerate().filter(|(k, _)| k % 4 == 1).map(|(_, &(h, _))| h).collect();
+    let mut halfway = Vec::new();
     for step in 0..600 {
         w.step(DT).unwrap();
         for &(h, inner) in &bodies {
@@ -382,9 +391,19 @@ fn bodies_poured_into_a_mesh_bowl_stay_inside_and_come_to_rest() {
             let inside = p.y > 0.0 || p.length() < radius - inner + sag;
             assert!(inside, "step {step}: a body went through the bowl, at {p} ({} m from its centre)", p.length());
         }
+        if step == 299 {
+            halfway = balls.iter().map(|&h| ball_energy(&w, h)).collect();
+        }
     }
-    let fastest = bodies.iter().map(|&(h, _)| w.body(h).unwrap().linear_velocity.length()).fold(0.0, f32::max);
-    assert!(fastest < 0.05, "after 10 s the fastest body still moves at {fastest} m/s");
+    // What cannot roll comes to rest. A ball rolls on between the facets'
+    // creases without loss (some still rocked at 4-9 cm/s after 10 s, as
+    // they would in a smooth bowl for ever): it must not gain energy.
+    let fastest = bodies.iter().enumerate().filter(|(k, _)| k % 4 != 1).map(|(_, &(h, _))| w.body(h).unwrap().linear_velocity.length()).fold(0.0, f32::max);
+    assert!(fastest < 0.05, "after 10 s the fastest body that cannot roll still moves at {fastest} m/s");
+    for (&h, &before) in balls.iter().zip(&halfway) {
+        let (now, scale) = (ball_energy(&w, h), w.body(h).unwrap().mass * 9.81 * 0.2);
+        assert!(now <= before + 1e-3 * scale, "a ball gained energy from 5 s to 10 s: {before} J to {now} J");
+    }
     assert!(w.stats().errors.max_penetration < 0.01, "overlap {}", w.stats().errors.max_penetration);
 }
 

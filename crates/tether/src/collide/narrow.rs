@@ -179,6 +179,13 @@ const REUSE_SIZE: f32 = 0.0015;
 /// beyond the margin when the points were found must not touch before
 /// they are found again).
 const REUSE_REACH: f32 = 0.5;
+/// Bodies that moved relative to each other by less than this fraction of
+/// the smaller one's size, and turned by less than this (rad), keep their
+/// points whatever their sweep (the rule before the two above): the links
+/// of a folding chain slide together, each moving far in a step but hardly
+/// relative to the next, and with the sweep's test alone the 1,000-link
+/// chain's narrow phase took twice as long.
+const REUSE_STILL: f32 = 0.0005;
 /// How much deeper than a reused manifold's deepest point, as a fraction of
 /// the contact margin, B's deepest point toward A may have come since.
 const REUSE_DEPTH: f32 = 0.005;
@@ -597,7 +604,8 @@ impl NarrowPhase {
     /// were found, sank 2.5 mm instead of 1.5.) The normal stays A's.
     ///
     /// Safe means, with `moved` a bound on how far any point of B has
-    /// moved relative to A since the points were found:
+    /// moved relative to A since the points were found (unless B has barely
+    /// moved relative to A, see [`REUSE_STILL`]):
     /// - `moved` is within [`REUSE_SIZE`] of the smaller body's size, which
     ///   bounds the error of points that do not ride with a body (where an
     ///   edge crosses a face);
@@ -629,7 +637,8 @@ impl NarrowPhase {
         let lever = bb.collider.bounding_radius + bb.center.distance(bb.position());
         let moved = (first_old.rel_position - rel_position).length() + turn * lever;
         let size = ba.collider.bounding_radius.min(bb.collider.bounding_radius);
-        if moved > REUSE_SIZE * size || moved + sweep > REUSE_REACH * margin {
+        let barely = (first_old.rel_position - rel_position).length() <= REUSE_STILL * size && turn <= REUSE_STILL;
+        if !barely && (moved > REUSE_SIZE * size || moved + sweep > REUSE_REACH * margin) {
             return false;
         }
         let Some(support_b) = bb.collider.shape.as_support_map() else { return false };

@@ -198,19 +198,20 @@ struct TreeState {
     /// Whether its factorisation holds a bounded row.
     bounded: bool,
     /// How much its rows' Jacobians may change before it is factored again
-    /// ([`REUSE`], or [`REUSE_EVEN`] for a tree of even masses).
+    /// for the velocity solves ([`REUSE`], or [`REUSE_EVEN`] for a tree of
+    /// even masses). Newton steps always take [`REUSE`].
     reuse: f32,
 }
 
 impl TreeState {
     /// Whether the factorisation no longer fits the poses, as the last
     /// [`JointForest::measure`] found them: a row's Jacobian changed by more
-    /// than [`REUSE`] (relative to its joint's size) since it was made, or a
-    /// limit it lacks is about to be reached. A body turning about the axis
-    /// its joint leaves free (a wheel on its hinge, a ball anchored at its
-    /// centre) changes nothing, and keeps the factorisation.
-    fn stale(&self) -> bool {
-        !self.factored || self.grew || self.drift > self.reuse
+    /// than `tolerance` (relative to its joint's size) since it was made, or
+    /// a limit it lacks is about to be reached. A body turning about the
+    /// axis its joint leaves free (a wheel on its hinge, a ball anchored at
+    /// its centre) changes nothing, and keeps the factorisation.
+    fn stale(&self, tolerance: f32) -> bool {
+        !self.factored || self.grew || self.drift > tolerance
     }
 }
 
@@ -805,10 +806,10 @@ impl JointForest {
     }
 
     /// Whether a body's inverse mass or world inverse inertia changed by
-    /// more than [`REUSE`] (relative) since the factorisation was made: a
+    /// more than `tolerance` (relative) since the factorisation was made: a
     /// body without symmetric inertia turning changes it, even about an
     /// axis that leaves its rows as they were.
-    fn masses_moved(&self, t: usize, joints: &[JointConstraint], masses: &[SolverMass]) -> bool {
+    fn masses_moved(&self, t: usize, joints: &[JointConstraint], masses: &[SolverMass], tolerance: f32) -> bool {
         let nodes = self.nodes(t);
         self.order[nodes.clone()].iter().zip(&self.rows[nodes]).any(|(n, r)| {
             let j = &joints[n.joint as usize];
@@ -816,7 +817,7 @@ impl JointForest {
                 let m = &masses[body as usize];
                 let scale = inv_i.abs().to_cols_array().into_iter().fold(0.0, f32::max);
                 let change = (m.inv_i - inv_i).abs().to_cols_array().into_iter().fold(0.0, f32::max);
-                change > self.trees[t].reuse * scale || f64::from(m.inv_mass) != inv_mass
+                change > tolerance * scale || f64::from(m.inv_mass) != inv_mass
             })
         })
     }
@@ -904,11 +905,16 @@ impl JointForest {
             // The masses change only with the position update before this
             // (the inertia turns with its body); after a factorisation here
             // they are its own, so only the rows need checking again.
-            if self.trees[t].stale() || self.masses_moved(t, joints, masses) {
+            let done = |error: (f32, f32), limit: f32| error.1 <= NEWTON_TOLERANCE && limit <= LIMIT_TOLERANCE;
+            // Newton steps along a factorisation from other poses converge
+            // slowly (an even-mass tree's looser tolerance took the
+            // 1,000-link chain 12 Newton steps per step instead of 9): the
+            // looser one is for the velocity solves only.
+            let tolerance = if done(error, self.trees[t].limit_error) { self.trees[t].reuse } else { REUSE };
+            if self.trees[t].stale(tolerance) || self.masses_moved(t, joints, masses, tolerance) {
                 self.refactor(t, joints, masses);
                 f += 1;
             }
-            let done = |error: (f32, f32), limit: f32| error.1 <= NEWTON_TOLERANCE && limit <= LIMIT_TOLERANCE;
             for k in 0..NEWTON_STEPS {
                 if done(error, self.trees[t].limit_error) {
                     break;
@@ -919,13 +925,13 @@ impl JointForest {
                 if done(error, self.trees[t].limit_error) || k + 1 == NEWTON_STEPS {
                     break;
                 }
-                if self.trees[t].stale() {
+                if self.trees[t].stale(REUSE) {
                     self.refactor(t, joints, masses);
                     f += 1;
                 }
             }
             self.error = (self.error.0.max(error.0), self.error.1.max(error.1).max(self.trees[t].limit_error));
-            if self.trees[t].stale() {
+            if self.trees[t].stale(self.trees[t].reuse) {
                 self.refactor(t, joints, masses);
                 f += 1;
             }
