@@ -231,6 +231,16 @@ pub(crate) struct NarrowPhase {
     clearance_version: u64,
 }
 
+/// B's pose relative to A's as the narrow phase finds them: B's centre of
+/// mass in A's frame, B's orientation relative to A's, and the smaller of
+/// their bounding radii.
+#[derive(Copy, Clone, Debug)]
+struct Relative {
+    position: Vec3,
+    rotation: Quat,
+    size: f32,
+}
+
 /// What one step learnt of a pair that spares the next some work without
 /// changing what it finds: the narrow phase finds the same points with
 /// these as without (and a restored world, which has none, the same).
@@ -462,7 +472,7 @@ impl NarrowPhase {
         std::mem::swap(&mut self.clearances, &mut self.next_clearances);
     }
 
-    /// Keeps a clearance for the next step.
+    /// Keeps what this step learnt of pair `key` for the next.
     fn keep_clearance(&mut self, key: (u32, u32), kind: ClearanceKind) {
         self.next_clearances.push(Clearance { key, kind });
     }
@@ -495,7 +505,8 @@ impl NarrowPhase {
         // points were found keep them: the points ride along with the
         // bodies (parry's manifold computation was most of the narrow
         // phase of resting piles). See `reused` for when that is safe.
-        if uses_parry(ba, bb) && self.reused(ba, bb, a, b, olds, margin, sweep, previous, out) {
+        let now = Relative { position: rel_position, rotation: rel_rotation, size };
+        if uses_parry(ba, bb) && self.reused(ba, bb, a, b, olds, now, margin, sweep, previous, out) {
             if let Some(kind) = clearance {
                 self.keep_clearance(key, kind);
             }
@@ -529,7 +540,7 @@ impl NarrowPhase {
         let new_from = out.manifolds.len();
         if ba.shape.is_composite() {
             if let Some(empty) = self.collide_composite(ba, bb, reach, clearance, template, out) {
-                self.next_clearances.push(Clearance { key, kind: empty });
+                self.keep_clearance(key, empty);
             }
         } else {
             let first = out.points.len() as u32;
@@ -544,7 +555,7 @@ impl NarrowPhase {
                         |best, x| if x.0 > best.0 { x } else { best },
                     );
                     if gap > reach + face_gap_margin(ha, hb, &pos12, reach) {
-                        self.next_clearances.push(Clearance { key, kind: ClearanceKind::Face { of_b, axis } });
+                        self.keep_clearance(key, ClearanceKind::Face { of_b, axis });
                     }
                 }
                 return;
@@ -624,20 +635,19 @@ impl NarrowPhase {
         a: u32,
         b: u32,
         olds: &[Manifold],
+        now: Relative,
         margin: f32,
         sweep: f32,
         previous: &ContactSet,
         out: &mut ContactSet,
     ) -> bool {
         let Some(first_old) = olds.first() else { return false };
-        let inv_rot_a = ba.rotation.inverse();
-        let rel_position = inv_rot_a * (bb.center - ba.center);
-        let rel_rotation = inv_rot_a * bb.rotation;
+        let Relative { position: rel_position, rotation: rel_rotation, size } = now;
         let turn = first_old.rel_rotation.angle_between(rel_rotation);
         let lever = bb.collider.bounding_radius + bb.center.distance(bb.position());
-        let moved = (first_old.rel_position - rel_position).length() + turn * lever;
-        let size = ba.collider.bounding_radius.min(bb.collider.bounding_radius);
-        let barely = (first_old.rel_position - rel_position).length() <= REUSE_STILL * size && turn <= REUSE_STILL;
+        let shift = (first_old.rel_position - rel_position).length();
+        let moved = shift + turn * lever;
+        let barely = shift <= REUSE_STILL * size && turn <= REUSE_STILL;
         if !barely && (moved > REUSE_SIZE * size || moved + sweep > REUSE_REACH * margin) {
             return false;
         }
