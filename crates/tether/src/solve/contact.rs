@@ -136,6 +136,8 @@ pub(crate) struct ContactConstraints {
     overflow: Blocks<f32>,
     colours: Vec<u8>,
     order: Vec<u32>,
+    /// Scratch of the sort into `order`: where each bucket starts.
+    buckets: Vec<u32>,
     colouring: Colouring,
     /// Islands of large mass ratios, solved exactly (their manifolds are
     /// scalar blocks with `exact` set), and per manifold whether it is in
@@ -216,14 +218,32 @@ impl ContactConstraints {
         // a colour no two share a moving body, so the order changes no
         // result; the overflow, solved one manifold after another, keeps
         // the contact set's order.)
-        self.order.clear();
-        self.order.extend(0..set.manifolds.len() as u32);
+        // A counting sort, stable, so by manifold index within a bucket:
+        // the order of the comparison sort by (colour, points, index), in
+        // linear time (the comparison sort took 5% of a step of 200 boxes
+        // in a mesh bowl).
         let colours = &self.colours;
         let manifolds = &set.manifolds;
-        self.order.sort_by_key(|&i| {
-            let c = colours[i as usize];
-            (c, if c == OVERFLOW { 0 } else { u32::MAX - manifolds[i as usize].count }, i)
-        });
+        let most = manifolds.iter().map(|m| m.count).max().unwrap_or(0) as usize;
+        let bucket = |i: usize| {
+            let c = colours[i] as usize;
+            c * (most + 1) + if c == OVERFLOW as usize { 0 } else { most - manifolds[i].count as usize }
+        };
+        self.buckets.clear();
+        self.buckets.resize((OVERFLOW as usize + 1) * (most + 1) + 1, 0);
+        for i in 0..manifolds.len() {
+            self.buckets[bucket(i) + 1] += 1;
+        }
+        for k in 1..self.buckets.len() {
+            self.buckets[k] += self.buckets[k - 1];
+        }
+        self.order.clear();
+        self.order.resize(manifolds.len(), 0);
+        for i in 0..manifolds.len() {
+            let at = &mut self.buckets[bucket(i)];
+            self.order[*at as usize] = i as u32;
+            *at += 1;
+        }
         let split = self.order.partition_point(|&i| colours[i as usize] != OVERFLOW);
         let (coloured, rest) = self.order.split_at(split);
         let input = Input { ctx, set, bodies, states, masses };
