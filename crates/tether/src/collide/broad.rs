@@ -58,6 +58,8 @@ pub(crate) struct BroadPhase {
     planes: Vec<u32>,
     sizes: Vec<f32>,
     is_large: Vec<bool>,
+    /// Scratch of [`sort_pairs`].
+    sorted: Vec<(u32, u32)>,
 }
 
 /// Cells per axis are numbered within ±2²⁰; a box outside that range is
@@ -234,7 +236,74 @@ impl BroadPhase {
                 }
             }
         }
-        pairs.sort_unstable();
+        sort_pairs(pairs, &mut self.sorted, proxies.len());
         tested
+    }
+}
+
+/// Sorts `pairs` (distinct, every index below `n`) as `sort_unstable` would,
+/// by a least-significant-digit radix sort on `a · n + b` in 8-bit digits:
+/// two or three passes over the list for a few thousand bodies, where the
+/// comparison sort took half the broad phase of 200 boxes in a mesh bowl.
+fn sort_pairs(pairs: &mut Vec<(u32, u32)>, scratch: &mut Vec<(u32, u32)>, n: usize) {
+    const DIGIT: u32 = 8;
+    if pairs.len() < 64 {
+        pairs.sort_unstable();
+        return;
+    }
+    let n = n as u64;
+    let key = |&(a, b): &(u32, u32)| u64::from(a) * n + u64::from(b);
+    let bits = 64 - (n * n).leading_zeros();
+    scratch.clear();
+    scratch.resize(pairs.len(), (0, 0));
+    let mut shift = 0;
+    while shift < bits {
+        let mut counts = [0usize; 1 << DIGIT];
+        let digit = |p: &(u32, u32)| ((key(p) >> shift) & ((1 << DIGIT) - 1)) as usize;
+        for p in pairs.iter() {
+            counts[digit(p)] += 1;
+        }
+        let mut at = 0;
+        for c in counts.iter_mut() {
+            (*c, at) = (at, at + *c);
+        }
+        for p in pairs.iter() {
+            let d = digit(p);
+            scratch[counts[d]] = *p;
+            counts[d] += 1;
+        }
+        std::mem::swap(pairs, scratch);
+        shift += DIGIT;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sort_pairs;
+
+    /// The radix sort orders pairs as the comparison sort does, for lists
+    /// short (sorted directly) and long, and for body counts whose keys
+    /// take one digit or several.
+    #[test]
+    fn radix_sort_matches_the_comparison_sort() {
+        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for (n, len) in [(10usize, 30usize), (16, 100), (300, 5000), (70_000, 20_000)] {
+            let mut pairs: Vec<(u32, u32)> = (0..len)
+                .map(|_| {
+                    let (a, b) = ((next() % n as u64) as u32, (next() % n as u64) as u32);
+                    (a.min(b), a.max(b))
+                })
+                .collect();
+            let mut expected = pairs.clone();
+            expected.sort_unstable();
+            sort_pairs(&mut pairs, &mut Vec::new(), n);
+            assert_eq!(pairs, expected, "{n} bodies, {len} pairs");
+        }
     }
 }
