@@ -92,6 +92,22 @@ const REUSE_EVEN: f32 = 1e-3;
 /// The largest ratio of two body masses of a tree that [`REUSE_EVEN`]
 /// holds for.
 const EVEN_MASSES: f32 = 30.0;
+/// Most joints of a tree of even masses whose position projection stops
+/// at [`SMALL_TOLERANCE`] and takes its Newton steps along a factorisation
+/// as old as [`REUSE_EVEN`] allows (a ragdoll, a robot arm, a car). A
+/// joint's error adds up along the tree's paths, so a small tree's joints
+/// may each keep more of it; and the joint-space matrix of a short path is
+/// well conditioned, so a Newton step along a slightly old Jacobian still
+/// converges at once. Long chains keep [`NEWTON_TOLERANCE`] and
+/// [`REUSE`]: for the 500-link chain, a tolerance of 1e-5 made its
+/// step 20% slower (it folded differently, into more contacts), and the
+/// older factorisation in the Newton steps took the 1,000-link chain 12
+/// Newton steps per step instead of 10.
+const SMALL_TREE: usize = 16;
+/// The position projection's tolerance for a small tree of even masses
+/// (see [`SMALL_TREE`]), relative to the joint's size or in rad: a hinge
+/// still keeps its axis within 1e-4 rad with ten times the margin.
+const SMALL_TOLERANCE: f32 = 1e-5;
 /// Most rounds of the active set of one velocity solve whose bounded rows
 /// (limits, motors) left their bounds.
 const ACTIVE_SET_ROUNDS: usize = 3;
@@ -199,8 +215,14 @@ struct TreeState {
     bounded: bool,
     /// How much its rows' Jacobians may change before it is factored again
     /// for the velocity solves ([`REUSE`], or [`REUSE_EVEN`] for a tree of
-    /// even masses). Newton steps always take [`REUSE`].
+    /// even masses).
     reuse: f32,
+    /// The same for its Newton steps ([`REUSE`], or [`REUSE_EVEN`] for a
+    /// small tree of even masses, see [`SMALL_TREE`]).
+    newton_reuse: f32,
+    /// The joint error at which its position projection stops
+    /// ([`NEWTON_TOLERANCE`], or [`SMALL_TOLERANCE`]).
+    tolerance: f32,
 }
 
 impl TreeState {
@@ -486,7 +508,12 @@ impl JointForest {
         for t in 0..self.trees.len() {
             let (most, least) = self.bodies(t).iter().map(|&i| masses[i as usize].inv_mass).filter(|&m| m > 0.0).fold((0.0f32, f32::INFINITY), |(a, b), m| (a.max(m), b.min(m)));
             // Inverse masses: the lightest body's is the most.
-            self.trees[t].reuse = if most <= EVEN_MASSES * least { REUSE_EVEN } else { REUSE };
+            let even = most <= EVEN_MASSES * least;
+            let joints_in_tree = self.order[self.nodes(t)].iter().filter(|n| n.group == 0).count();
+            let small = even && joints_in_tree <= SMALL_TREE;
+            let tree = &mut self.trees[t];
+            tree.reuse = if even { REUSE_EVEN } else { REUSE };
+            (tree.newton_reuse, tree.tolerance) = if small { (REUSE_EVEN, SMALL_TOLERANCE) } else { (REUSE, NEWTON_TOLERANCE) };
             self.measure(t, joints, bodies, ctx.h, 0.0);
             self.refactor(t, joints, masses);
         }
@@ -905,12 +932,12 @@ impl JointForest {
             // The masses change only with the position update before this
             // (the inertia turns with its body); after a factorisation here
             // they are its own, so only the rows need checking again.
-            let done = |error: (f32, f32), limit: f32| error.1 <= NEWTON_TOLERANCE && limit <= LIMIT_TOLERANCE;
+            let (stop, newton_reuse) = (self.trees[t].tolerance, self.trees[t].newton_reuse);
+            let done = |error: (f32, f32), limit: f32| error.1 <= stop && limit <= LIMIT_TOLERANCE;
             // Newton steps along a factorisation from other poses converge
-            // slowly (an even-mass tree's looser tolerance took the
-            // 1,000-link chain 12 Newton steps per step instead of 9): the
-            // looser one is for the velocity solves only.
-            let tolerance = if done(error, self.trees[t].limit_error) { self.trees[t].reuse } else { REUSE };
+            // slowly in a long tree (see `SMALL_TREE`): they may take one as
+            // old as the velocity solves only in a small one.
+            let tolerance = if done(error, self.trees[t].limit_error) { self.trees[t].reuse } else { newton_reuse };
             if self.trees[t].stale(tolerance) || self.masses_moved(t, joints, masses, tolerance) {
                 self.refactor(t, joints, masses);
                 f += 1;
@@ -925,7 +952,7 @@ impl JointForest {
                 if done(error, self.trees[t].limit_error) || k + 1 == NEWTON_STEPS {
                     break;
                 }
-                if self.trees[t].stale(REUSE) {
+                if self.trees[t].stale(newton_reuse) {
                     self.refactor(t, joints, masses);
                     f += 1;
                 }
@@ -1024,7 +1051,7 @@ impl JointForest {
             for idx in 0..self.order.len() {
                 let n = self.order[idx];
                 for r in 0..3 {
-                    let row = self.row[idx][r];
+                    let row = &self.row[idx][r];
                     if !matches!(row.kind, RowKind::Limit | RowKind::Motor { .. }) {
                         continue;
                     }

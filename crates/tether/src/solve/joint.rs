@@ -213,6 +213,8 @@ pub(crate) struct JointConstraint {
     pub(super) substep: [f32; 6],
     /// Linear and angular impulse on B over the step so far.
     pub(super) total: (Vec3, Vec3),
+    /// See [`Self::size`].
+    size: f32,
 }
 
 /// `q` with a non-negative scalar part (the same rotation).
@@ -446,6 +448,9 @@ impl JointConstraint {
     /// `None` for the other kinds.
     #[inline]
     pub(super) fn simple_rows(&self, a: &SolverState, b: &SolverState, elapsed: f32) -> Option<[JointRow; 3]> {
+        if let Row::Rows(_) = self.row {
+            return None;
+        }
         let (r_a, r_b, d) = self.geometry(a, b);
         match self.row {
             Row::Distance { length, drive_rate, .. } => {
@@ -477,11 +482,7 @@ impl JointConstraint {
     /// A length to measure the joint's error against: the rest length of a
     /// distance joint, the anchors' lever arms otherwise (at least 1 mm).
     pub(super) fn size(&self) -> f32 {
-        let size = match self.row {
-            Row::Distance { length, .. } => length,
-            _ => self.r_a.length() + self.r_b.length(),
-        };
-        size.max(1e-3)
+        self.size
     }
 
     /// The error of a set of rows: linear (m, the rows with a linear part)
@@ -588,9 +589,14 @@ impl JointConstraint {
             JointKind::Slider { limits, motor } => Row::Rows(RowSet::Slider { limits, motor }),
             JointKind::Fixed => Row::Rows(RowSet::Fixed),
         };
+        let size = match row {
+            Row::Distance { length, .. } => length,
+            _ => r_a.length() + r_b.length(),
+        };
         JointConstraint {
             a: 0,
             b: 0,
+            size: size.max(1e-3),
             r_a,
             r_b,
             delta_center: b.center - center_a,
