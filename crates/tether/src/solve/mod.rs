@@ -333,7 +333,8 @@ impl Solver {
             let last = substep + 1 == ctx.substeps;
             for pass in 0..ctx.relax_iterations {
                 // The exact tree solve runs once, in the last relax pass
-                // (before its contacts): in every pass it measured no
+                // (before its contacts), for the trees that touch nothing
+                // (see `JointForest::solve`): in every pass it measured no
                 // better.
                 let final_pass = pass + 1 == ctx.relax_iterations;
                 let errors = self.solve_pass(ctx, elapsed, false, direct && final_pass, has_contacts);
