@@ -40,7 +40,7 @@ use super::row::Row;
 use super::state::{SolverMass, SolverState};
 use super::{Soft, StepContext};
 use crate::body::Body;
-use crate::collide::narrow::ContactSet;
+use crate::collide::narrow::{ContactSet, Manifold, ManifoldPoint};
 use crate::math::tangent_basis;
 use crate::{BodyKind, Quat, Vec3};
 use wide::f32x4;
@@ -383,9 +383,17 @@ impl<S: Real> Blocks<S> {
     /// contact set, at most one per lane).
     fn push(&mut self, input: &Input, lanes: &[u32]) {
         let Input { ctx, set, bodies, states, masses } = *input;
-        let manifold = |i: usize| lanes.get(i).map(|&m| &set.manifolds[m as usize]);
-        let body = |i: usize, b: bool| manifold(i).map(|m| &bodies[(if b { m.b } else { m.a }) as usize]);
-        let mass = |i: usize, b: bool| manifold(i).map_or(&SolverMass::IMMOVABLE, |m| &masses[(if b { m.b } else { m.a }) as usize]);
+        // Each lane's manifold, bodies and masses, looked up once.
+        let manifolds: [Option<&Manifold>; 4] = std::array::from_fn(|i| lanes.get(i).map(|&m| &set.manifolds[m as usize]));
+        let ends: [[Option<&Body>; 2]; 4] =
+            std::array::from_fn(|i| [0, 1].map(|e| manifolds[i].map(|m| &bodies[(if e == 1 { m.b } else { m.a }) as usize])));
+        let end_masses: [[&SolverMass; 2]; 4] = std::array::from_fn(|i| {
+            [0, 1].map(|e| manifolds[i].map_or(&SolverMass::IMMOVABLE, |m| &masses[(if e == 1 { m.b } else { m.a }) as usize]))
+        });
+        let centers: [[Vec3; 2]; 4] = std::array::from_fn(|i| ends[i].map(|x| x.map_or(Vec3::ZERO, |x| x.center)));
+        let manifold = |i: usize| manifolds[i];
+        let body = |i: usize, b: bool| ends[i][usize::from(b)];
+        let mass = |i: usize, b: bool| end_masses[i][usize::from(b)];
         // The static state after the bodies': fixed bodies and empty lanes.
         let fixed = bodies.len() as u32 | READ_ONLY;
         let a = S::index_from_fn(|i| manifold(i).map_or(fixed, |m| solver_index(&bodies[m.a as usize], m.a, fixed)));
@@ -421,12 +429,15 @@ impl<S: Real> Blocks<S> {
                 }
             }
         }
-        let center = |i: usize, b: bool| body(i, b).map_or(Vec3::ZERO, |x| x.center);
+        let center = |i: usize, b: bool| centers[i][usize::from(b)];
         let r_a = V3::from_fn(|i| centroid[i] - center(i, false));
         let r_b = V3::from_fn(|i| centroid[i] - center(i, true));
         for k in 0..count {
-            let point = |i: usize| manifold(i).filter(|m| k < m.count).map(|m| &set.points[(m.first + k) as usize]);
-            let mid = |i: usize| point(i).map_or(Vec3::ZERO, |p| 0.5 * (p.point_a + p.point_b));
+            let points: [Option<&ManifoldPoint>; 4] =
+                std::array::from_fn(|i| manifold(i).filter(|m| k < m.count).map(|m| &set.points[(m.first + k) as usize]));
+            let point = |i: usize| points[i];
+            let mids = points.map(|p| p.map_or(Vec3::ZERO, |p| 0.5 * (p.point_a + p.point_b)));
+            let mid = |i: usize| mids[i];
             let r_a = V3::from_fn(|i| mid(i) - center(i, false));
             let r_b = V3::from_fn(|i| mid(i) - center(i, true));
             let mut normal = Row::new(n, r_a, r_b, inv_ma, inv_mb, &inv_ia, &inv_ib);
