@@ -228,3 +228,30 @@ fn a_body_pushed_hard_into_a_wall_stops_at_it() {
     }
     assert!(w.body(c).unwrap().position.x <= 0.1 + 2e-3);
 }
+
+/// A cube at 6 m/s strikes the first of two resting cubes, the second 12 mm
+/// beyond it: between those two, points are found (within the contact
+/// margin) but they are farther apart than either resting cube's sweep, so
+/// a solver that left them out would let the struck cube run 3–4 cm into
+/// the next within the step. The push must travel on through the gap in
+/// the same step: the cubes never overlap by more than a few millimetres,
+/// and the row's momentum (12 kg·m/s) is kept.
+#[test]
+fn a_push_travels_through_a_row_of_resting_cubes_with_gaps() {
+    let mut w = space();
+    let dt = 1.0 / 60.0;
+    let a = cube(&mut w, Vec3::new(0.0, 0.0, 0.0));
+    let b = cube(&mut w, Vec3::new(1.0 + 0.05, 0.0, 0.0));
+    let c = cube(&mut w, Vec3::new(2.0 + 0.05 + 0.012, 0.0, 0.0));
+    w.set_linear_velocity(a, Vec3::new(6.0, 0.0, 0.0)).unwrap();
+    let mut deepest = 0.0f32;
+    for _ in 0..30 {
+        w.step(dt).unwrap();
+        let x = |h| w.body(h).unwrap().position.x;
+        deepest = deepest.max(1.0 - (x(b) - x(a))).max(1.0 - (x(c) - x(b)));
+    }
+    assert!(deepest < 5e-3, "two cubes overlapped by {deepest} m");
+    let momentum: f32 = [a, b, c].iter().map(|&h| 2.0 * w.body(h).unwrap().linear_velocity.x).sum();
+    assert!((momentum - 12.0).abs() < 1e-3 * 12.0, "momentum {momentum}");
+    assert!(w.body(c).unwrap().linear_velocity.x > 1.0, "the last cube was not pushed on");
+}

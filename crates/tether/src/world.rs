@@ -1203,9 +1203,9 @@ impl World {
         let topology = self.topology;
         let resolve = |h: BodyHandle| slots.get(h.index, h.generation).expect("joints of removed bodies are removed with them");
         let times = if some_asleep {
-            s.solver.step(ctx, &mut self.bodies, &mut s.solve_contacts, &mut s.solve_joints, topology, resolve)
+            s.solver.step(ctx, &mut self.bodies, &s.sweeps, &mut s.solve_contacts, &mut s.solve_joints, topology, resolve)
         } else {
-            s.solver.step(ctx, &mut self.bodies, &mut self.contacts, &mut self.joints, topology, resolve)
+            s.solver.step(ctx, &mut self.bodies, &s.sweeps, &mut self.contacts, &mut self.joints, topology, resolve)
         };
         if some_asleep {
             for (k, &m) in s.solve_manifolds.iter().enumerate() {
@@ -1477,6 +1477,9 @@ impl World {
         s.pairs.clear();
         s.sensor_pairs.clear();
         s.ended.clear();
+        // Read by the solver (see `Solver::step`): none is known when no
+        // body moves.
+        s.sweeps.clear();
         let moving = s.activity.iter().any(|a| matches!(a, Activity::Awake | Activity::Kinematic));
         if !moving || self.bodies.len() < 2 {
             return;
@@ -1485,7 +1488,6 @@ impl World {
         let dt = ctx.dt;
         let margin = self.config.contact_margin;
         s.proxies.clear();
-        s.sweeps.clear();
         for (b, &activity) in self.bodies.iter().zip(&s.activity) {
             // How far any point of the body can move this step: a bound on
             // the distance at which a contact must exist now so it cannot be

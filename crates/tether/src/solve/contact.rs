@@ -41,7 +41,7 @@ use super::state::{SolverMass, SolverState};
 use super::{Soft, StepContext};
 use crate::body::Body;
 use crate::collide::narrow::{ContactSet, Manifold, ManifoldPoint};
-use crate::math::tangent_basis;
+use crate::math::{find_root, tangent_basis, union_min};
 use crate::{BodyKind, Quat, Vec3};
 use wide::f32x4;
 
@@ -129,6 +129,20 @@ pub(super) struct Point<S> {
     step_impulse: S,
 }
 
+/// How much farther apart than their bodies' sweeps allow a manifold's
+/// points may be and still be solved: slack for what a sweep leaves out,
+/// a body pushed by another within the step moving faster than it did.
+/// Manifolds are left out only in groups of bodies joined by manifolds
+/// that each move at most this much in the step: one body pushed by
+/// another there moves about twice that at most, within the slack plus
+/// the sweeps. In a group with a faster body (a box falling onto a pile,
+/// a ball thrown into a row of others), every manifold is solved, as a
+/// push can travel from body to body through the gaps within the step.
+const FAR_SLACK: f32 = 0.005;
+
+/// The colour of a manifold left out of the solve (after [`OVERFLOW`]).
+const SKIPPED: u8 = OVERFLOW + 1;
+
 /// All contact constraints of a step.
 #[derive(Default, Clone)]
 pub(crate) struct ContactConstraints {
@@ -138,6 +152,15 @@ pub(crate) struct ContactConstraints {
     order: Vec<u32>,
     /// Scratch of the sort into `order`: where each bucket starts.
     buckets: Vec<u32>,
+    /// Per manifold: whether it is solved; and how many are (the first of
+    /// `order`, the others after them).
+    solved: Vec<bool>,
+    live: usize,
+    /// Scratch of `prepare`: the groups of dynamic bodies manifolds join
+    /// (union-find parents), and per group root whether a body of it moves
+    /// fast.
+    groups: Vec<u32>,
+    fast: Vec<bool>,
     colouring: Colouring,
     /// Islands of large mass ratios, solved exactly (their manifolds are
     /// scalar blocks with `exact` set), and per manifold whether it is in
@@ -174,21 +197,17 @@ fn solver_index(b: &Body, dense: u32, fixed: BodyIndex) -> BodyIndex {
 impl ContactConstraints {
     /// Colours the manifolds, then builds the rows of every contact point
     /// straight into lanes.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn prepare(
         &mut self,
         ctx: &StepContext,
         set: &ContactSet,
         bodies: &[Body],
+        sweeps: &[f32],
         states: &[SolverState],
         masses: &[SolverMass],
         jointed: &[bool],
     ) {
-        let dynamic = |i: u32| bodies[i as usize].is_dynamic().then_some(i);
-        self.colouring.colour(
-            bodies.len(),
-            set.manifolds.iter().map(|m| (dynamic(m.a), dynamic(m.b))),
-            &mut self.colours,
-        );
         // Only a world whose dynamic masses differ that much can have such
         // an island (most have none, and skip the search).
         let (light, heavy) = masses
@@ -206,6 +225,58 @@ impl ContactConstraints {
                 &mut self.island,
             );
         }
+        // A manifold whose every point is farther apart than its bodies can
+        // close this step (their sweeps), plus `FAR_SLACK`, cannot act, and
+        // is left out of the solve, but only among bodies that all move
+        // slowly (see `FAR_SLACK`). (The narrow phase finds points up to the
+        // contact margin beyond the sweeps, so that points stay usable for
+        // several steps; of the points it found, 38% of the mesh bowl's and
+        // 32% of the pyramid's, the side faces of neighbouring boxes, were
+        // more than 5 mm apart, and 0.3% of those were ever pushed.)
+        let sweep = |i: u32| sweeps.get(i as usize).copied().unwrap_or(f32::INFINITY);
+        self.solved.clear();
+        for (i, m) in set.manifolds.iter().enumerate() {
+            let keep = FAR_SLACK + sweep(m.a) + sweep(m.b);
+            let near = set.points_of(m).iter().any(|p| p.separation <= keep);
+            self.solved.push(near || self.exact.get(i).copied().unwrap_or(false));
+        }
+        if self.solved.iter().any(|&s| !s) {
+            // The groups, and those with a fast body: all of theirs solved.
+            let groups = &mut self.groups;
+            groups.clear();
+            groups.extend(0..bodies.len() as u32);
+            for m in &set.manifolds {
+                if bodies[m.a as usize].is_dynamic() && bodies[m.b as usize].is_dynamic() {
+                    union_min(groups, m.a, m.b);
+                }
+            }
+            self.fast.clear();
+            self.fast.resize(bodies.len(), false);
+            for i in 0..bodies.len() as u32 {
+                if bodies[i as usize].is_dynamic() && sweep(i) > FAR_SLACK {
+                    let root = find_root(groups, i);
+                    self.fast[root as usize] = true;
+                }
+            }
+            for (m, solved) in set.manifolds.iter().zip(&mut self.solved) {
+                if !*solved {
+                    let mut fast = |i: u32| bodies[i as usize].is_dynamic() && self.fast[find_root(groups, i) as usize];
+                    *solved = fast(m.a) || fast(m.b);
+                }
+            }
+        }
+        let dynamic = |i: u32| bodies[i as usize].is_dynamic().then_some(i);
+        let solved = &self.solved;
+        self.colouring.colour(
+            bodies.len(),
+            set.manifolds.iter().zip(solved).map(|(m, &s)| if s { (dynamic(m.a), dynamic(m.b)) } else { (None, None) }),
+            &mut self.colours,
+        );
+        for (c, &s) in self.colours.iter_mut().zip(solved) {
+            if !s {
+                *c = SKIPPED;
+            }
+        }
         // The exact islands' manifolds are solved one at a time (scalar).
         for (c, &exact) in self.colours.iter_mut().zip(&self.exact) {
             if exact {
@@ -217,7 +288,7 @@ impl ContactConstraints {
         // lane has points, so lanes of alike manifolds waste fewer. (Within
         // a colour no two share a moving body, so the order changes no
         // result; the overflow, solved one manifold after another, keeps
-        // the contact set's order.)
+        // the contact set's order.) The skipped come last.
         // A counting sort, stable, so by manifold index within a bucket:
         // the order of the comparison sort by (colour, points, index), in
         // linear time (the comparison sort took 5% of a step of 200 boxes
@@ -227,10 +298,10 @@ impl ContactConstraints {
         let most = manifolds.iter().map(|m| m.count).max().unwrap_or(0) as usize;
         let bucket = |i: usize| {
             let c = colours[i] as usize;
-            c * (most + 1) + if c == OVERFLOW as usize { 0 } else { most - manifolds[i].count as usize }
+            c * (most + 1) + if c >= OVERFLOW as usize { 0 } else { most - manifolds[i].count as usize }
         };
         self.buckets.clear();
-        self.buckets.resize((OVERFLOW as usize + 1) * (most + 1) + 1, 0);
+        self.buckets.resize((SKIPPED as usize + 1) * (most + 1) + 1, 0);
         for i in 0..manifolds.len() {
             self.buckets[bucket(i) + 1] += 1;
         }
@@ -244,8 +315,10 @@ impl ContactConstraints {
             self.order[*at as usize] = i as u32;
             *at += 1;
         }
-        let split = self.order.partition_point(|&i| colours[i as usize] != OVERFLOW);
-        let (coloured, rest) = self.order.split_at(split);
+        self.live = solved.iter().filter(|&&s| s).count();
+        let live = &self.order[..self.live];
+        let split = live.partition_point(|&i| colours[i as usize] != OVERFLOW);
+        let (coloured, rest) = live.split_at(split);
         let input = Input { ctx, set, bodies, states, masses };
         self.wide.clear();
         for run in coloured.chunk_by(|&i, &j| colours[i as usize] == colours[j as usize]) {
@@ -354,7 +427,15 @@ impl ContactConstraints {
     pub(crate) fn store(&self, set: &mut ContactSet, warm_starting: bool) {
         self.wide.store(set, warm_starting);
         self.overflow.store(set, warm_starting);
+        // The manifolds left out applied nothing.
+        for &m in &self.order[self.live..] {
+            let m = set.manifolds[m as usize];
+            for q in &mut set.points[m.first as usize..(m.first + m.count) as usize] {
+                (q.normal_impulse, q.tangent_impulse, q.step_impulse) = (0.0, Vec3::ZERO, 0.0);
+            }
+        }
     }
+
 
     /// The largest overlap (m, ≥ 0) at the current poses, to first order.
     pub(crate) fn max_penetration(&self) -> f32 {

@@ -223,10 +223,15 @@ impl Laps {
 impl Solver {
     /// Advances `bodies` by one step, solving the contacts of `contact_set`
     /// and the `joints` (whose body handles `resolve` maps to dense indices).
+    /// `sweeps[i]` bounds how far body `i` can move this step (the narrow
+    /// phase's, empty if none was found): contacts farther apart than their
+    /// bodies' sweeps allow cannot act (see `ContactConstraints::prepare`).
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn step(
         &mut self,
         ctx: &StepContext,
         bodies: &mut [Body],
+        sweeps: &[f32],
         contact_set: &mut ContactSet,
         joints: &mut [Joint],
         topology: u64,
@@ -278,9 +283,13 @@ impl Solver {
                 }
             }
         }
-        self.contacts.prepare(ctx, contact_set, bodies, &self.states, &self.masses, &self.jointed);
+        self.contacts.prepare(ctx, contact_set, bodies, sweeps, &self.states, &self.masses, &self.jointed);
 
         if direct {
+            // Bodies with a contact, even one too far apart to be solved
+            // this step. (Counting only the solved: the ragdolls took 8%
+            // more instructions per step, more trees projected and
+            // refactored in the relax pass, for no measured gain.)
             self.touching.clear();
             self.touching.resize(self.states.len(), false);
             for m in &contact_set.manifolds {
