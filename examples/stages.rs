@@ -19,6 +19,21 @@ fn main() {
         };
         let mut engine = TetherEngine::new(&scene, &settings).expect("scene builds");
         engine.world_mut().set_profiling(true);
+        // A seed for runs of a chaotic scene that differ only by a nudge of
+        // 1 µm per body (`NUDGE=k`): their mean cost is what a change to the
+        // solver does, not the path one run happened to take.
+        if let Some(k) = std::env::var("NUDGE").ok().and_then(|v| v.parse::<u32>().ok()) {
+            let w = engine.world_mut();
+            let handles: Vec<_> = w.body_handles().collect();
+            for (i, h) in handles.into_iter().enumerate() {
+                let b = w.body(h).expect("a body");
+                if b.kind == tether::BodyKind::Dynamic {
+                    let nudge = 1e-6 * (((i as u32).wrapping_mul(2_654_435_761).wrapping_add(k) % 7) as f32 - 3.0);
+                    let p = b.position + tether::Vec3::new(nudge, 0.0, -nudge);
+                    w.set_position(h, p).expect("nudge");
+                }
+            }
+        }
         let mut sum = tether::StageTimes::default();
         let (mut factorizations, mut newton) = (0u64, 0u64);
         for _ in 0..scene.steps {
