@@ -58,8 +58,9 @@ pub(crate) struct BroadPhase {
     planes: Vec<u32>,
     sizes: Vec<f32>,
     is_large: Vec<bool>,
-    /// Scratch of [`sort_pairs`].
+    /// Scratch of [`sort_pairs`] and of the entries' sort.
     sorted: Vec<(u32, u32)>,
+    spare_entries: Vec<Entry>,
 }
 
 /// Cells per axis are numbered within ±2²⁰; a box outside that range is
@@ -157,8 +158,27 @@ impl BroadPhase {
         }
         // By cell; within a cell by index, so the cells' runs are the same
         // whatever order the proxies came in (the pair list is sorted at the
-        // end anyway).
-        self.entries.sort_unstable_by_key(|e| (e.key, e.index));
+        // end anyway). The entries were made in index order, so a stable
+        // sort by cell gives that: a radix sort on the cells' coordinates
+        // counted from the lowest occupied cell, which need far fewer bits
+        // than the key (the comparison sort of 40-byte entries was a third
+        // of the broad phase of 1,000 balls).
+        if self.entries.len() < 64 {
+            self.entries.sort_unstable_by_key(|e| (e.key, e.index));
+        } else {
+            let axis = |key: u64, k: u32| (key >> (42 - 21 * k)) & 0x1F_FFFF;
+            let (mut lo, mut hi) = ([u64::MAX; 3], [0u64; 3]);
+            for e in &self.entries {
+                for k in 0..3 {
+                    lo[k as usize] = lo[k as usize].min(axis(e.key, k));
+                    hi[k as usize] = hi[k as usize].max(axis(e.key, k));
+                }
+            }
+            let width = |k: usize| 64 - (hi[k] - lo[k]).leading_zeros();
+            let (wy, wz) = (width(1), width(2));
+            let compact = |e: &Entry| ((axis(e.key, 0) - lo[0]) << (wy + wz)) | ((axis(e.key, 1) - lo[1]) << wz) | (axis(e.key, 2) - lo[2]);
+            radix_sort(&mut self.entries, &mut self.spare_entries, width(0) + wy + wz, compact);
+        }
         let mut start = 0;
         while start < self.entries.len() {
             let key = self.entries[start].key;
@@ -242,37 +262,43 @@ impl BroadPhase {
 }
 
 /// Sorts `pairs` (distinct, every index below `n`) as `sort_unstable` would,
-/// by a least-significant-digit radix sort on `a · n + b` in 8-bit digits:
-/// two or three passes over the list for a few thousand bodies, where the
-/// comparison sort took half the broad phase of 200 boxes in a mesh bowl.
+/// by a radix sort on `a · n + b`: two or three passes over the list for a
+/// few thousand bodies, where the comparison sort took half the broad
+/// phase of 200 boxes in a mesh bowl.
 fn sort_pairs(pairs: &mut Vec<(u32, u32)>, scratch: &mut Vec<(u32, u32)>, n: usize) {
-    const DIGIT: u32 = 8;
     if pairs.len() < 64 {
         pairs.sort_unstable();
         return;
     }
     let n = n as u64;
-    let key = |&(a, b): &(u32, u32)| u64::from(a) * n + u64::from(b);
-    let bits = 64 - (n * n).leading_zeros();
+    radix_sort(pairs, scratch, 64 - (n * n).leading_zeros(), |&(a, b)| u64::from(a) * n + u64::from(b));
+}
+
+/// A stable least-significant-digit radix sort of `items` by `key`, whose
+/// values fit in `bits` bits, in 8-bit digits (one pass over the list per
+/// digit); `scratch` is reused.
+fn radix_sort<T: Copy>(items: &mut Vec<T>, scratch: &mut Vec<T>, bits: u32, key: impl Fn(&T) -> u64) {
+    const DIGIT: u32 = 8;
+    let Some(&first) = items.first() else { return };
     scratch.clear();
-    scratch.resize(pairs.len(), (0, 0));
+    scratch.resize(items.len(), first);
     let mut shift = 0;
     while shift < bits {
         let mut counts = [0usize; 1 << DIGIT];
-        let digit = |p: &(u32, u32)| ((key(p) >> shift) & ((1 << DIGIT) - 1)) as usize;
-        for p in pairs.iter() {
-            counts[digit(p)] += 1;
+        let digit = |x: &T| ((key(x) >> shift) & ((1 << DIGIT) - 1)) as usize;
+        for x in items.iter() {
+            counts[digit(x)] += 1;
         }
         let mut at = 0;
         for c in counts.iter_mut() {
             (*c, at) = (at, at + *c);
         }
-        for p in pairs.iter() {
-            let d = digit(p);
-            scratch[counts[d]] = *p;
+        for x in items.iter() {
+            let d = digit(x);
+            scratch[counts[d]] = *x;
             counts[d] += 1;
         }
-        std::mem::swap(pairs, scratch);
+        std::mem::swap(items, scratch);
         shift += DIGIT;
     }
 }
