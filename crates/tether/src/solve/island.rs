@@ -917,12 +917,19 @@ impl JointForest {
         masses: &[SolverMass],
         ctx: &StepContext,
         elapsed: f32,
+        last: bool,
+        touching: &[bool],
     ) {
         // The counters count what the busiest tree needed.
         let (mut factorizations, mut newton_steps) = (0, 0);
         self.error = (0.0, 0.0);
         for t in 0..self.trees.len() {
             let (mut f, mut n) = (0, 0);
+            // After the step's last projection, the relax pass solves only
+            // trees that touch nothing (see `solve`), and the next step
+            // factors every tree anew: a tree that touches something needs a
+            // factorisation then only for Newton steps.
+            let solved_again = !last || !self.bodies(t).iter().any(|&i| touching.get(i as usize).copied().unwrap_or(true));
             let mut error = self.measure(t, joints, bodies, ctx.h, elapsed);
             // The masses change only with the position update before this
             // (the inertia turns with its body); after a factorisation here
@@ -932,8 +939,9 @@ impl JointForest {
             // Newton steps along a factorisation from other poses converge
             // slowly in a long tree (see `SMALL_TREE`): they may take one as
             // old as the velocity solves only in a small one.
-            let tolerance = if done(error, self.trees[t].limit_error) { self.trees[t].reuse } else { newton_reuse };
-            if self.trees[t].stale(tolerance) || self.masses_moved(t, joints, masses, tolerance) {
+            let converged = done(error, self.trees[t].limit_error);
+            let tolerance = if converged { self.trees[t].reuse } else { newton_reuse };
+            if (solved_again || !converged) && (self.trees[t].stale(tolerance) || self.masses_moved(t, joints, masses, tolerance)) {
                 self.refactor(t, joints, masses);
                 f += 1;
             }
@@ -953,7 +961,7 @@ impl JointForest {
                 }
             }
             self.error = (self.error.0.max(error.0), self.error.1.max(error.1).max(self.trees[t].limit_error));
-            if self.trees[t].stale(self.trees[t].reuse) {
+            if solved_again && self.trees[t].stale(self.trees[t].reuse) {
                 self.refactor(t, joints, masses);
                 f += 1;
             }

@@ -330,7 +330,8 @@ impl Solver {
             t.lap(&mut times.solve);
             self.integrate_positions(ctx, has_joints);
             if direct {
-                self.forest.post_stabilize(&self.joints, &mut self.states, &self.masses, ctx, elapsed);
+                let last = substep + 1 == ctx.substeps;
+                self.forest.post_stabilize(&self.joints, &mut self.states, &self.masses, ctx, elapsed, last, &self.touching);
             }
             if has_contacts {
                 for (theta, s) in self.theta.iter_mut().zip(&self.states) {
