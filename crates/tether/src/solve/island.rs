@@ -910,6 +910,7 @@ impl JointForest {
     /// explode: the joint-space matrix of a large mass ratio is
     /// ill-conditioned, and the small change of the Jacobian over a substep
     /// is amplified by it.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn post_stabilize(
         &mut self,
         joints: &[JointConstraint],
