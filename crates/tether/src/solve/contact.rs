@@ -365,13 +365,14 @@ impl ContactConstraints {
     }
 
     /// One pass over every contact, with the position bias or without
-    /// (relax); friction too when `friction`. Returns the largest normal
-    /// velocity error a pushing point had before this pass corrected it
-    /// (m/s): how far the pass before it was from converged.
-    pub(crate) fn solve(&mut self, states: &mut [SolverState], ctx: &StepContext, use_bias: bool, friction: bool) -> f32 {
+    /// (relax, which solves friction too). With `measure`, returns the
+    /// largest normal velocity error a pushing point had before this pass
+    /// corrected it (m/s): how far the pass before it was from converged
+    /// (zero otherwise, for the stack solver's islands aside).
+    pub(crate) fn solve(&mut self, states: &mut [SolverState], ctx: &StepContext, use_bias: bool, measure: bool) -> f32 {
         let exact = if self.stack.is_empty() { 0.0 } else { self.stack.solve(&mut self.overflow, states, ctx, use_bias) };
-        let a = self.wide.solve(states, ctx, use_bias, friction);
-        a.max(self.overflow.solve(states, ctx, use_bias, friction)).max(exact)
+        let a = self.wide.solve(states, ctx, use_bias, measure);
+        a.max(self.overflow.solve(states, ctx, use_bias, measure)).max(exact)
     }
 
     /// Collisions, before the first substep's solve (after its gravity):
@@ -629,7 +630,20 @@ impl<S: Real> Blocks<S> {
         }
     }
 
-    fn solve(&mut self, states: &mut [SolverState], ctx: &StepContext, use_bias: bool, friction: bool) -> f32 {
+    fn solve(&mut self, states: &mut [SolverState], ctx: &StepContext, use_bias: bool, measure: bool) -> f32 {
+        // Each case its own loop, the flags' branches folded away.
+        match (use_bias, measure) {
+            (true, false) => self.pass::<true, false>(states, ctx),
+            (true, true) => self.pass::<true, true>(states, ctx),
+            (false, false) => self.pass::<false, false>(states, ctx),
+            (false, true) => self.pass::<false, true>(states, ctx),
+        }
+    }
+
+    /// One pass: biased (`BIASED`) or relaxing with friction, measuring the
+    /// residual (`MEASURE`) or not.
+    fn pass<const BIASED: bool, const MEASURE: bool>(&mut self, states: &mut [SolverState], ctx: &StepContext) -> f32 {
+        let (use_bias, friction) = (BIASED, !BIASED);
         let mut residual = S::splat(0.0);
         let zero = S::splat(0.0);
         let one = S::splat(1.0);
@@ -659,7 +673,9 @@ impl<S: Real> Blocks<S> {
                 let lambda = total - p.normal_impulse;
                 p.normal_impulse = total;
                 p.max_normal_impulse = p.max_normal_impulse.max(total);
-                residual = residual.max(total.gt_select(zero, (vn + bias).abs(), zero));
+                if MEASURE {
+                    residual = residual.max(total.gt_select(zero, (vn + bias).abs(), zero));
+                }
                 p.normal.apply(n, blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, lambda);
             }
             if friction {

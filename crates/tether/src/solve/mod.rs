@@ -325,7 +325,7 @@ impl Solver {
                 // Newton steps per step instead of 4.7), once without
                 // contacts (it is exact: again, it would change nothing).
                 let tree_pass = direct && (has_contacts || pass + 1 == ctx.iterations);
-                self.solve_pass(ctx, elapsed, true, tree_pass, has_contacts);
+                self.solve_pass(ctx, elapsed, true, tree_pass, has_contacts, false);
             }
             t.lap(&mut times.solve);
             self.integrate_positions(ctx, has_joints);
@@ -347,7 +347,7 @@ impl Solver {
                 // (see `JointForest::solve`): in every pass it measured no
                 // better.
                 let final_pass = pass + 1 == ctx.relax_iterations;
-                let errors = self.solve_pass(ctx, elapsed, false, direct && final_pass, has_contacts);
+                let errors = self.solve_pass(ctx, elapsed, false, direct && final_pass, has_contacts, last && final_pass);
                 if last && final_pass {
                     times.errors = errors;
                 }
@@ -393,7 +393,7 @@ impl Solver {
     /// within 1e-4 of a link over 10 s in both orders. (Before that
     /// projection iterated to convergence, the contacts' last word tore
     /// folding chains.)
-    fn solve_pass(&mut self, ctx: &StepContext, elapsed: f32, use_bias: bool, direct: bool, contacts: bool) -> SolverErrors {
+    fn solve_pass(&mut self, ctx: &StepContext, elapsed: f32, use_bias: bool, direct: bool, contacts: bool, measure: bool) -> SolverErrors {
         let mut errors = SolverErrors::default();
         if !self.joints.is_empty() {
             let e = joint::solve(&mut self.joints, &self.forest.in_forest, &mut self.states, &self.masses, ctx, elapsed, use_bias);
@@ -405,7 +405,7 @@ impl Solver {
             self.forest.solve(&mut self.joints, &mut self.states, &self.masses, ctx, elapsed, use_bias, &self.touching);
         }
         if contacts {
-            let residual = self.contacts.solve(&mut self.states, ctx, use_bias, !use_bias);
+            let residual = self.contacts.solve(&mut self.states, ctx, use_bias, measure);
             errors.velocity_residual = errors.velocity_residual.max(residual);
         }
         errors
