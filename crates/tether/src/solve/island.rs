@@ -1068,16 +1068,20 @@ impl JointForest {
             let j = &joints[n.joint as usize];
             let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
             let drive = j.drive_rate(elapsed);
-            let e = |r: usize| {
-                let row = &self.row[idx][r];
+            // `JointRow::velocity` of each row, the bodies' velocities
+            // converted once per node.
+            let (dv, wa, wb) = ((b.v - a.v).as_dvec3(), a.w.as_dvec3(), b.w.as_dvec3());
+            let mut e = [0.0f64; 3];
+            for (r, (row, e)) in self.row[idx].iter().zip(&mut e).enumerate() {
                 if row.kind == RowKind::Off {
-                    return 0.0;
+                    continue;
                 }
+                let velocity = (row.lin.as_dvec3().dot(dv) + row.ang_a.as_dvec3().dot(wa) + row.ang_b.as_dvec3().dot(wb)) as f32;
                 let (bias, gamma) = row.bias(ctx, use_bias);
                 let drive = if r == 0 { drive } else { 0.0 };
-                -f64::from(row.velocity(a, b) + bias + gamma * j.substep[3 * n.group as usize + r] - drive)
-            };
-            x[idx] = DVec3::new(e(0), e(1), e(2));
+                *e = -f64::from(velocity + bias + gamma * j.substep[3 * n.group as usize + r] - drive);
+            }
+            x[idx] = DVec3::from_array(e);
         }
     }
 
