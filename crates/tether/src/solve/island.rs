@@ -750,13 +750,14 @@ impl JointForest {
         let mut grew = self.trees[t].grew;
         for idx in self.nodes(t) {
             let n = &self.order[idx];
-            let mut fresh = node_rows(n, joints, bodies, h, elapsed, &mut six, &mut error);
+            let fresh = &mut self.fresh[idx];
+            *fresh = node_rows(n, joints, bodies, h, elapsed, &mut six, &mut error);
             for x in fresh.iter_mut().filter(|x| x.kind == RowKind::Off) {
                 // A padded row: identity pivot, no coupling.
                 *x = JointRow::default();
             }
             let size = joints[n.joint as usize].size();
-            for (stored, fresh) in self.row[idx].iter_mut().zip(&fresh) {
+            for (stored, fresh) in self.row[idx].iter_mut().zip(fresh.iter()) {
                 if std::mem::discriminant(&stored.kind) == std::mem::discriminant(&fresh.kind) {
                     // A motor whose terms changed (a new target or
                     // stiffness, another step length) changes its
@@ -773,7 +774,6 @@ impl JointForest {
                     grew = true;
                 }
             }
-            self.fresh[idx] = fresh;
             self.x[idx] = projection_rhs(&self.row[idx]);
         }
         let tree = &mut self.trees[t];
@@ -1260,7 +1260,8 @@ fn node_rows(
         return row;
     }
     if six.0 != n.joint {
-        *six = (n.joint, j.rows(a, b, h, elapsed));
+        six.0 = n.joint;
+        j.rows_into(a, b, h, elapsed, &mut six.1);
         let (lin, ang, limit) = JointConstraint::locked_and_limit_errors(&six.1);
         error.rel = error.rel.max(lin / j.size()).max(ang);
         error.abs = error.abs.max(lin);

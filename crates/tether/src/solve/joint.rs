@@ -370,9 +370,16 @@ impl JointConstraint {
     /// no motor rows (for measuring and projecting).
     pub(super) fn rows(&self, a: &SolverState, b: &SolverState, h: f32, elapsed: f32) -> [JointRow; 6] {
         let mut rows = [JointRow::default(); 6];
+        self.rows_into(a, b, h, elapsed, &mut rows);
+        rows
+    }
+
+    /// [`Self::rows`] into `rows` (whatever it held before).
+    pub(super) fn rows_into(&self, a: &SolverState, b: &SolverState, h: f32, elapsed: f32, rows: &mut [JointRow; 6]) {
+        *rows = [JointRow::default(); 6];
         if let Some(first) = self.simple_rows(a, b, elapsed) {
             rows[..3].copy_from_slice(&first);
-            return rows;
+            return;
         }
         let (r_a, r_b, d) = self.geometry(a, b);
         let point_rows = |rows: &mut [JointRow; 6]| rows[..3].copy_from_slice(&point_rows(r_a, r_b, d));
@@ -396,7 +403,7 @@ impl JointConstraint {
                 let twist_row = JointRow::set(Vec3::ZERO, -g, g, 0.0, RowKind::Off);
                 match set {
                     RowSet::LimitedBall { swing, twist } => {
-                        point_rows(&mut rows);
+                        point_rows(rows);
                         if let Some(cone) = swing {
                             let n = axis.cross(axis_b);
                             let sin = n.length();
@@ -419,7 +426,7 @@ impl JointConstraint {
                         }
                     }
                     RowSet::Hinge { limits, motor } => {
-                        point_rows(&mut rows);
+                        point_rows(rows);
                         for (k, t) in [t1, t2].into_iter().enumerate() {
                             let n = axis_b.cross(t);
                             rows[3 + k] = JointRow::set(Vec3::ZERO, -n, n, axis_b.dot(t), RowKind::Locked);
@@ -431,16 +438,15 @@ impl JointConstraint {
                         rows[1] = along(t2, RowKind::Locked);
                         let row = along(axis, RowKind::Off);
                         rows[2] = Self::free_row(row.c, row, limits, motor, a, b, h);
-                        rotation_rows(&mut rows);
+                        rotation_rows(rows);
                     }
                     RowSet::Fixed => {
-                        point_rows(&mut rows);
-                        rotation_rows(&mut rows);
+                        point_rows(rows);
+                        rotation_rows(rows);
                     }
                 }
             }
         }
-        rows
     }
 
     /// The rows of a distance or unlimited ball joint (one 3-row group, no
