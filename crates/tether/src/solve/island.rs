@@ -541,11 +541,13 @@ impl JointForest {
         let nodes = self.nodes(t);
         let mut bounded = false;
         let mut gammas = [0.0f64; 3];
+        // The factorisation's rows are the last measure's, copied in bulk.
+        self.row[nodes.clone()].copy_from_slice(&self.fresh[nodes.clone()]);
         for idx in nodes.clone() {
             let n = self.order[idx];
             let j = &joints[n.joint as usize];
-            let row = self.fresh[idx];
-            self.x[idx] = projection_rhs(&row);
+            let row = &self.row[idx];
+            self.x[idx] = projection_rhs(row);
             for (r, x) in row.iter().enumerate() {
                 gammas[r] = 0.0;
                 if let RowKind::Limit | RowKind::Motor { .. } = x.kind {
@@ -584,7 +586,6 @@ impl JointForest {
                 }
                 s
             };
-            self.row[idx] = row;
             self.empty[idx] = row.iter().all(|x| x.kind == RowKind::Off);
             self.angular[idx] = angular;
             for (k, x) in row.iter().enumerate() {
