@@ -387,7 +387,8 @@ impl JointConstraint {
             Row::Distance { .. } | Row::Ball => unreachable!("simple rows"),
             Row::Rows(set) => {
                 let (fa, fb) = self.frames(a, b);
-                let (axis, t1, t2) = (fa * Vec3::X, fa * Vec3::Y, fa * Vec3::Z);
+                // A's frame's axes, each turned where a row needs it.
+                let (axis, t1, t2) = (|| fa * Vec3::X, || fa * Vec3::Y, || fa * Vec3::Z);
                 let axis_b = fb * Vec3::X;
                 // A row of the relative rotation `log(q_B q_A⁻¹)`.
                 let rotation_rows = |rows: &mut [JointRow; 6]| {
@@ -405,6 +406,7 @@ impl JointConstraint {
                     RowSet::LimitedBall { swing, twist } => {
                         point_rows(rows);
                         if let Some(cone) = swing {
+                            let axis = axis();
                             let n = axis.cross(axis_b);
                             let sin = n.length();
                             let angle = sin.atan2(axis.dot(axis_b));
@@ -427,16 +429,16 @@ impl JointConstraint {
                     }
                     RowSet::Hinge { limits, motor } => {
                         point_rows(rows);
-                        for (k, t) in [t1, t2].into_iter().enumerate() {
+                        for (k, t) in [t1(), t2()].into_iter().enumerate() {
                             let n = axis_b.cross(t);
                             rows[3 + k] = JointRow::set(Vec3::ZERO, -n, n, axis_b.dot(t), RowKind::Locked);
                         }
                         rows[5] = Self::free_row(twist_angle(relative), twist_row, limits, motor, a, b, h);
                     }
                     RowSet::Slider { limits, motor } => {
-                        rows[0] = along(t1, RowKind::Locked);
-                        rows[1] = along(t2, RowKind::Locked);
-                        let row = along(axis, RowKind::Off);
+                        rows[0] = along(t1(), RowKind::Locked);
+                        rows[1] = along(t2(), RowKind::Locked);
+                        let row = along(axis(), RowKind::Off);
                         rows[2] = Self::free_row(row.c, row, limits, motor, a, b, h);
                         rotation_rows(rows);
                     }
