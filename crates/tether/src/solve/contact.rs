@@ -689,7 +689,7 @@ impl<S: Real> Blocks<S> {
 
     /// The manifold's friction: the tangent impulse at the centre within
     /// the disc `|λ_t| ≤ μ Σλ_n`, the twist within `μ ρ Σλ_n`.
-    #[inline]
+    #[inline(always)]
     fn friction(&mut self, index: usize, va: &mut Velocity<S>, vb: &mut Velocity<S>) {
         let zero = S::splat(0.0);
         let one = S::splat(1.0);
