@@ -796,9 +796,12 @@ impl JointForest {
         step.clear();
         step.extend_from_slice(&self.x[nodes.clone()]);
         self.substitute(&mut step, nodes.start, nodes.end);
-        let tree = &self.tree_bodies[self.tree_first[t] as usize..self.tree_first[t + 1] as usize];
+        // The poses to go back to, if a line search may halve the step.
         self.saved.clear();
-        self.saved.extend(tree.iter().map(|&i| (bodies[i as usize].dp, bodies[i as usize].dq)));
+        if before.1 >= LINE_SEARCH_ABOVE {
+            let tree = &self.tree_bodies[self.tree_first[t] as usize..self.tree_first[t + 1] as usize];
+            self.saved.extend(tree.iter().map(|&i| (bodies[i as usize].dp, bodies[i as usize].dq)));
+        }
         let mut scale = 1.0;
         for attempt in 0..=LINE_SEARCH {
             self.distribute(nodes.clone(), joints, &step, scale, |body, dx, turn| {
@@ -1100,27 +1103,30 @@ impl JointForest {
         self.unbounded.extend_from_slice(&self.x);
         for round in 0..=ACTIVE_SET_ROUNDS {
             let before = self.held.len();
-            for idx in 0..self.order.len() {
-                let n = self.order[idx];
-                if !self.active[n.tree as usize] {
+            // Only trees whose factorisation holds a bounded row have one.
+            for t in 0..self.trees.len() {
+                if !(self.active[t] && self.trees[t].bounded) {
                     continue;
                 }
-                for r in 0..3 {
-                    let row = &self.row[idx][r];
-                    if !matches!(row.kind, RowKind::Limit | RowKind::Motor { .. }) {
-                        continue;
-                    }
-                    let done = joints[n.joint as usize].substep[3 * n.group as usize + r];
-                    let (lo, hi) = row.bounds();
-                    let total = done + self.x[idx][r] as f32;
-                    if (lo..=hi).contains(&total) {
-                        continue;
-                    }
-                    let target = f64::from(total.clamp(lo, hi) - done);
-                    if round == ACTIVE_SET_ROUNDS {
-                        self.x[idx][r] = target;
-                    } else if !self.held.iter().any(|&(_, i, k, _)| i as usize == idx && k as usize == r) {
-                        self.held.push((n.tree, idx as u32, r as u8, target));
+                for idx in self.tree_nodes[t] as usize..self.tree_nodes[t + 1] as usize {
+                    let n = self.order[idx];
+                    for r in 0..3 {
+                        let row = &self.row[idx][r];
+                        if !matches!(row.kind, RowKind::Limit | RowKind::Motor { .. }) {
+                            continue;
+                        }
+                        let done = joints[n.joint as usize].substep[3 * n.group as usize + r];
+                        let (lo, hi) = row.bounds();
+                        let total = done + self.x[idx][r] as f32;
+                        if (lo..=hi).contains(&total) {
+                            continue;
+                        }
+                        let target = f64::from(total.clamp(lo, hi) - done);
+                        if round == ACTIVE_SET_ROUNDS {
+                            self.x[idx][r] = target;
+                        } else if !self.held.iter().any(|&(_, i, k, _)| i as usize == idx && k as usize == r) {
+                            self.held.push((n.tree, idx as u32, r as u8, target));
+                        }
                     }
                 }
             }
