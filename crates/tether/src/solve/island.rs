@@ -267,6 +267,12 @@ pub(crate) struct JointForest {
     /// tree's nodes.
     held: Vec<(u32, u32, u8, f64)>,
     columns: Vec<Vec<DVec3>>,
+    /// Scratch of the active set's sort and dense solves.
+    held_order: Vec<usize>,
+    held_sorted: Vec<(u32, u32, u8, f64)>,
+    columns_sorted: Vec<Vec<DVec3>>,
+    dense: Vec<f64>,
+    dense_rhs: Vec<f64>,
     /// Scratch: `x` before the active set's corrections.
     unbounded: Vec<DVec3>,
     /// Per node: whether the last factorisation padded all three of its
@@ -1147,14 +1153,22 @@ impl JointForest {
                     self.columns.push(z);
                 }
             }
-            // Each tree's held rows together, for `apply_held`.
-            let mut order: Vec<usize> = (0..self.held.len()).collect();
-            order.sort_by_key(|&h| (self.held[h].0, self.held[h].1, self.held[h].2));
-            let held: Vec<_> = order.iter().map(|&h| self.held[h]).collect();
-            let mut columns: Vec<Vec<DVec3>> = order.iter().map(|&h| std::mem::take(&mut self.columns[h])).collect();
-            self.held = held;
-            self.columns.truncate(0);
-            self.columns.append(&mut columns);
+            // Each tree's held rows together, for `apply_held` (a row is held
+            // once, so the keys are distinct and any sort gives this order),
+            // in scratch kept from step to step.
+            let mut order = std::mem::take(&mut self.held_order);
+            order.clear();
+            order.extend(0..self.held.len());
+            order.sort_unstable_by_key(|&h| (self.held[h].0, self.held[h].1, self.held[h].2));
+            let mut held = std::mem::take(&mut self.held_sorted);
+            held.clear();
+            held.extend(order.iter().map(|&h| self.held[h]));
+            let mut columns = std::mem::take(&mut self.columns_sorted);
+            columns.clear();
+            columns.extend(order.iter().map(|&h| std::mem::take(&mut self.columns[h])));
+            self.held_sorted = std::mem::replace(&mut self.held, held);
+            self.columns_sorted = std::mem::replace(&mut self.columns, columns);
+            self.held_order = order;
             self.x.copy_from_slice(&self.unbounded);
             self.apply_held();
         }
@@ -1169,8 +1183,11 @@ impl JointForest {
             let m = end - start;
             let first = self.tree_nodes[tree as usize] as usize;
             let at = |z: &[DVec3], h: &(u32, u32, u8, f64)| z[h.1 as usize - first][h.2 as usize];
-            let mut g = vec![0.0f64; m * m];
-            let mut rhs = vec![0.0f64; m];
+            let (mut g, mut rhs) = (std::mem::take(&mut self.dense), std::mem::take(&mut self.dense_rhs));
+            g.clear();
+            g.resize(m * m, 0.0);
+            rhs.clear();
+            rhs.resize(m, 0.0);
             for p in 0..m {
                 let hp = self.held[start + p];
                 for q in 0..m {
@@ -1184,6 +1201,7 @@ impl JointForest {
                     self.x[first + k] += *z * mu;
                 }
             }
+            (self.dense, self.dense_rhs) = (g, rhs);
             start = end;
         }
     }
