@@ -437,7 +437,6 @@ impl ContactConstraints {
         }
     }
 
-
     /// The largest overlap (m, ≥ 0) at the current poses, to first order.
     pub(crate) fn max_penetration(&self) -> f32 {
         self.wide.max_penetration().max(self.overflow.max_penetration())

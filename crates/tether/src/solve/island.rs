@@ -83,7 +83,7 @@ const REUSE: f32 = 1e-5;
 /// each other. Its joint-space matrix is well conditioned, so velocities
 /// solved along a Jacobian that far off stay that close to exact (the next
 /// substep's bias takes the rest), and the projection still holds every
-/// joint to [`NEWTON_TOLERANCE`]. Measured against 1e-5: ragdolls with
+/// joint to its tolerance. Measured against 1e-5: ragdolls with
 /// limits 10% faster per step and the 100-link chain 15%, joint errors
 /// 1.8e-6 and 1.1e-5 as before, the pendulum's period 1.8e-5 off instead
 /// of 1.5e-5. (For every tree, 1e-3 doubled the 1:1000 chain's Newton
@@ -223,6 +223,9 @@ struct TreeState {
     /// The joint error at which its position projection stops
     /// ([`NEWTON_TOLERANCE`], or [`SMALL_TOLERANCE`]).
     tolerance: f32,
+    /// Whether a body of it has a contact this step (see
+    /// [`JointForest::mark_touching`]).
+    touches: bool,
 }
 
 impl TreeState {
@@ -526,6 +529,15 @@ impl JointForest {
             self.refactor(t, joints, masses);
         }
         self.factorizations = 1;
+    }
+
+    /// Marks the trees with a body that has a contact this step
+    /// (`touching` per solver body): the relax pass solves only the others
+    /// (see [`Self::solve`]).
+    pub(crate) fn mark_touching(&mut self, touching: &[bool]) {
+        for t in 0..self.trees.len() {
+            self.trees[t].touches = self.bodies(t).iter().any(|&i| touching.get(i as usize).copied().unwrap_or(true));
+        }
     }
 
     /// Tree `t`'s nodes, as positions in `order`.
@@ -920,7 +932,6 @@ impl JointForest {
     /// explode: the joint-space matrix of a large mass ratio is
     /// ill-conditioned, and the small change of the Jacobian over a substep
     /// is amplified by it.
-    #[allow(clippy::too_many_arguments)]
     pub(crate) fn post_stabilize(
         &mut self,
         joints: &[JointConstraint],
@@ -929,7 +940,6 @@ impl JointForest {
         ctx: &StepContext,
         elapsed: f32,
         last: bool,
-        touching: &[bool],
     ) {
         // The counters count what the busiest tree needed.
         let (mut factorizations, mut newton_steps) = (0, 0);
@@ -940,7 +950,7 @@ impl JointForest {
             // trees that touch nothing (see `solve`), and the next step
             // factors every tree anew: a tree that touches something needs a
             // factorisation then only for Newton steps.
-            let solved_again = !last || !self.bodies(t).iter().any(|&i| touching.get(i as usize).copied().unwrap_or(true));
+            let solved_again = !last || !self.trees[t].touches;
             let mut error = self.measure(t, joints, bodies, ctx.h, elapsed);
             // The masses change only with the position update before this
             // (the inertia turns with its body); after a factorisation here
@@ -990,7 +1000,7 @@ impl JointForest {
     /// (see [`Self::hold_bounds`]).
     ///
     /// The relax pass (`use_bias` false) solves only the trees that touch
-    /// nothing (`touching` per body): it takes the bias velocity out of
+    /// nothing (see [`Self::mark_touching`]): it takes the bias velocity out of
     /// their motion and gives back the energy that projecting at the new
     /// poses took (see [`Self::restore_energy`]), which a swinging tree
     /// needs (without it, a hinged pendulum's period was 4.7e-3 off instead
@@ -998,10 +1008,10 @@ impl JointForest {
     /// instead of 0.5%). A tree a contact touches gets neither: the
     /// contacts of the relax pass have the last word on its velocities,
     /// and the next substep's biased solve puts them back on its joints,
-    /// which can only take energy out. Measured on the ragdoll piles:
-    /// 14% fewer instructions per step, the joint error as before (2e-5
-    /// of a joint's size) and the overlap lower (5.1 against 5.7 mm).
-    #[allow(clippy::too_many_arguments)]
+    /// which can only take energy out. Measured on ten limited ragdolls
+    /// (mean of four runs nudged by 1 µm): 2.3% fewer instructions per
+    /// step, the joint error 1.9e-5 of a joint's size instead of 4.1e-5 and
+    /// the overlap 5.0 mm instead of 5.7.
     pub(crate) fn solve(
         &mut self,
         joints: &mut [JointConstraint],
@@ -1010,14 +1020,10 @@ impl JointForest {
         ctx: &StepContext,
         elapsed: f32,
         use_bias: bool,
-        touching: &[bool],
     ) {
         let restore = !use_bias;
         self.active.clear();
-        for t in 0..self.trees.len() {
-            let touches = restore && self.bodies(t).iter().any(|&i| touching.get(i as usize).copied().unwrap_or(true));
-            self.active.push(!touches);
-        }
+        self.active.extend(self.trees.iter().map(|tree| !(restore && tree.touches)));
         if !self.active.iter().any(|&a| a) {
             return;
         }
@@ -1114,7 +1120,7 @@ impl JointForest {
                 if !(self.active[t] && self.trees[t].bounded) {
                     continue;
                 }
-                for idx in self.tree_nodes[t] as usize..self.tree_nodes[t + 1] as usize {
+                for idx in self.nodes(t) {
                     let n = self.order[idx];
                     for r in 0..3 {
                         let row = &self.row[idx][r];

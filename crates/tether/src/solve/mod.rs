@@ -296,6 +296,7 @@ impl Solver {
                 self.touching[m.a as usize] = true;
                 self.touching[m.b as usize] = true;
             }
+            self.forest.mark_touching(&self.touching);
         }
         t.lap(&mut times.prepare);
 
@@ -331,7 +332,7 @@ impl Solver {
             self.integrate_positions(ctx, has_joints);
             if direct {
                 let last = substep + 1 == ctx.substeps;
-                self.forest.post_stabilize(&self.joints, &mut self.states, &self.masses, ctx, elapsed, last, &self.touching);
+                self.forest.post_stabilize(&self.joints, &mut self.states, &self.masses, ctx, elapsed, last);
             }
             if has_contacts {
                 for (theta, s) in self.theta.iter_mut().zip(&self.states) {
@@ -402,7 +403,7 @@ impl Solver {
             errors.velocity_residual = e.velocity;
         }
         if direct {
-            self.forest.solve(&mut self.joints, &mut self.states, &self.masses, ctx, elapsed, use_bias, &self.touching);
+            self.forest.solve(&mut self.joints, &mut self.states, &self.masses, ctx, elapsed, use_bias);
         }
         if contacts {
             let residual = self.contacts.solve(&mut self.states, ctx, use_bias, measure);
