@@ -72,6 +72,12 @@ fn cell_key(x: i32, y: i32, z: i32) -> u64 {
     (pack(x) << 42) | (pack(y) << 21) | pack(z)
 }
 
+/// Axis `k` (0: x, 1: y, 2: z) of a [`cell_key`], as it was packed (offset
+/// to be non-negative).
+fn cell_axis(key: u64, k: u32) -> u64 {
+    (key >> (42 - 21 * k)) & 0x1F_FFFF
+}
+
 /// The 13 neighbours of a cell after it: half of the 26 around it, so that
 /// each pair of neighbouring cells is visited once.
 const FORWARD: [(i32, i32, i32); 13] = [
@@ -166,17 +172,16 @@ impl BroadPhase {
         if self.entries.len() < 64 {
             self.entries.sort_unstable_by_key(|e| (e.key, e.index));
         } else {
-            let axis = |key: u64, k: u32| (key >> (42 - 21 * k)) & 0x1F_FFFF;
             let (mut lo, mut hi) = ([u64::MAX; 3], [0u64; 3]);
             for e in &self.entries {
                 for k in 0..3 {
-                    lo[k as usize] = lo[k as usize].min(axis(e.key, k));
-                    hi[k as usize] = hi[k as usize].max(axis(e.key, k));
+                    lo[k as usize] = lo[k as usize].min(cell_axis(e.key, k));
+                    hi[k as usize] = hi[k as usize].max(cell_axis(e.key, k));
                 }
             }
             let width = |k: usize| 64 - (hi[k] - lo[k]).leading_zeros();
             let (wy, wz) = (width(1), width(2));
-            let compact = |e: &Entry| ((axis(e.key, 0) - lo[0]) << (wy + wz)) | ((axis(e.key, 1) - lo[1]) << wz) | (axis(e.key, 2) - lo[2]);
+            let compact = |e: &Entry| ((cell_axis(e.key, 0) - lo[0]) << (wy + wz)) | ((cell_axis(e.key, 1) - lo[1]) << wz) | (cell_axis(e.key, 2) - lo[2]);
             radix_sort(&mut self.entries, &mut self.spare_entries, width(0) + wy + wz, compact);
         }
         let mut start = 0;
@@ -305,20 +310,66 @@ fn radix_sort<T: Copy>(items: &mut Vec<T>, scratch: &mut Vec<T>, bits: u32, key:
 
 #[cfg(test)]
 mod tests {
-    use super::sort_pairs;
+    use super::{pairable, sort_pairs, Activity, BroadPhase, Proxy};
+    use crate::collide::aabb_overlap;
+    use crate::Vec3;
+
+    /// A small deterministic generator (xorshift64), enough for test inputs.
+    fn xorshift(mut seed: u64) -> impl FnMut() -> u64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        }
+    }
+
+    /// The grid finds exactly the overlapping pairs a test of every pair
+    /// finds, in order, for a few hundred boxes (enough for the radix sorts
+    /// of entries and pairs) of mixed sizes on both sides of the origin,
+    /// with a few much larger than the rest and a plane.
+    #[test]
+    fn grid_pairs_agree_with_a_test_of_every_pair() {
+        let mut bits = xorshift(0x2545_F491_4F6C_DD1D);
+        let mut next = move || (bits() >> 40) as f32 / (1u64 << 24) as f32;
+        let mut proxies: Vec<Proxy> = (0..400)
+            .map(|i| {
+                let center = Vec3::new(next() * 12.0 - 6.0, next() * 6.0 - 3.0, next() * 12.0 - 6.0);
+                let size = if i % 50 == 0 { 3.0 } else { 0.1 + 0.5 * next() };
+                let activity = if i % 7 == 0 { Activity::Sleeping } else { Activity::Awake };
+                Proxy::Box { center, half: Vec3::new(size, 0.5 * size, size), activity, sensor: false }
+            })
+            .collect();
+        proxies.push(Proxy::Plane { normal: Vec3::Y, offset: -2.0, sensor: false });
+        let mut expected = Vec::new();
+        for (i, p) in proxies.iter().enumerate() {
+            for (j, q) in proxies.iter().enumerate().skip(i + 1) {
+                let hit = match (*p, *q) {
+                    (Proxy::Box { center: ca, half: ha, activity: a, .. }, Proxy::Box { center: cb, half: hb, activity: b, .. }) => {
+                        pairable(a, b, false) && aabb_overlap(ca, ha, cb, hb)
+                    }
+                    (Proxy::Box { center, half, activity, .. }, Proxy::Plane { normal, offset, .. }) => {
+                        pairable(Activity::Static, activity, false) && normal.dot(center) - normal.abs().dot(half) < offset
+                    }
+                    _ => false,
+                };
+                if hit {
+                    expected.push((i as u32, j as u32));
+                }
+            }
+        }
+        let mut pairs = Vec::new();
+        BroadPhase::default().find_pairs(&proxies, &mut pairs);
+        assert!(expected.len() > 500, "the boxes must overlap often ({} pairs)", expected.len());
+        assert_eq!(pairs, expected);
+    }
 
     /// The radix sort orders pairs as the comparison sort does, for lists
     /// short (sorted directly) and long, and for body counts whose keys
     /// take one digit or several.
     #[test]
     fn radix_sort_matches_the_comparison_sort() {
-        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            seed
-        };
+        let mut next = xorshift(0x9E37_79B9_7F4A_7C15);
         for (n, len) in [(10usize, 30usize), (16, 100), (300, 5000), (70_000, 20_000)] {
             let mut pairs: Vec<(u32, u32)> = (0..len)
                 .map(|_| {
