@@ -36,8 +36,19 @@ fn main() {
         }
         let mut sum = tether::StageTimes::default();
         let (mut factorizations, mut newton) = (0u64, 0u64);
-        for _ in 0..scene.steps {
+        let trace = std::env::var_os("TRACE").is_some();
+        let (mut window_f, mut window_n, mut window_t) = (0u64, 0u64, Duration::ZERO);
+        for step in 0..scene.steps {
             engine.step().expect("step");
+            if trace {
+                window_f += u64::from(engine.world().stats().joint_factorizations);
+                window_n += u64::from(engine.world().stats().joint_newton_steps);
+                window_t += engine.world().stats().times.total;
+                if (step + 1) % 60 == 0 {
+                    println!("  steps to {:4}: {:.2} factorisations, {:.2} Newton steps, {:.1} µs per step", step + 1, window_f as f64 / 60.0, window_n as f64 / 60.0, window_t.as_secs_f64() * 1e6 / 60.0);
+                    (window_f, window_n, window_t) = (0, 0, Duration::ZERO);
+                }
+            }
             factorizations += u64::from(engine.world().stats().joint_factorizations);
             newton += u64::from(engine.world().stats().joint_newton_steps);
             let t = engine.world().stats().times;

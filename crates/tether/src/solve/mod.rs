@@ -326,7 +326,19 @@ impl Solver {
                 // Newton steps per step instead of 4.7), once without
                 // contacts (it is exact: again, it would change nothing).
                 let tree_pass = direct && (has_contacts || pass + 1 == ctx.iterations);
-                self.solve_pass(ctx, elapsed, true, tree_pass, has_contacts, false);
+                // The last of two or more passes solves the trees after the
+                // contacts, so positions move along the joints: a contact
+                // moves a jointed tree only as its joints let it, and the
+                // projection after the position update has less to put
+                // back. Measured on ten limited ragdolls (mean of six runs
+                // nudged by 1 µm): 8.7% fewer instructions per step (fewer
+                // Newton steps), the overlap 5.3 mm instead of 5.0, the car
+                // on its hinges 0.5 mm instead of 0.8. With the trees after
+                // the contacts in every pass the contacts lost their hold:
+                // the ragdolls overlapped by 31 mm, the car's wheels the
+                // ground by 11 mm.
+                let trees_last = tree_pass && pass > 0 && pass + 1 == ctx.iterations;
+                self.solve_pass(ctx, elapsed, true, tree_pass, has_contacts, false, trees_last);
             }
             t.lap(&mut times.solve);
             self.integrate_positions(ctx, has_joints);
@@ -348,7 +360,7 @@ impl Solver {
                 // (see `JointForest::solve`): in every pass it measured no
                 // better.
                 let final_pass = pass + 1 == ctx.relax_iterations;
-                let errors = self.solve_pass(ctx, elapsed, false, direct && final_pass, has_contacts, last && final_pass);
+                let errors = self.solve_pass(ctx, elapsed, false, direct && final_pass, has_contacts, last && final_pass, false);
                 if last && final_pass {
                     times.errors = errors;
                 }
@@ -383,18 +395,22 @@ impl Solver {
     }
 
     /// One pass over every constraint: iterative joints, the direct joint
-    /// solve, then contacts, so contacts have the last word within a pass.
+    /// solve, then contacts, so contacts have the last word within a pass
+    /// (the direct solve comes after the contacts where `trees_last`, see
+    /// [`Self::step`]).
     ///
-    /// Measured both ways. With the joints last, a contact could only move a
-    /// jointed tree along its joints, but a pile of ragdolls overlapped the
-    /// ground and each other by 5.8 cm (rapier: 0.9 cm); with the contacts
-    /// last, 3.8 mm. The joints do not come apart either way: the Newton
+    /// Measured both ways. With the joints last in every pass, a contact
+    /// could only move a jointed tree along its joints, but a pile of
+    /// ragdolls overlapped the ground and each other by 5.8 cm (rapier:
+    /// 0.9 cm); with the contacts last, 3.8 mm (the joints last in only the
+    /// last biased pass is the balance the step keeps). The joints do not come apart either way: the Newton
     /// projection after each position update puts every tree back on its
     /// joints to 1e-6 of their size, so every chain of the catalog holds
     /// within 1e-4 of a link over 10 s in both orders. (Before that
     /// projection iterated to convergence, the contacts' last word tore
     /// folding chains.)
-    fn solve_pass(&mut self, ctx: &StepContext, elapsed: f32, use_bias: bool, direct: bool, contacts: bool, measure: bool) -> SolverErrors {
+    #[allow(clippy::too_many_arguments)]
+    fn solve_pass(&mut self, ctx: &StepContext, elapsed: f32, use_bias: bool, direct: bool, contacts: bool, measure: bool, trees_last: bool) -> SolverErrors {
         let mut errors = SolverErrors::default();
         if !self.joints.is_empty() {
             let e = joint::solve(&mut self.joints, &self.forest.in_forest, &mut self.states, &self.masses, ctx, elapsed, use_bias);
@@ -402,12 +418,15 @@ impl Solver {
             errors.joint_relative = e.relative;
             errors.velocity_residual = e.velocity;
         }
-        if direct {
+        if direct && !trees_last {
             self.forest.solve(&mut self.joints, &mut self.states, &self.masses, ctx, elapsed, use_bias);
         }
         if contacts {
             let residual = self.contacts.solve(&mut self.states, ctx, use_bias, measure);
             errors.velocity_residual = errors.velocity_residual.max(residual);
+        }
+        if direct && trees_last {
+            self.forest.solve(&mut self.joints, &mut self.states, &self.masses, ctx, elapsed, use_bias);
         }
         errors
     }
