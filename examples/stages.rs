@@ -44,8 +44,19 @@ fn main() {
                 window_f += u64::from(engine.world().stats().joint_factorizations);
                 window_n += u64::from(engine.world().stats().joint_newton_steps);
                 window_t += engine.world().stats().times.total;
-                if (step + 1) % 60 == 0 {
-                    println!("  steps to {:4}: {:.2} factorisations, {:.2} Newton steps, {:.1} µs per step", step + 1, window_f as f64 / 60.0, window_n as f64 / 60.0, window_t.as_secs_f64() * 1e6 / 60.0);
+                if (step + 1) % std::env::var("WINDOW").ok().and_then(|v| v.parse().ok()).unwrap_or(60) == 0 {
+                    let w = engine.world();
+                    let fastest = w.body_handles().filter_map(|h| w.body(h).ok()).map(|b| b.linear_velocity.length()).fold(0.0f32, f32::max);
+                    print!("  fastest {fastest:.2} m/s;");
+                    let spins: Vec<f32> = w.body_handles().filter_map(|h| w.body(h).ok()).filter(|b| b.kind == tether::BodyKind::Dynamic).map(|b| b.angular_velocity.length()).collect();
+                    if std::env::var_os("SPIN").is_some() {
+                        for (i, h) in w.body_handles().enumerate() {
+                            let b = w.body(h).expect("body");
+                            if b.angular_velocity.length() > 1.0 { println!("    body {i}: w {:?} v {:?} y {:.3}", b.angular_velocity, b.linear_velocity, b.position.y); }
+                        }
+                    }
+                    let (most, mean) = (spins.iter().copied().fold(0.0f32, f32::max), spins.iter().sum::<f32>() / spins.len().max(1) as f32);
+                    println!("  steps to {:4}: {:.2} factorisations, {:.2} Newton steps, {:.1} µs per step; spin (rad/s) largest {most:.3}, mean {mean:.3}", step + 1, window_f as f64 / 60.0, window_n as f64 / 60.0, window_t.as_secs_f64() * 1e6 / 60.0);
                     (window_f, window_n, window_t) = (0, 0, Duration::ZERO);
                 }
             }
