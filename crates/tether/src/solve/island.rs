@@ -37,7 +37,7 @@
 //! block product is three lane-wide multiply-adds per column instead of
 //! 27 scalar ones. They were f64 before. The rows and their errors were f32
 //! all along, so the projection converges as it did: the same number of
-//! Newton steps to within 3% on every jointed scene of the catalog, the
+//! Newton steps to within 4% on every jointed scene of the catalog, the
 //! 1:10⁴ bob's included. The joint errors moved both ways by up to a
 //! half (the arm's hold error 1.5e-7 rad instead of 8.9e-8, the 500-link
 //! chain's 3.4e-5 instead of 4.3e-5), the bob's energy drift 0.50%
