@@ -160,13 +160,16 @@ impl Real for f32x4 {
     fn lane(self, i: usize) -> f32 {
         self.as_array()[i]
     }
+    // `fast_max` and `fast_min` are one instruction each; `max` and `min`
+    // also test for NaN, which the solver never holds (bad input is
+    // refused), and agree with them for every other input.
     #[inline]
     fn max(self, o: Self) -> Self {
-        f32x4::max(self, o)
+        f32x4::fast_max(self, o)
     }
     #[inline]
     fn min(self, o: Self) -> Self {
-        f32x4::min(self, o)
+        f32x4::fast_min(self, o)
     }
     #[inline]
     fn sqrt(self) -> Self {
