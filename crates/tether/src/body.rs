@@ -387,8 +387,10 @@ impl Body {
 
 /// `R I⁻¹ Rᵀ` for a body-frame inverse inertia.
 pub(crate) fn world_inv_inertia(inv_local: Mat3, rotation: Quat) -> Mat3 {
-    let r = Mat3::from_quat(rotation);
-    r * inv_local * r.transpose()
+    // In glam's SIMD matrix: the same products, summed in the same order,
+    // a column at a time.
+    let r = glam::Mat3A::from_quat(rotation);
+    Mat3::from(r * glam::Mat3A::from(inv_local) * r.transpose())
 }
 
 /// Centre of mass, inverse mass and body-frame inverse inertia and inertia

@@ -39,6 +39,7 @@ use crate::collide::narrow::ContactSet;
 use crate::joint::Joint;
 use crate::math::skew;
 use crate::{BodyKind, Mat3, Quat, Vec3};
+use glam::{Mat3A, Vec3A};
 use state::{SolverMass, SolverState};
 use std::time::{Duration, Instant};
 
@@ -170,12 +171,15 @@ fn gyroscopic(w1: Vec3, inertia: Mat3, h: f32) -> Vec3 {
     if !(trace.is_finite() && trace > 0.0) {
         return w1;
     }
-    let inertia = inertia * (1.0 / trace);
+    // In glam's SIMD types: three lanes at a time.
+    let inertia = Mat3A::from(inertia * (1.0 / trace));
+    let w1 = Vec3A::from(w1);
     let iw = inertia * w1;
     // Isotropic bodies (spheres, cubes) have no gyroscopic torque.
     if w1.cross(iw).length_squared() <= 1e-12 * iw.length_squared() * w1.length_squared() {
-        return w1;
+        return w1.into();
     }
+    let skew = |r: Vec3A| Mat3A::from(skew(r.into()));
     let mut w2 = w1;
     for _ in 0..3 {
         let mid = 0.5 * (w1 + w2);
@@ -188,7 +192,7 @@ fn gyroscopic(w1: Vec3, inertia: Mat3, h: f32) -> Vec3 {
         }
         w2 -= jacobian.inverse() * residual;
     }
-    w2
+    w2.into()
 }
 
 /// Whether an inertia tensor is a multiple of the identity.
