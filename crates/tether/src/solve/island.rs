@@ -731,43 +731,46 @@ impl JointForest {
     /// whole trees (no node of them has a neighbour outside), `x[k]` being
     /// node `first + k`'s.
     fn substitute(&self, x: &mut [Vec3A], first: usize, end: usize) {
-        for idx in first..end {
-            if self.empty[idx] {
+        // The nodes' slices once, and each node's neighbours and blocks
+        // side by side: no bounds check but `x`'s in the loops.
+        let nodes = first..end;
+        let (empty, order, pivot, rows) = (&self.empty[nodes.clone()], &self.order[nodes.clone()], &self.pivot[nodes.clone()], &self.rows[nodes]);
+        let later = |n: &Node| {
+            let slots = n.first as usize..(n.first + n.count) as usize;
+            self.neighbours[slots.clone()].iter().map(move |&k| k as usize - first).zip(&self.off[slots])
+        };
+        let first_row = |o: &Mat3A| Vec3A::new(o.x_axis.x, o.y_axis.x, o.z_axis.x);
+        for i in 0..order.len() {
+            if empty[i] {
                 continue;
             }
-            let n = self.order[idx];
-            let y = forward(&self.pivot[idx], x[idx - first]);
-            x[idx - first] = y;
-            if self.rows[idx].single {
-                for slot in n.first..n.first + n.count {
-                    let (k, o) = (self.neighbours[slot as usize] as usize, &self.off[slot as usize]);
-                    x[k - first] -= Vec3A::new(o.x_axis.x, o.y_axis.x, o.z_axis.x) * y.x;
-                }
-                continue;
-            }
-            for slot in n.first..n.first + n.count {
-                let k = self.neighbours[slot as usize] as usize;
-                x[k - first] -= self.off[slot as usize].transpose() * y;
-            }
-        }
-        for idx in (first..end).rev() {
-            if self.empty[idx] {
-                continue;
-            }
-            let n = self.order[idx];
-            let mut t = x[idx - first];
-            if self.rows[idx].single {
-                for slot in n.first..n.first + n.count {
-                    let (k, o) = (self.neighbours[slot as usize] as usize, &self.off[slot as usize]);
-                    t.x -= Vec3A::new(o.x_axis.x, o.y_axis.x, o.z_axis.x).dot(x[k - first]);
+            let y = forward(&pivot[i], x[i]);
+            x[i] = y;
+            if rows[i].single {
+                for (k, o) in later(&order[i]) {
+                    x[k] -= first_row(o) * y.x;
                 }
             } else {
-                for slot in n.first..n.first + n.count {
-                    let k = self.neighbours[slot as usize] as usize;
-                    t -= self.off[slot as usize] * x[k - first];
+                for (k, o) in later(&order[i]) {
+                    x[k] -= o.transpose() * y;
                 }
             }
-            x[idx - first] = backward(&self.pivot[idx], t);
+        }
+        for i in (0..order.len()).rev() {
+            if empty[i] {
+                continue;
+            }
+            let mut t = x[i];
+            if rows[i].single {
+                for (k, o) in later(&order[i]) {
+                    t.x -= first_row(o).dot(x[k]);
+                }
+            } else {
+                for (k, o) in later(&order[i]) {
+                    t -= *o * x[k];
+                }
+            }
+            x[i] = backward(&pivot[i], t);
         }
     }
 
