@@ -1125,15 +1125,20 @@ impl JointForest {
             let j = &joints[n.joint as usize];
             let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
             let drive = j.drive_rate(elapsed);
-            // `JointRow::velocity` of each row, the bodies' velocities
-            // converted once per node.
+            // `JointRow::velocity` of the three rows at once: the
+            // factorisation's Jacobian, a row per column, transposed onto
+            // the bodies' velocities (the same products, summed in the same
+            // order, as a dot product per row).
             let (dv, wa, wb) = ((b.v - a.v).simd(), a.w.simd(), b.w.simd());
+            let rows = &self.rows[idx];
+            let linear = if rows.point { dv } else { rows.lin.transpose() * dv };
+            let velocity = linear + rows.ang[0].transpose() * wa + rows.ang[1].transpose() * wb;
             let mut e = [0.0f32; 3];
             for (r, (row, e)) in self.row[idx].iter().zip(&mut e).enumerate() {
                 if row.kind == RowKind::Off {
                     continue;
                 }
-                let velocity = row.lin.simd().dot(dv) + row.ang_a.simd().dot(wa) + row.ang_b.simd().dot(wb);
+                let velocity = velocity[r];
                 let (bias, gamma) = row.bias(ctx, use_bias);
                 let drive = if r == 0 { drive } else { 0.0 };
                 *e = -(velocity + bias + gamma * j.substep[3 * n.group as usize + r] - drive);
