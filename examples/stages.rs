@@ -1,5 +1,11 @@
 //! Where one scene's step time goes, stage by stage (tether only), from
 //! `World::stats()`: `cargo run --release --example stages -- pyramid`.
+//!
+//! Environment: `ITER=n` biased passes per substep; `NUDGE=k` moves every
+//! body by a micrometre (a seed, for averaging chaotic scenes); `FROM=s`
+//! times only the steps from `s` on (a pile at rest); `TRACE=1` prints, every
+//! `WINDOW` steps (60), the factorisations, Newton steps and time per step,
+//! the fastest body and the spins.
 
 #[path = "../benches/support/mod.rs"]
 mod support;
@@ -37,6 +43,7 @@ fn main() {
         let mut sum = tether::StageTimes::default();
         let (mut factorizations, mut newton) = (0u64, 0u64);
         let trace = std::env::var_os("TRACE").is_some();
+        let from: usize = std::env::var("FROM").ok().and_then(|v| v.parse().ok()).unwrap_or(0).min(scene.steps.saturating_sub(1));
         let (mut window_f, mut window_n, mut window_t) = (0u64, 0u64, Duration::ZERO);
         for step in 0..scene.steps {
             engine.step().expect("step");
@@ -62,6 +69,9 @@ fn main() {
             }
             factorizations += u64::from(engine.world().stats().joint_factorizations);
             newton += u64::from(engine.world().stats().joint_newton_steps);
+            if step < from {
+                continue;
+            }
             let t = engine.world().stats().times;
             sum.broad_phase += t.broad_phase;
             sum.narrow_phase += t.narrow_phase;
@@ -74,7 +84,7 @@ fn main() {
             sum.store += t.store;
             sum.total += t.total;
         }
-        let per = |d: Duration| d.as_secs_f64() * 1e6 / scene.steps as f64;
+        let per = |d: Duration| d.as_secs_f64() * 1e6 / (scene.steps - from) as f64;
         let s = engine.world().stats();
         println!(
             "{name:>16}: total {:7.1} µs | broad {:6.1} narrow {:6.1} prepare {:6.1} integrate {:6.1} warm {:6.1} solve {:6.1} relax {:6.1} restitution {:5.1} store {:5.1} | {} contacts, {} joints",
