@@ -40,9 +40,9 @@ use super::row::Row;
 use super::state::{SolverMass, SolverState};
 use super::{Soft, StepContext};
 use crate::body::Body;
-use crate::collide::narrow::{ContactSet, Manifold, ManifoldPoint};
+use crate::collide::narrow::ContactSet;
 use crate::math::{find_root, tangent_basis, union_min};
-use crate::{BodyKind, Quat, Vec3};
+use crate::{BodyKind, Mat3, Quat, Vec3};
 use wide::f32x4;
 
 /// Most passes of the collision stage.
@@ -464,40 +464,38 @@ impl<S: Real> Blocks<S> {
     /// contact set, at most one per lane).
     fn push(&mut self, input: &Input, lanes: &[u32]) {
         let Input { ctx, set, bodies, states, masses } = *input;
-        // Each lane's manifold, bodies and masses, looked up once.
-        let manifolds: [Option<&Manifold>; 4] = std::array::from_fn(|i| lanes.get(i).map(|&m| &set.manifolds[m as usize]));
-        let ends: [[Option<&Body>; 2]; 4] =
-            std::array::from_fn(|i| [0, 1].map(|e| manifolds[i].map(|m| &bodies[(if e == 1 { m.b } else { m.a }) as usize])));
-        let end_masses: [[&SolverMass; 2]; 4] = std::array::from_fn(|i| {
-            [0, 1].map(|e| manifolds[i].map_or(&SolverMass::IMMOVABLE, |m| &masses[(if e == 1 { m.b } else { m.a }) as usize]))
-        });
-        let centers: [[Vec3; 2]; 4] = std::array::from_fn(|i| ends[i].map(|x| x.map_or(Vec3::ZERO, |x| x.center)));
-        let manifold = |i: usize| manifolds[i];
-        let body = |i: usize, b: bool| ends[i][usize::from(b)];
-        let mass = |i: usize, b: bool| end_masses[i][usize::from(b)];
-        // The static state after the bodies': fixed bodies and empty lanes.
+        // Each lane's values in plain arrays, looked up once, then packed
+        // into lanes (the lanes built value by value through each lane's
+        // optional manifold were half of `prepare`). An empty lane keeps
+        // the neutral values: the static state after the bodies', no mass,
+        // the normal x, no points.
         let fixed = bodies.len() as u32 | READ_ONLY;
-        let a = S::index_from_fn(|i| manifold(i).map_or(fixed, |m| solver_index(&bodies[m.a as usize], m.a, fixed)));
-        let b = S::index_from_fn(|i| manifold(i).map_or(fixed, |m| solver_index(&bodies[m.b as usize], m.b, fixed)));
-        let (va, vb) = (S::gather(states, a), S::gather(states, b));
-        let inv_ma = S::from_fn(|i| mass(i, false).inv_mass);
-        let inv_mb = S::from_fn(|i| mass(i, true).inv_mass);
-        let inv_ia = M3::from_fn(|i| mass(i, false).inv_i);
-        let inv_ib = M3::from_fn(|i| mass(i, true).inv_i);
-        let normals: [Vec3; 4] = std::array::from_fn(|i| manifold(i).map_or(Vec3::X, |m| m.normal));
-        let bases: [(Vec3, Vec3); 4] = normals.map(tangent_basis);
-        let n = V3::from_fn(|i| normals[i]);
-        let t = [V3::from_fn(|i| bases[i].0), V3::from_fn(|i| bases[i].1)];
-        let count = lanes.iter().map(|&m| set.manifolds[m as usize].count).max().unwrap_or(0);
-        let first = self.points.len() as u32;
-        // Per lane: the centroid of the points, their mean distance from it,
-        // and the warm-start friction (each point holds its share).
+        let mut index = [[fixed; 2]; 4];
+        let mut inv_mass = [[0.0f32; 2]; 4];
+        let mut inv_i = [[Mat3::ZERO; 2]; 4];
+        let mut centers = [[Vec3::ZERO; 2]; 4];
+        let mut normals = [Vec3::X; 4];
+        let mut spans = [(0u32, 0u32); 4];
+        // The centroid of the points, their mean distance from it, and the
+        // warm-start friction (each point holds its share).
         let mut centroid = [Vec3::ZERO; 4];
         let mut radius = [0.0f32; 4];
         let mut friction_impulse = [Vec3::ZERO; 4];
         let mut twist_impulse = [0.0f32; 4];
-        for i in 0..S::LANES {
-            let Some(m) = manifold(i) else { continue };
+        let mut slop = [ctx.linear_slop; 4];
+        let mut soft = [ctx.static_soft; 4];
+        let mut restitution = [0.0f32; 4];
+        let mut friction = [0.0f32; 4];
+        for (i, &k) in lanes.iter().enumerate().take(S::LANES) {
+            let m = &set.manifolds[k as usize];
+            let (x, y) = (&bodies[m.a as usize], &bodies[m.b as usize]);
+            index[i] = [solver_index(x, m.a, fixed), solver_index(y, m.b, fixed)];
+            let (mx, my) = (&masses[m.a as usize], &masses[m.b as usize]);
+            inv_mass[i] = [mx.inv_mass, my.inv_mass];
+            inv_i[i] = [mx.inv_i, my.inv_i];
+            centers[i] = [x.center, y.center];
+            normals[i] = m.normal;
+            spans[i] = (m.first, m.count);
             let points = set.points_of(m);
             let mids = points.iter().map(|p| 0.5 * (p.point_a + p.point_b));
             centroid[i] = mids.clone().sum::<Vec3>() / points.len() as f32;
@@ -509,47 +507,63 @@ impl<S: Real> Blocks<S> {
                     friction_impulse[i] += p.tangent_impulse - m.normal * along;
                 }
             }
+            // Allow a little overlap before correcting it (resting contacts
+            // then keep touching instead of alternating), scaled down for
+            // small bodies so the slop stays a small fraction of their size.
+            slop[i] = ctx.linear_slop.min(0.02 * x.collider.bounding_radius.min(y.collider.bounding_radius));
+            if x.is_dynamic() && y.is_dynamic() {
+                soft[i] = ctx.contact_soft;
+            }
+            restitution[i] = x.restitution.max(y.restitution);
+            friction[i] = (x.friction * y.friction).sqrt();
         }
-        let center = |i: usize, b: bool| centers[i][usize::from(b)];
-        let r_a = V3::from_fn(|i| centroid[i] - center(i, false));
-        let r_b = V3::from_fn(|i| centroid[i] - center(i, true));
+        let bases: [(Vec3, Vec3); 4] = normals.map(tangent_basis);
+        let a = S::index_from_fn(|i| index[i][0]);
+        let b = S::index_from_fn(|i| index[i][1]);
+        let (va, vb) = (S::gather(states, a), S::gather(states, b));
+        let inv_ma = S::from_fn(|i| inv_mass[i][0]);
+        let inv_mb = S::from_fn(|i| inv_mass[i][1]);
+        let inv_ia = M3::from_fn(|i| inv_i[i][0]);
+        let inv_ib = M3::from_fn(|i| inv_i[i][1]);
+        let n = V3::from_fn(|i| normals[i]);
+        let t = [V3::from_fn(|i| bases[i].0), V3::from_fn(|i| bases[i].1)];
+        let count = spans.iter().map(|s| s.1).max().unwrap_or(0);
+        let first = self.points.len() as u32;
+        let r_a = V3::from_fn(|i| centroid[i] - centers[i][0]);
+        let r_b = V3::from_fn(|i| centroid[i] - centers[i][1]);
         for k in 0..count {
-            let points: [Option<&ManifoldPoint>; 4] =
-                std::array::from_fn(|i| manifold(i).filter(|m| k < m.count).map(|m| &set.points[(m.first + k) as usize]));
-            let point = |i: usize| points[i];
-            let mids = points.map(|p| p.map_or(Vec3::ZERO, |p| 0.5 * (p.point_a + p.point_b)));
-            let mid = |i: usize| mids[i];
-            let r_a = V3::from_fn(|i| mid(i) - center(i, false));
-            let r_b = V3::from_fn(|i| mid(i) - center(i, true));
+            // Point `k` of each lane's manifold; lanes with fewer points
+            // have an empty row (mass zero).
+            let mut mids = [Vec3::ZERO; 4];
+            let mut present = [0.0f32; 4];
+            let mut separation = [0.0f32; 4];
+            let mut impulse = [0.0f32; 4];
+            for (i, &(at, points)) in spans.iter().enumerate().take(S::LANES) {
+                if k < points {
+                    let p = &set.points[(at + k) as usize];
+                    mids[i] = 0.5 * (p.point_a + p.point_b);
+                    present[i] = 1.0;
+                    separation[i] = p.separation;
+                    if ctx.warm_starting {
+                        impulse[i] = p.normal_impulse;
+                    }
+                }
+            }
+            let r_a = V3::from_fn(|i| mids[i] - centers[i][0]);
+            let r_b = V3::from_fn(|i| mids[i] - centers[i][1]);
             let mut normal = Row::new(n, r_a, r_b, inv_ma, inv_mb, &inv_ia, &inv_ib);
-            // An empty lane gets no impulse.
-            normal.mass = normal.mass * S::from_fn(|i| if point(i).is_some() { 1.0 } else { 0.0 });
-            let separation = S::from_fn(|i| point(i).map_or(0.0, |p| p.separation));
+            normal.mass = normal.mass * S::from_fn(|i| present[i]);
+            let separation = S::from_fn(|i| separation[i]);
             self.points.push(Point {
                 relative_velocity: normal.velocity(n, &va, &vb),
                 normal,
                 separation,
                 current: separation,
-                normal_impulse: S::from_fn(|i| point(i).filter(|_| ctx.warm_starting).map_or(0.0, |p| p.normal_impulse)),
+                normal_impulse: S::from_fn(|i| impulse[i]),
                 max_normal_impulse: S::splat(0.0),
                 step_impulse: S::splat(0.0),
             });
         }
-        // Allow a little overlap before correcting it (resting contacts then
-        // keep touching instead of alternating), scaled down for small
-        // bodies so the slop stays a small fraction of their size.
-        let slop = S::from_fn(|i| {
-            let size = |b| body(i, b).map_or(f32::INFINITY, |x| x.collider.bounding_radius);
-            ctx.linear_slop.min(0.02 * size(false).min(size(true)))
-        });
-        let soft = Soft::pack(|i| match (body(i, false), body(i, true)) {
-            (Some(x), Some(y)) if x.is_dynamic() && y.is_dynamic() => ctx.contact_soft,
-            _ => ctx.static_soft,
-        });
-        let restitution: [f32; 4] = std::array::from_fn(|i| match (body(i, false), body(i, true)) {
-            (Some(x), Some(y)) => x.restitution.max(y.restitution),
-            _ => 0.0,
-        });
         self.blocks.push(Block {
             a,
             b,
@@ -557,13 +571,10 @@ impl<S: Real> Blocks<S> {
             tangents: t,
             inv_mass_a: inv_ma,
             inv_mass_b: inv_mb,
-            friction: S::from_fn(|i| match (body(i, false), body(i, true)) {
-                (Some(x), Some(y)) => (x.friction * y.friction).sqrt(),
-                _ => 0.0,
-            }),
+            friction: S::from_fn(|i| friction[i]),
             restitution: S::from_fn(|i| restitution[i]),
-            slop,
-            soft,
+            slop: S::from_fn(|i| slop[i]),
+            soft: Soft::pack(|i| soft[i]),
             tangent: [
                 Row::new(t[0], r_a, r_b, inv_ma, inv_mb, &inv_ia, &inv_ib),
                 Row::new(t[1], r_a, r_b, inv_ma, inv_mb, &inv_ia, &inv_ib),
