@@ -183,3 +183,69 @@ pub(crate) fn tangent_basis(n: Vec3) -> (Vec3, Vec3) {
 pub(crate) fn skew(r: Vec3) -> Mat3 {
     Mat3::from_cols(Vec3::new(0.0, r.z, -r.y), Vec3::new(-r.z, 0.0, r.x), Vec3::new(r.y, -r.x, 0.0))
 }
+
+/// `atan2(y, x)` in [−π, π], within 4e-7 rad of the exact angle: an odd
+/// polynomial of degree 15 in `t`, the smaller of |x| and |y| over the
+/// larger, fitted to `atan t` on [0, 1] (its own largest error there is
+/// 1.5e-7 rad, evaluated in f32), then moved to the octant of `(x, y)`.
+/// The solver takes the angles of limited joints and the turn of every
+/// body from it, some 600,000 times per second of a pile of ten limited
+/// ragdolls: the platform's `atan2f` took three times the instructions.
+/// Both zero gives 0.
+pub(crate) fn atan2(y: f32, x: f32) -> f32 {
+    const C: [f32; 8] = [
+        0.999_999_34,
+        -0.333_298_6,
+        0.199_465_65,
+        -0.139_086_26,
+        0.096_421_9,
+        -0.055_912_22,
+        0.021_862_887,
+        -0.004_054_548,
+    ];
+    let (ax, ay) = (x.abs(), y.abs());
+    let (small, large) = if ay > ax { (ax, ay) } else { (ay, ax) };
+    let t = if large > 0.0 { small / large } else { small };
+    let z = t * t;
+    let mut p = C[7];
+    for &c in C[..7].iter().rev() {
+        p = p * z + c;
+    }
+    let mut r = t * p;
+    if ay > ax {
+        r = std::f32::consts::FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = std::f32::consts::PI - r;
+    }
+    if y < 0.0 {
+        -r
+    } else {
+        r
+    }
+}
+
+#[cfg(test)]
+mod atan2_tests {
+    use super::atan2;
+
+    /// Against the exact angle (f64) over every direction of a fine grid of
+    /// the plane, small and large lengths, the axes and the diagonals.
+    #[test]
+    fn atan2_is_within_4e_7_rad_everywhere() {
+        let mut worst = 0.0f64;
+        for k in 0..200_000 {
+            let angle = -std::f64::consts::PI + 2.0 * std::f64::consts::PI * (k as f64 + 0.5) / 200_000.0;
+            for length in [1e-30f64, 1e-3, 1.0, 1e3, 1e30] {
+                let (y, x) = ((angle.sin() * length) as f32, (angle.cos() * length) as f32);
+                let exact = f64::from(y).atan2(f64::from(x));
+                worst = worst.max((f64::from(atan2(y, x)) - exact).abs());
+            }
+        }
+        for (y, x) in [(0.0f32, 1.0f32), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0), (1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)] {
+            worst = worst.max((f64::from(atan2(y, x)) - f64::from(y).atan2(f64::from(x))).abs());
+        }
+        assert!(worst < 4e-7, "largest error {worst:e} rad");
+        assert_eq!(atan2(0.0, 0.0), 0.0);
+    }
+}

@@ -74,7 +74,7 @@ use super::state::{apply_impulse, SolverMass, SolverState};
 use super::{Soft, StepContext};
 use crate::body::Body;
 use crate::joint::{Joint, JointKind, Motor, Softness};
-use crate::math::skew;
+use crate::math::{atan2, skew};
 use crate::{BodyHandle, Mat3, Quat, Vec3};
 
 /// What a joint's kind needs at solve time.
@@ -229,7 +229,7 @@ fn positive(q: Quat) -> Quat {
 /// The twist about x of the rotation `q`: `2 atan2(q_x, q_w)`, in (−π, π].
 fn twist_angle(q: Quat) -> f32 {
     let q = positive(q);
-    2.0 * q.x.atan2(q.w)
+    2.0 * atan2(q.x, q.w)
 }
 
 /// The exact rate of [`twist_angle`] of `q = q_A⁻¹ q_B` (`q_A` the joint
@@ -409,7 +409,7 @@ impl JointConstraint {
                             let axis = axis();
                             let n = axis.cross(axis_b);
                             let sin = n.length();
-                            let angle = sin.atan2(axis.dot(axis_b));
+                            let angle = atan2(sin, axis.dot(axis_b));
                             if sin > 1e-6 {
                                 let n = n / sin;
                                 // C = cone − θ, Ċ = −n·(ω_B − ω_A).
