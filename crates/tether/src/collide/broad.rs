@@ -1,7 +1,10 @@
 //! Broad phase: a uniform grid over the bodies' swept, inflated bounding
-//! boxes, with the seed's AABB test on the pairs in neighbouring cells. Planes
-//! have no bounded box; they are tested against each body's box directly. The candidate list comes out sorted, so everything downstream
-//! runs in the same order every time.
+//! boxes, with the seed's AABB test on the pairs in neighbouring cells,
+//! searched again only when a box leaves the larger box it was searched
+//! with (the pairs found then are kept and tested each step). Planes have
+//! no bounded box; they are tested against each body's box directly. The
+//! candidate list comes out sorted, so everything downstream runs in the
+//! same order every time.
 
 use super::aabb_overlap;
 use crate::Vec3;
@@ -55,12 +58,45 @@ pub(crate) struct BroadPhase {
     /// Boxes much larger than a cell (walls, the ground as a box), tested
     /// against every box directly.
     large: Vec<u32>,
-    planes: Vec<u32>,
     sizes: Vec<f32>,
     is_large: Vec<bool>,
     /// Scratch of [`sort_pairs`] and of the entries' sort.
     sorted: Vec<(u32, u32)>,
     spare_entries: Vec<Entry>,
+    /// The boxes the grid last searched, each inflated by [`INFLATE`] of
+    /// its size (planes as they were), and the pairs of them that overlap
+    /// and are [`pairable`], sorted: while every box stays inside its
+    /// inflated one, with the same activity, no pair outside these can
+    /// overlap, and the grid is not searched again (see
+    /// [`BroadPhase::find_pairs`]).
+    inflated: Vec<Proxy>,
+    candidates: Vec<(u32, u32)>,
+}
+
+/// How much larger than a box, in its largest half extent, the box the grid
+/// searches with is (see [`BroadPhase::find_pairs`]).
+const INFLATE: f32 = 0.1;
+
+/// `p` grown by [`INFLATE`] of its largest half extent (a plane as it is).
+fn inflate(p: &Proxy) -> Proxy {
+    match *p {
+        Proxy::Box { center, half, activity, sensor } => {
+            Proxy::Box { center, half: half + Vec3::splat(INFLATE * half.max_element()), activity, sensor }
+        }
+        plane => plane,
+    }
+}
+
+/// Whether box `p` lies inside the inflated box `outer`, with the same
+/// activity and sensor flag (planes always do: they are tested each step).
+fn inside(p: &Proxy, outer: &Proxy) -> bool {
+    match (*p, *outer) {
+        (Proxy::Box { center, half, activity, sensor }, Proxy::Box { center: c, half: h, activity: a, sensor: s }) => {
+            activity == a && sensor == s && (center - half).cmpge(c - h).all() && (center + half).cmple(c + h).all()
+        }
+        (Proxy::Plane { .. }, Proxy::Plane { .. }) => true,
+        _ => false,
+    }
 }
 
 /// Cells per axis are numbered within ±2²⁰; a box outside that range is
@@ -124,11 +160,65 @@ impl BroadPhase {
     /// step for 1000 balls in a pit: everything in the same x slab. Each box
     /// in every cell it touched, with cells of twice the median size, took
     /// 30% of that scene's step: a pair was met in up to eight cells.)
+    ///
+    /// The grid searches boxes inflated by [`INFLATE`] of their size and
+    /// keeps the pairs it finds; each step then tests only those kept pairs
+    /// against the current boxes, and searches again only when a box has
+    /// left its inflated one (or changed activity). A pair of the current
+    /// boxes that overlaps overlaps inflated, so the kept pairs hold all of
+    /// them, and the pairs returned are the same as a search every step:
+    /// only cheaper while bodies rest (a settled pile of 200 boxes in a
+    /// mesh bowl spent 12% of its step here, searching).
     pub(crate) fn find_pairs(&mut self, proxies: &[Proxy], pairs: &mut Vec<(u32, u32)>) -> usize {
+        let kept = self.inflated.len() == proxies.len() && proxies.iter().zip(&self.inflated).all(|(p, outer)| inside(p, outer));
+        let mut tested = 0;
+        if !kept {
+            let mut inflated = std::mem::take(&mut self.inflated);
+            inflated.clear();
+            inflated.extend(proxies.iter().map(inflate));
+            let mut candidates = std::mem::take(&mut self.candidates);
+            tested += self.search(&inflated, &mut candidates);
+            (self.inflated, self.candidates) = (inflated, candidates);
+        }
+        pairs.clear();
+        for &(i, j) in &self.candidates {
+            let (Proxy::Box { center: ca, half: ha, .. }, Proxy::Box { center: cb, half: hb, .. }) = (proxies[i as usize], proxies[j as usize]) else {
+                continue;
+            };
+            tested += 1;
+            if aabb_overlap(ca, ha, cb, hb) {
+                pairs.push((i, j));
+            }
+        }
+        let boxes = pairs.len();
+        for (p, plane) in proxies.iter().enumerate() {
+            let Proxy::Plane { normal, offset, sensor: sp } = *plane else { continue };
+            for (i, proxy) in proxies.iter().enumerate() {
+                if let Proxy::Box { center, half, activity, sensor } = proxy {
+                    if !pairable(Activity::Static, *activity, sp || *sensor) {
+                        continue;
+                    }
+                    tested += 1;
+                    // Lowest point of the box along the normal, against the plane.
+                    if normal.dot(*center) - normal.abs().dot(*half) < offset {
+                        let (p, i) = (p as u32, i as u32);
+                        pairs.push((p.min(i), p.max(i)));
+                    }
+                }
+            }
+        }
+        if pairs.len() > boxes {
+            sort_pairs(pairs, &mut self.sorted, proxies.len());
+        }
+        tested
+    }
+
+    /// The grid search: every pair of boxes of `proxies` that overlap and
+    /// are [`pairable`] into `pairs`, sorted; returns how many were tested.
+    fn search(&mut self, proxies: &[Proxy], pairs: &mut Vec<(u32, u32)>) -> usize {
         pairs.clear();
         self.entries.clear();
         self.large.clear();
-        self.planes.clear();
         self.sizes.clear();
         self.is_large.clear();
         self.is_large.resize(proxies.len(), false);
@@ -159,7 +249,8 @@ impl BroadPhase {
                     let lo = lo.as_ivec3();
                     self.entries.push(Entry { key: cell_key(lo.x, lo.y, lo.z), index: i as u32, center, half, activity, sensor });
                 }
-                Proxy::Plane { .. } => self.planes.push(i as u32),
+                // Planes are tested against every box in `find_pairs`.
+                Proxy::Plane { .. } => {}
             }
         }
         // By cell; within a cell by index, so the cells' runs are the same
@@ -245,22 +336,6 @@ impl BroadPhase {
                 }
             }
         }
-        for &p in &self.planes {
-            let Proxy::Plane { normal, offset, sensor: sp } = proxies[p as usize] else { continue };
-            for (i, proxy) in proxies.iter().enumerate() {
-                if let Proxy::Box { center, half, activity, sensor } = proxy {
-                    if !pairable(Activity::Static, *activity, sp || *sensor) {
-                        continue;
-                    }
-                    tested += 1;
-                    // Lowest point of the box along the normal, against the plane.
-                    if normal.dot(*center) - normal.abs().dot(*half) < offset {
-                        let i = i as u32;
-                        pairs.push((p.min(i), p.max(i)));
-                    }
-                }
-            }
-        }
         sort_pairs(pairs, &mut self.sorted, proxies.len());
         tested
     }
@@ -341,6 +416,15 @@ mod tests {
             })
             .collect();
         proxies.push(Proxy::Plane { normal: Vec3::Y, offset: -2.0, sensor: false });
+        let expected = every_pair(&proxies);
+        let mut pairs = Vec::new();
+        BroadPhase::default().find_pairs(&proxies, &mut pairs);
+        assert!(expected.len() > 500, "the boxes must overlap often ({} pairs)", expected.len());
+        assert_eq!(pairs, expected);
+    }
+
+    /// The pairs a test of every pair finds, sorted.
+    fn every_pair(proxies: &[Proxy]) -> Vec<(u32, u32)> {
         let mut expected = Vec::new();
         for (i, p) in proxies.iter().enumerate() {
             for (j, q) in proxies.iter().enumerate().skip(i + 1) {
@@ -358,10 +442,49 @@ mod tests {
                 }
             }
         }
+        expected
+    }
+
+    /// Stepped again and again, the broad phase keeps the pairs it found
+    /// while the boxes move within their inflated boxes, and searches again
+    /// when one leaves it or changes activity: every step's pairs are those
+    /// of a test of every pair, and the steps where nothing left test fewer.
+    #[test]
+    fn kept_pairs_agree_with_a_test_of_every_pair_step_after_step() {
+        let mut bits = xorshift(0xD1B5_4A32_D192_ED03);
+        let mut next = move || (bits() >> 40) as f32 / (1u64 << 24) as f32;
+        let mut proxies: Vec<Proxy> = (0..300)
+            .map(|_| {
+                let center = Vec3::new(next() * 8.0 - 4.0, next() * 4.0 - 2.0, next() * 8.0 - 4.0);
+                let size = 0.1 + 0.4 * next();
+                Proxy::Box { center, half: Vec3::splat(size), activity: Activity::Awake, sensor: false }
+            })
+            .collect();
+        proxies.push(Proxy::Plane { normal: Vec3::Y, offset: -1.5, sensor: false });
+        let mut broad = BroadPhase::default();
         let mut pairs = Vec::new();
-        BroadPhase::default().find_pairs(&proxies, &mut pairs);
-        assert!(expected.len() > 500, "the boxes must overlap often ({} pairs)", expected.len());
-        assert_eq!(pairs, expected);
+        let searched = broad.find_pairs(&proxies, &mut pairs);
+        assert_eq!(pairs, every_pair(&proxies));
+        let mut fewer = 0;
+        for step in 0..40 {
+            // Most steps every box creeps (well within its inflated box);
+            // every fifth one jumps, every seventh one falls asleep or wakes.
+            for (k, p) in proxies.iter_mut().enumerate() {
+                if let Proxy::Box { center, half, activity, .. } = p {
+                    *center += (Vec3::new(next(), next(), next()) - 0.5) * (0.002 * half.x);
+                    if step % 5 == 4 && k % 13 == step % 13 {
+                        *center += Vec3::new(0.8, -0.3, 0.5);
+                    }
+                    if step % 7 == 6 && k % 17 == step % 17 {
+                        *activity = if *activity == Activity::Awake { Activity::Sleeping } else { Activity::Awake };
+                    }
+                }
+            }
+            let tested = broad.find_pairs(&proxies, &mut pairs);
+            assert_eq!(pairs, every_pair(&proxies), "step {step}");
+            fewer += usize::from(tested < searched);
+        }
+        assert!(fewer >= 20, "the creeping steps keep their pairs ({fewer} of 40 tested fewer)");
     }
 
     /// The radix sort orders pairs as the comparison sort does, for lists
