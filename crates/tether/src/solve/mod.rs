@@ -407,9 +407,10 @@ impl Solver {
     /// could only move a jointed tree along its joints, but a pile of
     /// ragdolls overlapped the ground and each other by 5.8 cm (rapier:
     /// 0.9 cm); with the contacts last, 3.8 mm (the joints last in only the
-    /// last biased pass is the balance the step keeps). The joints do not come apart either way: the Newton
-    /// projection after each position update puts every tree back on its
-    /// joints to 1e-6 of their size, so every chain of the catalog holds
+    /// last biased pass is the balance the step keeps). The joints do not
+    /// come apart either way: the Newton projection after each position
+    /// update puts every tree back on its joints to 1e-6 of their size (1e-5
+    /// in a small tree of even masses), so every chain of the catalog holds
     /// within 1e-4 of a link over 10 s in both orders. (Before that
     /// projection iterated to convergence, the contacts' last word tore
     /// folding chains.)
