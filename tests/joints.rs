@@ -458,3 +458,25 @@ fn the_iterative_solver_holds_every_kind() {
     let spring = 400.0 * (0.3 - angle);
     assert!(rate.abs() < 1e-3 && (torque - spring).abs() < 0.01 * spring, "at {angle} rad: torque {torque}, spring {spring}");
 }
+
+/// A hinge holds a huge, heavy body as it holds a small one: a 30 km cube
+/// of 1e12 kg (inverse inertia 6.7e-21 per kg·m², a normal f32 far above
+/// the subnormal range) hinged at one edge to the world, and set turning
+/// about an axis across the hinge's, swings for 10 s with its axis within
+/// 1e-4 rad and its anchor within 1e-4 of its size.
+#[test]
+fn a_hinge_holds_a_huge_heavy_body() {
+    let mut w = world();
+    let half = 15_000.0f32;
+    let shape = Shape::Cuboid { half_extents: Vec3::splat(half) };
+    let body = w.add_body(&BodyDesc::dynamic(shape).mass(1e12).position(Vec3::new(half, 0.0, 0.0))).unwrap();
+    let j = w
+        .add_joint(HingeJointDesc::new(None, body, Vec3::ZERO, Vec3::new(-half, 0.0, 0.0), Vec3::Z, Vec3::Z))
+        .unwrap();
+    // Free, this spin would tilt it 0.02 rad off the hinge's axis in 10 s.
+    w.set_angular_velocity(body, Vec3::new(0.002, 0.0, 0.0)).unwrap();
+    let (lin, ang) = run(&mut w, &[j], 10.0, |_, _| {});
+    let b = w.body(body).unwrap();
+    assert!(b.position.is_finite() && b.position.length() < 2.0 * half, "left its hinge: {:?}", b.position);
+    assert!(lin < 1e-4 * 2.0 * half && ang < 1e-4, "anchor {lin:e} m (size {} m), axis {ang:e} rad", 2.0 * half);
+}

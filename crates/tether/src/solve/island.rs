@@ -42,9 +42,12 @@
 //! half (the arm's hold error 1.5e-7 rad instead of 8.9e-8, the 500-link
 //! chain's 3.4e-5 instead of 4.3e-5), the bob's energy drift 0.50%
 //! instead of 0.51%. Steps measured 2–11% faster (median of five
-//! interleaved runs: ten limited ragdolls 11%, the 1,000-link chain 9%). Entries below 1e-20 are made zero where they
-//! enter (see [`flush`]): the 500-link chain at rest carried subnormal
-//! velocities, and stepped 38% slower in f32 than in f64 until they were.
+//! interleaved runs: ten limited ragdolls 11%, the 1,000-link chain 9%).
+//! The 500-link chain at rest carried subnormal velocities and block
+//! entries, and stepped 38% slower in f32 than in f64 until velocities and
+//! rows below 1e-20 were made zero where they enter (see [`flush`]), and
+//! block entries below 1e-20 of their block's largest (see [`flush_cols`]:
+//! relative, so a huge, heavy body's tiny inverse inertia is kept).
 //!
 //! A joint of more than three rows (hinge, slider, weld, limited ball) is
 //! two nodes of three rows each, one after the other; they share both
@@ -72,8 +75,8 @@ use crate::{Mat3, Quat, Vec3};
 use glam::{Mat3A, Vec3A};
 
 /// The f32 types of bodies and rows as the SIMD (16-byte aligned) ones the
-/// factorisation and its solves compute in, with subnormal entries made
-/// zero (see [`flush`]).
+/// factorisation and its solves compute in, vectors (velocities, the rows'
+/// axes and lever arms) with entries below 1e-20 made zero (see [`flush`]).
 trait Simd {
     type Out;
     fn simd(self) -> Self::Out;
@@ -89,9 +92,12 @@ impl Simd for Vec3 {
 
 impl Simd for Mat3 {
     type Out = Mat3A;
+    /// An inverse inertia as it is: a 30 km cube of 1e12 kg has 6.7e-21
+    /// per kg·m², which an absolute floor made zero (its hinge then let it
+    /// turn off the axis).
     #[inline(always)]
     fn simd(self) -> Mat3A {
-        Mat3A::from_cols(self.x_axis.simd(), self.y_axis.simd(), self.z_axis.simd())
+        Mat3A::from(self)
     }
 }
 
@@ -643,9 +649,17 @@ impl JointForest {
             };
             self.empty[idx] = row.iter().all(|x| x.kind == RowKind::Off);
             self.angular[idx] = angular;
+            // A padded row's pivot is the largest of the used rows' (it has
+            // no coupling and no right-hand side, so its value changes no
+            // result, but the Cholesky floor is relative to the block: a
+            // padding of 1 floored a 30 km, 1e12 kg body's alignment rows,
+            // 6.7e-21, and its hinge let it turn off the axis).
+            let used = row.iter().enumerate().filter(|(_, x)| x.kind != RowKind::Off).map(|(k, _)| s.col(k)[k] + gammas[k]);
+            let pad = used.fold(0.0f32, f32::max);
+            let pad = if pad > 0.0 { pad } else { 1.0 };
             for (k, x) in row.iter().enumerate() {
                 if x.kind == RowKind::Off {
-                    s.col_mut(k)[k] = 1.0;
+                    s.col_mut(k)[k] = pad;
                 } else {
                     s.col_mut(k)[k] += gammas[k];
                 }
@@ -1356,9 +1370,15 @@ fn projection_rhs(row: &[JointRow; 3]) -> Vec3A {
     flush(Vec3A::new(c(&row[0]), c(&row[1]), c(&row[2])))
 }
 
-/// [`flush`] of each column.
+/// A block with the entries below 1e-20 of its largest made zero: noise
+/// at f32's precision, whose products would be subnormal. Relative, so a
+/// block of a huge, heavy body (entries of 1e-21, all of them real) keeps
+/// every entry.
 #[inline(always)]
 fn flush_cols(m: Mat3A) -> Mat3A {
+    let scale = m.x_axis.abs().max(m.y_axis.abs()).max(m.z_axis.abs()).max_element();
+    let floor = Vec3A::splat(1e-20 * scale);
+    let flush = |c: Vec3A| Vec3A::select(c.abs().cmplt(floor), Vec3A::ZERO, c);
     Mat3A::from_cols(flush(m.x_axis), flush(m.y_axis), flush(m.z_axis))
 }
 
@@ -1451,7 +1471,7 @@ fn cholesky(a: &Mat3A) -> Mat3A {
 /// identity there, zeros beside it): the same factor, with one root.
 fn cholesky_first(a: &Mat3A) -> Mat3A {
     let d = a.x_axis.x;
-    let floor = 1e-12 * d.abs().max(1.0);
+    let floor = (1e-12 * d.abs()).max(f32::MIN_POSITIVE);
     Mat3A::from_diagonal(Vec3::new(1.0 / if d > floor { d } else { floor }.sqrt(), 1.0, 1.0))
 }
 
