@@ -480,3 +480,23 @@ fn a_hinge_holds_a_huge_heavy_body() {
     assert!(b.position.is_finite() && b.position.length() < 2.0 * half, "left its hinge: {:?}", b.position);
     assert!(lin < 1e-4 * 2.0 * half && ang < 1e-4, "anchor {lin:e} m (size {} m), axis {ang:e} rad", 2.0 * half);
 }
+
+/// A hinge holds a tiny, light body as it holds a large one: a 2 mm rod of
+/// 1 mg hinged at one end to the world, released horizontal and set
+/// turning across the hinge's axis, swings for 10 s with its axis within
+/// 1e-4 rad and its anchor within 1e-4 of its length.
+#[test]
+fn a_hinge_holds_a_tiny_light_body() {
+    let mut w = world();
+    let half = 1e-3f32;
+    let shape = Shape::Cuboid { half_extents: Vec3::new(half, 1e-4, 1e-4) };
+    let body = w.add_body(&BodyDesc::dynamic(shape).mass(1e-6).position(Vec3::new(half, 0.0, 0.0))).unwrap();
+    let j = w
+        .add_joint(HingeJointDesc::new(None, body, Vec3::ZERO, Vec3::new(-half, 0.0, 0.0), Vec3::Z, Vec3::Z))
+        .unwrap();
+    w.set_angular_velocity(body, Vec3::new(2.0, 0.0, 0.0)).unwrap();
+    let (lin, ang) = run(&mut w, &[j], 10.0, |_, _| {});
+    let b = w.body(body).unwrap();
+    assert!(b.position.is_finite() && b.position.length() < 4.0 * half, "left its hinge: {:?}", b.position);
+    assert!(lin < 1e-4 * 2.0 * half && ang < 1e-4, "anchor {lin:e} m (length {} m), axis {ang:e} rad", 2.0 * half);
+}
