@@ -53,8 +53,8 @@
 //! two nodes of three rows each, one after the other; they share both
 //! bodies, so each is the other's neighbour, and the cliques are those of
 //! all nodes of the joints around a body. Unused rows (a limit not
-//! reached, a slot the kind lacks) are padded with an identity pivot and a
-//! zero right-hand side. Limits and motors are rows of the same solve,
+//! reached, a slot the kind lacks) are padded with a pivot of the block's
+//! scale, no coupling and a zero right-hand side. Limits and motors are rows of the same solve,
 //! with their bounds kept by an active set: a solve whose limit pulls or
 //! whose motor exceeds its force holds those rows at their bound and
 //! corrects the rest exactly through the same factorisation (at most
@@ -827,7 +827,7 @@ impl JointForest {
             let fresh = &mut self.fresh[idx];
             *fresh = node_rows(n, joints, bodies, h, elapsed, &mut six, &mut error);
             for x in fresh.iter_mut().filter(|x| x.kind == RowKind::Off) {
-                // A padded row: identity pivot, no coupling.
+                // A padded row: a pivot of its own, no coupling.
                 *x = JointRow::default();
             }
             let size = joints[n.joint as usize].size();
@@ -1370,25 +1370,33 @@ fn projection_rhs(row: &[JointRow; 3]) -> Vec3A {
     flush(Vec3A::new(c(&row[0]), c(&row[1]), c(&row[2])))
 }
 
-/// A block with the entries below 1e-20 of its largest made zero: noise
-/// at f32's precision, whose products would be subnormal. Relative, so a
-/// block of a huge, heavy body (entries of 1e-21, all of them real) keeps
-/// every entry.
+/// Below this (absolute for vectors, relative to its block's largest entry
+/// for a block) an entry is made zero (see [`flush`], [`flush_cols`]).
+const NEGLIGIBLE: f32 = 1e-20;
+
+/// `v` with entries smaller than `floor` in size made zero.
 #[inline(always)]
-fn flush_cols(m: Mat3A) -> Mat3A {
-    let scale = m.x_axis.abs().max(m.y_axis.abs()).max(m.z_axis.abs()).max_element();
-    let floor = Vec3A::splat(1e-20 * scale);
-    let flush = |c: Vec3A| Vec3A::select(c.abs().cmplt(floor), Vec3A::ZERO, c);
-    Mat3A::from_cols(flush(m.x_axis), flush(m.y_axis), flush(m.z_axis))
+fn zero_below(v: Vec3A, floor: f32) -> Vec3A {
+    Vec3A::select(v.abs().cmplt(Vec3A::splat(floor)), Vec3A::ZERO, v)
 }
 
-/// `v` with entries below 1e-20 in size made zero. A body at rest on its
-/// joints keeps a relative velocity that shrinks by a factor each substep,
-/// and after some seconds it reaches f32's subnormal range, where every
-/// operation on it is many times slower.
+/// A block with the entries below [`NEGLIGIBLE`] of its largest made zero:
+/// noise at f32's precision, whose products would be subnormal. Relative,
+/// so a block of a huge, heavy body (entries of 1e-21, all of them real)
+/// keeps every entry.
+#[inline(always)]
+fn flush_cols(m: Mat3A) -> Mat3A {
+    let floor = NEGLIGIBLE * m.x_axis.abs().max(m.y_axis.abs()).max(m.z_axis.abs()).max_element();
+    Mat3A::from_cols(zero_below(m.x_axis, floor), zero_below(m.y_axis, floor), zero_below(m.z_axis, floor))
+}
+
+/// `v` with entries below [`NEGLIGIBLE`] in size made zero. A body at rest
+/// on its joints keeps a relative velocity that shrinks by a factor each
+/// substep, and after some seconds it reaches f32's subnormal range, where
+/// every operation on it is many times slower.
 #[inline(always)]
 fn flush(v: Vec3A) -> Vec3A {
-    Vec3A::select(v.abs().cmplt(Vec3A::splat(1e-20)), Vec3A::ZERO, v)
+    zero_below(v, NEGLIGIBLE)
 }
 
 /// Solves `G μ = b` for a symmetric positive definite `m × m` `G` (row
@@ -1467,8 +1475,9 @@ fn cholesky(a: &Mat3A) -> Mat3A {
     Mat3A::from_cols(Vec3A::new(i00, l10, l20), Vec3A::new(0.0, i11, l21), Vec3A::new(0.0, 0.0, i22))
 }
 
-/// [`cholesky`] of a pivot whose second and third rows are padding (the
-/// identity there, zeros beside it): the same factor, with one root.
+/// [`cholesky`] of a pivot whose second and third rows are padding (a
+/// pivot of their own there, zeros beside it): the same factor, with one
+/// root (the padding's own factor is never read: its rows carry nothing).
 fn cholesky_first(a: &Mat3A) -> Mat3A {
     let d = a.x_axis.x;
     let floor = (1e-12 * d.abs()).max(f32::MIN_POSITIVE);
