@@ -459,6 +459,24 @@ fn the_iterative_solver_holds_every_kind() {
     assert!(rate.abs() < 1e-3 && (torque - spring).abs() < 0.01 * spring, "at {angle} rad: torque {torque}, spring {spring}");
 }
 
+/// A cube or rod of `half_extents` and `mass`, hinged about z at the
+/// middle of its -x face to the world, released with its centre on the x
+/// axis and set turning about x at `spin` (across the hinge's axis): the
+/// largest anchor (m) and axis (rad) violations over 10 s, and where it
+/// ends.
+fn hinged_and_spun_across(half_extents: Vec3, mass: f32, spin: f32) -> (f32, f32, Vec3) {
+    let mut w = world();
+    let half = half_extents.x;
+    let shape = Shape::Cuboid { half_extents };
+    let body = w.add_body(&BodyDesc::dynamic(shape).mass(mass).position(Vec3::new(half, 0.0, 0.0))).unwrap();
+    let j = w
+        .add_joint(HingeJointDesc::new(None, body, Vec3::ZERO, Vec3::new(-half, 0.0, 0.0), Vec3::Z, Vec3::Z))
+        .unwrap();
+    w.set_angular_velocity(body, Vec3::new(spin, 0.0, 0.0)).unwrap();
+    let (lin, ang) = run(&mut w, &[j], 10.0, |_, _| {});
+    (lin, ang, w.body(body).unwrap().position)
+}
+
 /// A hinge holds a huge, heavy body as it holds a small one: a 30 km cube
 /// of 1e12 kg (inverse inertia 6.7e-21 per kg·m², a normal f32 far above
 /// the subnormal range) hinged at one edge to the world, and set turning
@@ -466,18 +484,10 @@ fn the_iterative_solver_holds_every_kind() {
 /// 1e-4 rad and its anchor within 1e-4 of its size.
 #[test]
 fn a_hinge_holds_a_huge_heavy_body() {
-    let mut w = world();
     let half = 15_000.0f32;
-    let shape = Shape::Cuboid { half_extents: Vec3::splat(half) };
-    let body = w.add_body(&BodyDesc::dynamic(shape).mass(1e12).position(Vec3::new(half, 0.0, 0.0))).unwrap();
-    let j = w
-        .add_joint(HingeJointDesc::new(None, body, Vec3::ZERO, Vec3::new(-half, 0.0, 0.0), Vec3::Z, Vec3::Z))
-        .unwrap();
     // Free, this spin would tilt it 0.02 rad off the hinge's axis in 10 s.
-    w.set_angular_velocity(body, Vec3::new(0.002, 0.0, 0.0)).unwrap();
-    let (lin, ang) = run(&mut w, &[j], 10.0, |_, _| {});
-    let b = w.body(body).unwrap();
-    assert!(b.position.is_finite() && b.position.length() < 2.0 * half, "left its hinge: {:?}", b.position);
+    let (lin, ang, position) = hinged_and_spun_across(Vec3::splat(half), 1e12, 0.002);
+    assert!(position.is_finite() && position.length() < 2.0 * half, "left its hinge: {position:?}");
     assert!(lin < 1e-4 * 2.0 * half && ang < 1e-4, "anchor {lin:e} m (size {} m), axis {ang:e} rad", 2.0 * half);
 }
 
@@ -487,16 +497,8 @@ fn a_hinge_holds_a_huge_heavy_body() {
 /// 1e-4 rad and its anchor within 1e-4 of its length.
 #[test]
 fn a_hinge_holds_a_tiny_light_body() {
-    let mut w = world();
     let half = 1e-3f32;
-    let shape = Shape::Cuboid { half_extents: Vec3::new(half, 1e-4, 1e-4) };
-    let body = w.add_body(&BodyDesc::dynamic(shape).mass(1e-6).position(Vec3::new(half, 0.0, 0.0))).unwrap();
-    let j = w
-        .add_joint(HingeJointDesc::new(None, body, Vec3::ZERO, Vec3::new(-half, 0.0, 0.0), Vec3::Z, Vec3::Z))
-        .unwrap();
-    w.set_angular_velocity(body, Vec3::new(2.0, 0.0, 0.0)).unwrap();
-    let (lin, ang) = run(&mut w, &[j], 10.0, |_, _| {});
-    let b = w.body(body).unwrap();
-    assert!(b.position.is_finite() && b.position.length() < 4.0 * half, "left its hinge: {:?}", b.position);
+    let (lin, ang, position) = hinged_and_spun_across(Vec3::new(half, 1e-4, 1e-4), 1e-6, 2.0);
+    assert!(position.is_finite() && position.length() < 4.0 * half, "left its hinge: {position:?}");
     assert!(lin < 1e-4 * 2.0 * half && ang < 1e-4, "anchor {lin:e} m (length {} m), axis {ang:e} rad", 2.0 * half);
 }

@@ -399,14 +399,19 @@ mod tests {
         }
     }
 
+    /// Uniform floats in [0, 1) from [`xorshift`].
+    fn unit_floats(seed: u64) -> impl FnMut() -> f32 {
+        let mut bits = xorshift(seed);
+        move || (bits() >> 40) as f32 / (1u64 << 24) as f32
+    }
+
     /// The grid finds exactly the overlapping pairs a test of every pair
     /// finds, in order, for a few hundred boxes (enough for the radix sorts
     /// of entries and pairs) of mixed sizes on both sides of the origin,
     /// with a few much larger than the rest and a plane.
     #[test]
     fn grid_pairs_agree_with_a_test_of_every_pair() {
-        let mut bits = xorshift(0x2545_F491_4F6C_DD1D);
-        let mut next = move || (bits() >> 40) as f32 / (1u64 << 24) as f32;
+        let mut next = unit_floats(0x2545_F491_4F6C_DD1D);
         let mut proxies: Vec<Proxy> = (0..400)
             .map(|i| {
                 let center = Vec3::new(next() * 12.0 - 6.0, next() * 6.0 - 3.0, next() * 12.0 - 6.0);
@@ -451,8 +456,7 @@ mod tests {
     /// of a test of every pair, and the steps where nothing left test fewer.
     #[test]
     fn kept_pairs_agree_with_a_test_of_every_pair_step_after_step() {
-        let mut bits = xorshift(0xD1B5_4A32_D192_ED03);
-        let mut next = move || (bits() >> 40) as f32 / (1u64 << 24) as f32;
+        let mut next = unit_floats(0xD1B5_4A32_D192_ED03);
         let mut proxies: Vec<Proxy> = (0..300)
             .map(|_| {
                 let center = Vec3::new(next() * 8.0 - 4.0, next() * 4.0 - 2.0, next() * 8.0 - 4.0);
