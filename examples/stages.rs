@@ -3,7 +3,8 @@
 //!
 //! Environment: `ITER=n` biased passes per substep; `NUDGE=k` moves every
 //! body by a micrometre (a seed, for averaging chaotic scenes); `FROM=s`
-//! times only the steps from `s` on (a pile at rest); `TRACE=1` prints, every
+//! times only the steps from `s` on (a pile at rest); `TO=s` stops before
+//! step `s`; `TRACE=1` prints, every
 //! `WINDOW` steps (60), the factorisations, Newton steps and time per step,
 //! the fastest body and the spins.
 
@@ -44,8 +45,9 @@ fn main() {
         let (mut factorizations, mut newton) = (0u64, 0u64);
         let trace = std::env::var_os("TRACE").is_some();
         let from: usize = std::env::var("FROM").ok().and_then(|v| v.parse().ok()).unwrap_or(0).min(scene.steps.saturating_sub(1));
+        let to: usize = std::env::var("TO").ok().and_then(|v| v.parse().ok()).unwrap_or(scene.steps).clamp(from + 1, scene.steps);
         let (mut window_f, mut window_n, mut window_t) = (0u64, 0u64, Duration::ZERO);
-        for step in 0..scene.steps {
+        for step in 0..to {
             engine.step().expect("step");
             if trace {
                 window_f += u64::from(engine.world().stats().joint_factorizations);
@@ -84,7 +86,7 @@ fn main() {
             sum.store += t.store;
             sum.total += t.total;
         }
-        let per = |d: Duration| d.as_secs_f64() * 1e6 / (scene.steps - from) as f64;
+        let per = |d: Duration| d.as_secs_f64() * 1e6 / (to - from) as f64;
         let s = engine.world().stats();
         println!(
             "{name:>16}: total {:7.1} µs | broad {:6.1} narrow {:6.1} prepare {:6.1} integrate {:6.1} warm {:6.1} solve {:6.1} relax {:6.1} restitution {:5.1} store {:5.1} | {} contacts, {} joints",
@@ -96,8 +98,8 @@ fn main() {
             s.pairs_tested,
             s.pairs,
             s.manifolds,
-            factorizations as f64 / scene.steps as f64,
-            newton as f64 / scene.steps as f64
+            factorizations as f64 / to as f64,
+            newton as f64 / to as f64
         );
     }
 }

@@ -11,7 +11,10 @@ const HEADER: usize = 28;
 const BODY_SLOTS: usize = HEADER + 4 + 71 + 8;
 
 fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    fnv1a_from(0xcbf2_9ce4_8422_2325, bytes)
+}
+
+fn fnv1a_from(mut hash: u64, bytes: &[u8]) -> u64 {
     for &b in bytes {
         hash ^= u64::from(b);
         hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
@@ -19,9 +22,10 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     hash
 }
 
-/// Rewrites the checksum after an edit, as a buggy or hostile writer would.
+/// Rewrites the checksum (of the version and the payload) after an edit, as
+/// a buggy or hostile writer would.
 fn reseal(blob: &mut [u8]) {
-    let sum = fnv1a(&blob[HEADER..]);
+    let sum = fnv1a_from(fnv1a(&blob[8..12]), &blob[HEADER..]);
     blob[20..28].copy_from_slice(&sum.to_le_bytes());
 }
 
@@ -90,11 +94,11 @@ fn other_versions_are_refused_by_name() {
     put_u32(&mut future, 8, current + 1);
     let why = refused(&future);
     assert!(why.contains(&format!("format version {}", current + 1)) && why.contains("newer tether"), "{why}");
-    // The version before is read (see `version_3_snapshots_are_read`); the one before that is not.
+    // Versions 3 and 4 are read (see `version_3_snapshots_are_read`); the one before them is not.
     let mut past = good.clone();
-    put_u32(&mut past, 8, current - 2);
+    put_u32(&mut past, 8, 2);
     let why = refused(&past);
-    assert!(why.contains(&format!("format version {}", current - 2)) && why.contains("not readable"), "{why}");
+    assert!(why.contains("format version 2") && why.contains("not readable"), "{why}");
     let mut v1 = good.clone();
     v1[..8].copy_from_slice(b"TETHERS1");
     assert!(refused(&v1).contains("format version 1"));
@@ -278,5 +282,5 @@ fn version_3_snapshots_are_read_and_continue_as_that_tether_would() {
     };
     assert_eq!(contacts(&old), contacts(&again));
     // Written back, it is a current snapshot.
-    assert_eq!(u32_at(&old.snapshot(), 8), 4);
+    assert_eq!(u32_at(&old.snapshot(), 8), 5);
 }

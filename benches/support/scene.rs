@@ -449,8 +449,23 @@ impl Scene {
     }
 }
 
-/// Builds a scene of the catalog by name.
+/// Builds the catalog scene `name`, its dynamic bodies moved by up to 3 µm where `SCENE_NUDGE=k`
+/// is set (a seed, see the report's docs).
 pub fn scene(name: &str, size: Size) -> Scene {
+    let mut s = scene_inner(name, size);
+    if let Some(k) = std::env::var("SCENE_NUDGE").ok().and_then(|v| v.parse::<u32>().ok()) {
+        for (i, b) in s.bodies.iter_mut().enumerate() {
+            if b.motion == Motion::Dynamic {
+                let n = 1e-6 * (((i as u32).wrapping_mul(2_654_435_761).wrapping_add(k) % 7) as f32 - 3.0);
+                b.position += Vec3::new(n, 0.0, -n);
+            }
+        }
+    }
+    s
+}
+
+/// The catalog scene `name`, as built.
+fn scene_inner(name: &str, size: Size) -> Scene {
     let full = size == Size::Full;
     match name {
         "balls" => balls(

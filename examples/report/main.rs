@@ -8,6 +8,9 @@
 //! Options: `--quick` (small scenes, one repeat: a smoke test), `--scenes a,b`,
 //! `--engines tether,rapier`, `--repeats N`, `--out DIR`, `--defaults` (only each engine's
 //! default settings: a quick before-and-after check), `--no-growth` (skip the growth scenes).
+//! `SCENE_NUDGE=k` in the environment moves every dynamic body by up to 3 µm (a seed): the
+//! mean of a chaotic scene's errors over a few seeds says what a change did, where one run's
+//! deepest overlap moves by a third with the path the pile happened to take.
 //!
 //! This file holds the options, the settings swept and the measuring; each output has its own
 //! module: `csv.rs`, `markdown.rs` (with the comparisons of `compare.rs`) and `svg.rs`.

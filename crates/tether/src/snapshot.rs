@@ -5,8 +5,8 @@
 //! by the same code from the same inputs.
 //!
 //! Format (little endian): a 28-byte header, magic `TETHERSN`, format
-//! version (u32), payload length (u64), FNV-1a 64 checksum of the payload
-//! (u64); then the payload: world identity, config, time, body slot table
+//! version (u32), payload length (u64), FNV-1a 64 checksum (u64) of the
+//! version and the payload (of the payload alone before version 5); then the payload: world identity, config, time, body slot table
 //! (generation and dense index per slot, then the free list), bodies, joint
 //! slot table, joints, contact manifolds and points, then (from version 4)
 //! the sensor overlaps and the events waiting for the next step.
@@ -17,12 +17,16 @@
 //! point its impulse over the step; the sensor overlaps; the end events of
 //! removals not yet reported. Sleeping islands are not stored: they are the
 //! connected components of the sleeping bodies, rebuilt on restore.
+//! Version 5 says per manifold whether its points were looked for within
+//! the narrow phase's short reach (a pair moving too fast to keep them),
+//! which decides whether the next step may keep them.
 //!
 //! [`World::restore`] checks the header, then every value and index: a blob
 //! is either a world that [`World::step`] could have produced, or refused
-//! with [`Error::BadSnapshot`] naming what is wrong. Version 3 is read too
-//! (as a world without sleeping, filters or sensors, whose contacts report
-//! no step impulse until it steps); older ones are refused by name, version
+//! with [`Error::BadSnapshot`] naming what is wrong. Versions 3 and 4 are
+//! read too (version 3 as a world without sleeping, filters or sensors,
+//! whose contacts report no step impulse until it steps; both with every
+//! manifold found within the whole margin, as they were); older ones are refused by name, version
 //! 1 (magic `TETHERS1`, no checksum) with that reason.
 
 use crate::body::Body;
@@ -42,20 +46,37 @@ const MAGIC_V1: &[u8; 8] = b"TETHERS1";
 /// heightfields, each contact manifold's subshape, and the joint kinds
 /// (hinge, slider, weld, limited ball: frames, limits, motors, per-row
 /// impulses and the step's totals). Version 4 added the game-facing state
-/// (see the module docs).
-pub(crate) const FORMAT_VERSION: u32 = 4;
+/// (see the module docs). Version 5 added, per manifold, whether its points
+/// were looked for within the short reach of a pair moving too fast to keep
+/// them (bit 1 of the byte that says whether it touched).
+pub(crate) const FORMAT_VERSION: u32 = 5;
 /// The oldest version this tether still reads.
 const OLDEST_READABLE: u32 = 3;const HEADER_LEN: usize = 8 + 4 + 8 + 8;
 
 /// FNV-1a, 64 bits: catches every single-byte change and almost every other
 /// corruption. Not a defence against deliberate forgery.
 pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    fnv1a_from(0xcbf2_9ce4_8422_2325, bytes)
+}
+
+/// FNV-1a continued from `hash` over `bytes`.
+fn fnv1a_from(mut hash: u64, bytes: &[u8]) -> u64 {
     for &b in bytes {
         hash ^= u64::from(b);
         hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
     }
     hash
+}
+
+/// A snapshot's checksum: of the format version and the payload from
+/// version 5 on (a changed version could name a layout that reads the same
+/// bytes another way), of the payload alone before.
+fn checksum(version: u32, payload: &[u8]) -> u64 {
+    if version >= 5 {
+        fnv1a_from(fnv1a(&version.to_le_bytes()), payload)
+    } else {
+        fnv1a(payload)
+    }
 }
 
 fn bad(why: impl Into<String>) -> Error {
@@ -581,7 +602,7 @@ impl World {
             w.u32(m.first);
             w.u32(m.count);
             w.u32(m.subshape);
-            w.u8(m.touching as u8);
+            w.u8(u8::from(m.touching) | (u8::from(m.short) << 1));
         }
         w.u32(self.contacts.points.len() as u32);
         for p in &self.contacts.points {
@@ -613,7 +634,7 @@ impl World {
         }
         let mut bytes = w.0;
         let payload_len = (bytes.len() - HEADER_LEN) as u64;
-        let checksum = fnv1a(&bytes[HEADER_LEN..]);
+        let checksum = checksum(FORMAT_VERSION, &bytes[HEADER_LEN..]);
         bytes[12..20].copy_from_slice(&payload_len.to_le_bytes());
         bytes[20..28].copy_from_slice(&checksum.to_le_bytes());
         bytes
@@ -659,10 +680,16 @@ impl World {
                 first: r.u32()?,
                 count: r.u32()?,
                 subshape: r.u32()?,
+                short: false,
                 touching: false,
                 was_touching: false,
             });
-            touching.push(if v4 { Some(r.u8()? != 0) } else { None });
+            let flags = if v4 { r.u8()? } else { 0 };
+            if version >= 5 && flags > 3 {
+                return Err(bad(format!("manifold {}'s flags {flags} are not below 4 (1 touched, 2 short reach)", world.contacts.manifolds.len() - 1)));
+            }
+            world.contacts.manifolds.last_mut().expect("just pushed").short = version >= 5 && flags & 2 != 0;
+            touching.push(if v4 { Some(if version >= 5 { flags & 1 != 0 } else { flags != 0 }) } else { None });
         }
         let n = r.len(76)?;
         for _ in 0..n {
@@ -927,8 +954,7 @@ fn check_header(bytes: &[u8]) -> Result<(u32, &[u8]), Error> {
     if length != payload.len() as u64 {
         return Err(bad(format!("the header says {length} payload bytes, {} follow (cut short or extended)", payload.len())));
     }
-    let checksum = u64_at(20);
-    if fnv1a(payload) != checksum {
+    if checksum(version, payload) != u64_at(20) {
         return Err(bad("checksum mismatch: the bytes were changed after the snapshot was taken"));
     }
     Ok((version, payload))

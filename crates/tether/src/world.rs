@@ -1555,7 +1555,7 @@ impl World {
                 && !b.sensor
                 && a.filter.interacts_with(b.filter)
         };
-        s.narrow.collide(bodies, &s.pairs, &s.sweeps, margin, &self.contacts, carry, self.topology, &mut s.next_contacts, &mut s.ended);
+        s.narrow.collide(bodies, &s.pairs, &s.sweeps, margin, dt, &self.contacts, carry, self.topology, &mut s.next_contacts, &mut s.ended);
         std::mem::swap(&mut self.contacts, &mut s.next_contacts);
         stats.manifolds = self.contacts.manifolds.len();
         stats.contacts = self.contacts.points.len();

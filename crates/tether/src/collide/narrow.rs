@@ -70,6 +70,10 @@ pub(crate) struct Manifold {
     /// The triangle of body A (a mesh or heightfield) the points touch; 0
     /// for two convex shapes.
     pub(crate) subshape: u32,
+    /// Whether the points were looked for only [`SHORT_MARGIN`] of the
+    /// contact margin beyond the bodies' sweeps (the pair moved too fast
+    /// relative to itself to keep them; see `NarrowPhase::collide_one`).
+    pub(crate) short: bool,
     /// Whether the pair (every manifold of it holds the same) touched during
     /// the last step: a point overlapped when it was found, or pushed at some
     /// time in the step.
@@ -189,6 +193,24 @@ const REUSE_STILL: f32 = 0.0005;
 /// How much deeper than a reused manifold's deepest point, as a fraction of
 /// the contact margin, B's deepest point toward A may have come since.
 const REUSE_DEPTH: f32 = 0.005;
+
+/// The fraction of the contact margin beyond the sweeps within which a pair
+/// moving too fast to keep its points looks for them. Measured on the mesh
+/// bowl, instructions per run: the whole margin 4.50e9, 0.25 4.12e9, 0.1
+/// 4.12e9. The deepest overlaps, mean of five runs nudged by a few µm, whole
+/// margin against 0.25: mesh bowl 4.10 and 3.46 mm, terrain 1.62 and 1.64,
+/// limited ragdolls 4.45 and 4.66, ragdoll pile 3.67 and 3.68 (single runs
+/// of each ranged over a third).
+const SHORT_MARGIN: f32 = 0.25;
+
+/// A bound on how far any point of B moves relative to A in one step of
+/// `dt` at the bodies' current velocities (what `NarrowPhase::reused`
+/// measures after the fact).
+fn relative_motion(a: &Body, b: &Body, dt: f32) -> f32 {
+    let lever = b.collider.bounding_radius + b.center.distance(b.position());
+    let spin_a = a.angular_velocity.length() * (lever + b.center.distance(a.center));
+    ((b.linear_velocity - a.linear_velocity).length() + spin_a + b.angular_velocity.length() * lever) * dt
+}
 
 /// Whether a pair goes to parry (the seed's analytic pairs are cheaper to
 /// recompute than to reuse).
@@ -392,8 +414,9 @@ fn fallback_normal(slot_a: u32, slot_b: u32) -> Vec3 {
 impl NarrowPhase {
     /// Computes the manifold of every pair into `out` (cleared first), taking
     /// impulses of persisting points from `previous`. `prediction[i]` is how
-    /// far body `i` may travel this step; pairs farther apart than the sum
-    /// plus `margin` get no points.
+    /// far body `i` may travel this step (of length `dt`); pairs farther
+    /// apart than the sum plus `margin` get no points (plus a quarter of it,
+    /// [`SHORT_MARGIN`], for pairs moving too fast to keep them).
     ///
     /// Old manifolds of pairs the broad phase did not pair again are kept
     /// unchanged where `carry` says so (bodies that did not move: a sleeping
@@ -407,6 +430,7 @@ impl NarrowPhase {
         pairs: &[(u32, u32)],
         prediction: &[f32],
         margin: f32,
+        dt: f32,
         previous: &ContactSet,
         carry: impl Fn(&Manifold) -> bool,
         version: u64,
@@ -458,7 +482,7 @@ impl NarrowPhase {
                 known += 1;
             }
             let clearance = self.clearances.get(known).filter(|c| c.key == key).map(|c| c.kind);
-            self.collide_one(ba, bb, a, b, olds, margin, prediction[a as usize] + prediction[b as usize], previous, clearance, out);
+            self.collide_one(ba, bb, a, b, olds, margin, dt, prediction[a as usize] + prediction[b as usize], previous, clearance, out);
             for m in &mut out.manifolds[new_from..] {
                 m.was_touching = was_touching;
             }
@@ -490,12 +514,12 @@ impl NarrowPhase {
         b: u32,
         olds: &[Manifold],
         margin: f32,
+        dt: f32,
         sweep: f32,
         previous: &ContactSet,
         clearance: Option<ClearanceKind>,
         out: &mut ContactSet,
     ) {
-        let reach = margin + sweep;
         let key = (a.min(b), a.max(b));
         let inv_rot_a = ba.rotation.inverse();
         let rel_position = inv_rot_a * (bb.center - ba.center);
@@ -512,6 +536,15 @@ impl NarrowPhase {
             }
             return;
         }
+        // A pair whose points would not be kept into the next step, moving
+        // relative to itself faster than `reused` allows, looks for them
+        // only a little beyond the sweeps: those farther out would be
+        // found again before they could be used. (Of the mesh bowl's
+        // box-box and box-triangle manifolds, most were found again every
+        // step while the boxes tumbled into the heap; mesh bowl 8% fewer
+        // instructions, poured balls 2.5%, overlaps as before.)
+        let short = relative_motion(ba, bb, dt) > REUSE_SIZE * size;
+        let reach = if short { SHORT_MARGIN * margin } else { margin } + sweep;
         let boxes = match (&ba.shape, &bb.shape) {
             (Shape::Cuboid { half_extents: ha }, Shape::Cuboid { half_extents: hb }) => Some((*ha, *hb)),
             _ => None,
@@ -534,6 +567,7 @@ impl NarrowPhase {
             first: 0,
             count: 0,
             subshape: 0,
+            short,
             touching: false,
             was_touching: false,
         };
@@ -642,13 +676,14 @@ impl NarrowPhase {
         out: &mut ContactSet,
     ) -> bool {
         let Some(first_old) = olds.first() else { return false };
+        let reach_margin = if first_old.short { SHORT_MARGIN * margin } else { margin };
         let Relative { position: rel_position, rotation: rel_rotation, size } = now;
         let turn = first_old.rel_rotation.angle_between(rel_rotation);
         let lever = bb.collider.bounding_radius + bb.center.distance(bb.position());
         let shift = (first_old.rel_position - rel_position).length();
         let moved = shift + turn * lever;
         let barely = shift <= REUSE_STILL * size && turn <= REUSE_STILL;
-        if !barely && (moved > REUSE_SIZE * size || moved + sweep > REUSE_REACH * margin) {
+        if !barely && (moved > REUSE_SIZE * size || moved + sweep > REUSE_REACH * reach_margin) {
             return false;
         }
         let Some(support_b) = bb.collider.shape.as_support_map() else { return false };
