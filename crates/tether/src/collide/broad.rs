@@ -55,11 +55,11 @@ pub(crate) struct BroadPhase {
     /// cell; and per occupied cell its key and its boxes' range there.
     entries: Vec<Entry>,
     cells: Vec<(u64, u32, u32)>,
-    /// Boxes much larger than a cell (walls, the ground as a box), tested
-    /// against every box directly.
+    /// Boxes much larger than a cell (walls, the ground as a box, fast
+    /// bodies' swept boxes), tested against the grid's boxes in the slab of
+    /// cells their x range reaches, and against each other along x.
     large: Vec<u32>,
     sizes: Vec<f32>,
-    is_large: Vec<bool>,
     /// Scratch of [`sort_pairs`] and of the entries' sort.
     sorted: Vec<(u32, u32)>,
     spare_entries: Vec<Entry>,
@@ -152,7 +152,7 @@ impl BroadPhase {
     /// Boxes go into a uniform grid, each into the one cell of its lower
     /// corner. The cell is as large as the largest box no more than twice
     /// the median size (larger boxes, walls or the ground as a box, are
-    /// tested against every box): two boxes that overlap then have lower
+    /// tested against the boxes of the cells their x range reaches): two boxes that overlap then have lower
     /// corners at most one cell apart on each axis, so a cell's boxes meet
     /// those of its own cell and of the 13 neighbours after it, each pair
     /// once. The cost is O(n log n) for the sort plus the boxes near each
@@ -220,8 +220,6 @@ impl BroadPhase {
         self.entries.clear();
         self.large.clear();
         self.sizes.clear();
-        self.is_large.clear();
-        self.is_large.resize(proxies.len(), false);
         self.cells.clear();
         for p in proxies {
             if let Proxy::Box { half, .. } = p {
@@ -243,7 +241,6 @@ impl BroadPhase {
                     let lo = ((center - half) * inv).floor();
                     if 2.0 * half.max_element() > cell || lo.min_element() < -CELL_RANGE || lo.max_element() >= CELL_RANGE {
                         self.large.push(i as u32);
-                        self.is_large[i] = true;
                         continue;
                     }
                     let lo = lo.as_ivec3();
@@ -321,13 +318,48 @@ impl BroadPhase {
                 }
             }
         }
+        // Each large box against the grid's boxes in the slab of cells its x
+        // range reaches: a grid box that overlaps it has its lower corner's
+        // cell within one of the large box's on x, and the entries, sorted
+        // by key, list the cells x first, so the slab is one run of them.
+        // (Tested against every box, the fast links of a 1,000-link chain,
+        // their boxes grown by their sweeps, took 170,000 tests a step.)
+        // (A cell of slack each side for round-off.)
+        let x_part = |x: f32| {
+            let cell = x.clamp(-CELL_RANGE, CELL_RANGE) as i32;
+            u64::from((cell + (1 << 20)) as u32) << 42
+        };
         for &l in &self.large {
             let Proxy::Box { center: ca, half: ha, activity: ma, sensor: sa } = proxies[l as usize] else { continue };
-            for (j, p) in proxies.iter().enumerate() {
-                let Proxy::Box { center: cb, half: hb, activity: mb, sensor: sb } = *p else { continue };
-                let j = j as u32;
-                // Large–large pairs once, from the earlier of the two.
-                if j == l || !pairable(ma, mb, sa || sb) || (self.is_large[j as usize] && j < l) {
+            let (from, to) = (x_part(((ca.x - ha.x) * inv).floor() - 2.0), x_part(((ca.x + ha.x) * inv).floor() + 2.0));
+            let start = entries.partition_point(|e| e.key < from);
+            let end = start + entries[start..].partition_point(|e| e.key < to);
+            for e in &entries[start..end] {
+                if !pairable(ma, e.activity, sa || e.sensor) {
+                    continue;
+                }
+                tested += 1;
+                if aabb_overlap(ca, ha, e.center, e.half) {
+                    pairs.push((l.min(e.index), l.max(e.index)));
+                }
+            }
+        }
+        // Large against large: along x, each against those whose lower x is
+        // within its range (sorted by lower x, ties by index; the range with
+        // slack for round-off, as `aabb_overlap` computes it otherwise).
+        let lower_x = |i: u32| match proxies[i as usize] {
+            Proxy::Box { center, half, .. } => center.x - half.x,
+            Proxy::Plane { .. } => f32::INFINITY,
+        };
+        self.large.sort_unstable_by(|&i, &j| lower_x(i).total_cmp(&lower_x(j)).then(i.cmp(&j)));
+        for (k, &l) in self.large.iter().enumerate() {
+            let Proxy::Box { center: ca, half: ha, activity: ma, sensor: sa } = proxies[l as usize] else { continue };
+            for &j in &self.large[k + 1..] {
+                let Proxy::Box { center: cb, half: hb, activity: mb, sensor: sb } = proxies[j as usize] else { continue };
+                if cb.x - hb.x > ca.x + ha.x + 1e-5 * (ca.x.abs() + ha.x + cb.x.abs() + hb.x) {
+                    break;
+                }
+                if !pairable(ma, mb, sa || sb) {
                     continue;
                 }
                 tested += 1;
@@ -425,6 +457,32 @@ mod tests {
         let mut pairs = Vec::new();
         BroadPhase::default().find_pairs(&proxies, &mut pairs);
         assert!(expected.len() > 500, "the boxes must overlap often ({} pairs)", expected.len());
+        assert_eq!(pairs, expected);
+    }
+
+    /// With a third of the boxes large (a chain's fast links, their boxes
+    /// grown by their sweeps) spread along x, some asleep, and two far
+    /// outside the grid's range, the slabs of cells the large boxes reach
+    /// and their sweep along x find exactly the pairs of a test of every
+    /// pair.
+    #[test]
+    fn large_boxes_meet_exactly_the_boxes_they_overlap() {
+        let mut next = unit_floats(0x6A09_E667_F3BC_C908);
+        let mut proxies: Vec<Proxy> = (0..300)
+            .map(|i| {
+                let center = Vec3::new(next() * 40.0 - 20.0, next() * 3.0, next() * 2.0 - 1.0);
+                let size = if i % 3 == 0 { 0.5 + 2.0 * next() } else { 0.1 + 0.2 * next() };
+                let activity = if i % 11 == 0 { Activity::Sleeping } else { Activity::Awake };
+                Proxy::Box { center, half: Vec3::new(size, 0.7 * size, size), activity, sensor: false }
+            })
+            .collect();
+        for x in [4.0e6f32, 4.0e6 + 1.0] {
+            proxies.push(Proxy::Box { center: Vec3::new(x, 0.0, 0.0), half: Vec3::splat(0.8), activity: Activity::Awake, sensor: false });
+        }
+        let expected = every_pair(&proxies);
+        let mut pairs = Vec::new();
+        BroadPhase::default().find_pairs(&proxies, &mut pairs);
+        assert!(expected.len() > 300 && expected.contains(&(300, 301)), "the boxes must overlap often ({} pairs)", expected.len());
         assert_eq!(pairs, expected);
     }
 
