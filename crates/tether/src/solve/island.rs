@@ -627,7 +627,7 @@ impl JointForest {
             r.inv_i = [ma.inv_i, mb.inv_i];
             let angular = row.iter().all(|x| x.lin == Vec3::ZERO);
             r.point = r.lin == Mat3A::IDENTITY;
-            r.single = row[0].kind != RowKind::Off && row[1].kind == RowKind::Off && row[2].kind == RowKind::Off;
+            r.single = !row[0].is_off() && row[1].is_off() && row[2].is_off();
             let mut s = if r.single {
                 // One row: its 1×1 block, the other two padded below.
                 let first = |m: Mat3, a: Mat3A| Mat3A::from_cols(m.simd() * a.x_axis, Vec3A::ZERO, Vec3A::ZERO);
@@ -647,18 +647,18 @@ impl JointForest {
                 }
                 s
             };
-            self.empty[idx] = row.iter().all(|x| x.kind == RowKind::Off);
+            self.empty[idx] = row.iter().all(JointRow::is_off);
             self.angular[idx] = angular;
             // A padded row's pivot is the largest of the used rows' (it has
             // no coupling and no right-hand side, so its value changes no
             // result, but the Cholesky floor is relative to the block: a
             // padding of 1 floored a 30 km, 1e12 kg body's alignment rows,
             // 6.7e-21, and its hinge let it turn off the axis).
-            let used = row.iter().enumerate().filter(|(_, x)| x.kind != RowKind::Off).map(|(k, _)| s.col(k)[k] + gammas[k]);
+            let used = row.iter().enumerate().filter(|(_, x)| !x.is_off()).map(|(k, _)| s.col(k)[k] + gammas[k]);
             let pad = used.fold(0.0f32, f32::max);
             let pad = if pad > 0.0 { pad } else { 1.0 };
             for (k, x) in row.iter().enumerate() {
-                if x.kind == RowKind::Off {
+                if x.is_off() {
                     s.col_mut(k)[k] = pad;
                 } else {
                     s.col_mut(k)[k] += gammas[k];
@@ -826,17 +826,21 @@ impl JointForest {
             let n = &self.order[idx];
             let fresh = &mut self.fresh[idx];
             *fresh = node_rows(n, joints, bodies, h, elapsed, &mut six, &mut error);
-            for x in fresh.iter_mut().filter(|x| x.kind == RowKind::Off) {
+            for x in fresh.iter_mut().filter(|x| x.is_off()) {
                 // A padded row: a pivot of its own, no coupling.
                 *x = JointRow::default();
             }
             let size = joints[n.joint as usize].size();
-            for (stored, fresh) in self.row[idx].iter_mut().zip(fresh.iter()) {
+            // A one-row node (a distance joint) padded then and now has
+            // nothing to compare in its last two rows.
+            let (stored, padded) = (&mut self.row[idx], |r: &[JointRow; 3]| r[1].is_off() && r[2].is_off());
+            let used = if padded(stored) && padded(fresh) { 1 } else { 3 };
+            for (stored, fresh) in stored.iter_mut().zip(fresh.iter()).take(used) {
                 if std::mem::discriminant(&stored.kind) == std::mem::discriminant(&fresh.kind) {
                     // A motor whose terms changed (a new target or
                     // stiffness, another step length) changes its
                     // compliance on the diagonal.
-                    grew |= stored.kind != fresh.kind && stored.kind != RowKind::Limit;
+                    grew |= stored.kind != fresh.kind && !matches!(stored.kind, RowKind::Limit);
                     stored.c = fresh.c;
                     // A row with a linear part has lever arms (m) in its
                     // angular parts; an angular row's are unit axes.
@@ -844,7 +848,7 @@ impl JointForest {
                     let angular = far(stored.ang_a, fresh.ang_a).max(far(stored.ang_b, fresh.ang_b));
                     let lever = if stored.lin == Vec3::ZERO { 1.0 } else { size };
                     drift = drift.max(far(stored.lin, fresh.lin)).max(angular / lever);
-                } else if stored.kind == RowKind::Off {
+                } else if stored.is_off() {
                     grew = true;
                 }
             }
@@ -1149,7 +1153,7 @@ impl JointForest {
             let velocity = linear + rows.ang[0].transpose() * wa + rows.ang[1].transpose() * wb;
             let mut e = [0.0f32; 3];
             for (r, (row, e)) in self.row[idx].iter().zip(&mut e).enumerate() {
-                if row.kind == RowKind::Off {
+                if row.is_off() {
                     continue;
                 }
                 let velocity = velocity[r];

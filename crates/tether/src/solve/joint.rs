@@ -171,6 +171,13 @@ impl JointRow {
 
     /// Whether the Newton projection holds this row: locked rows, and
     /// limits already passed.
+    /// Whether the row is unused (a test of the variant alone: the derived
+    /// comparison with `RowKind::Off` compared the motors' fields too).
+    #[inline]
+    pub(super) fn is_off(&self) -> bool {
+        matches!(self.kind, RowKind::Off)
+    }
+
     pub(super) fn projected(&self) -> bool {
         match self.kind {
             RowKind::Locked => true,
@@ -532,7 +539,7 @@ impl JointConstraint {
     /// Adds `λ` to the substep's impulse of one slot and to the step's
     /// totals on B.
     pub(super) fn add_slot_impulse(&mut self, slot: usize, row: &JointRow, lambda: f32) {
-        if lambda == 0.0 || row.kind == RowKind::Off {
+        if lambda == 0.0 || row.is_off() {
             return;
         }
         self.substep[slot] += lambda;
@@ -666,7 +673,7 @@ pub(crate) fn warm_start(
                     let rows = j.rows(&a, &b, ctx.h, elapsed);
                     let impulse = j.impulse;
                     for (row, &l) in rows.iter().zip(&impulse) {
-                        if row.kind != RowKind::Off && l != 0.0 {
+                        if !row.is_off() && l != 0.0 {
                             apply_row(row, l, &mut a, &mut b, ma, mb);
                             j.add_total(row, l);
                         }
@@ -804,12 +811,12 @@ pub(crate) fn solve(
                     }
                 }
                 for i in 0..6 {
-                    if rows[i].kind != RowKind::Off {
+                    if !rows[i].is_off() {
                         j.impulse[i] += lambda[i];
                     }
                 }
                 for (row, &l) in rows.iter().zip(&lambda) {
-                    if l != 0.0 && row.kind != RowKind::Off {
+                    if l != 0.0 && !row.is_off() {
                         j.add_total(row, l);
                     }
                 }
