@@ -190,9 +190,14 @@ impl BroadPhase {
                 pairs.push((i, j));
             }
         }
+        // Each plane's pairs come out sorted (its boxes in index order): one
+        // plane's are merged into the sorted box pairs in a pass, more are
+        // sorted with them.
         let boxes = pairs.len();
+        let mut planes = 0;
         for (p, plane) in proxies.iter().enumerate() {
             let Proxy::Plane { normal, offset, sensor: sp } = *plane else { continue };
+            planes += 1;
             for (i, proxy) in proxies.iter().enumerate() {
                 if let Proxy::Box { center, half, activity, sensor } = proxy {
                     if !pairable(Activity::Static, *activity, sp || *sensor) {
@@ -208,7 +213,11 @@ impl BroadPhase {
             }
         }
         if pairs.len() > boxes {
-            sort_pairs(pairs, &mut self.sorted, proxies.len());
+            if planes > 1 {
+                sort_pairs(pairs, &mut self.sorted, proxies.len());
+            } else if boxes > 0 {
+                merge_sorted(pairs, boxes, &mut self.sorted);
+            }
         }
         tested
     }
@@ -373,6 +382,25 @@ impl BroadPhase {
     }
 }
 
+/// Merges `pairs[..split]` and `pairs[split..]`, each sorted, into one
+/// sorted list (`scratch` reused).
+fn merge_sorted(pairs: &mut Vec<(u32, u32)>, split: usize, scratch: &mut Vec<(u32, u32)>) {
+    scratch.clear();
+    let (mut i, mut j) = (0, split);
+    while i < split && j < pairs.len() {
+        if pairs[j] < pairs[i] {
+            scratch.push(pairs[j]);
+            j += 1;
+        } else {
+            scratch.push(pairs[i]);
+            i += 1;
+        }
+    }
+    scratch.extend_from_slice(&pairs[i..split]);
+    scratch.extend_from_slice(&pairs[j..]);
+    std::mem::swap(pairs, scratch);
+}
+
 /// Sorts `pairs` (distinct, every index below `n`) as `sort_unstable` would,
 /// by a radix sort on `a · n + b`: two or three passes over the list for a
 /// few thousand bodies, where the comparison sort took half the broad
@@ -440,7 +468,7 @@ mod tests {
     /// The grid finds exactly the overlapping pairs a test of every pair
     /// finds, in order, for a few hundred boxes (enough for the radix sorts
     /// of entries and pairs) of mixed sizes on both sides of the origin,
-    /// with a few much larger than the rest and a plane.
+    /// with a few much larger than the rest and two planes.
     #[test]
     fn grid_pairs_agree_with_a_test_of_every_pair() {
         let mut next = unit_floats(0x2545_F491_4F6C_DD1D);
@@ -453,6 +481,7 @@ mod tests {
             })
             .collect();
         proxies.push(Proxy::Plane { normal: Vec3::Y, offset: -2.0, sensor: false });
+        proxies.push(Proxy::Plane { normal: -Vec3::X, offset: -5.0, sensor: false });
         let expected = every_pair(&proxies);
         let mut pairs = Vec::new();
         BroadPhase::default().find_pairs(&proxies, &mut pairs);
@@ -464,7 +493,7 @@ mod tests {
     /// grown by their sweeps) spread along x, some asleep, and two far
     /// outside the grid's range, the slabs of cells the large boxes reach
     /// and their sweep along x find exactly the pairs of a test of every
-    /// pair.
+    /// pair (and a plane's, merged in).
     #[test]
     fn large_boxes_meet_exactly_the_boxes_they_overlap() {
         let mut next = unit_floats(0x6A09_E667_F3BC_C908);
@@ -479,10 +508,13 @@ mod tests {
         for x in [4.0e6f32, 4.0e6 + 1.0] {
             proxies.push(Proxy::Box { center: Vec3::new(x, 0.0, 0.0), half: Vec3::splat(0.8), activity: Activity::Awake, sensor: false });
         }
+        // One plane among the boxes: its pairs merged into theirs.
+        proxies.insert(150, Proxy::Plane { normal: Vec3::Y, offset: 0.5, sensor: false });
         let expected = every_pair(&proxies);
         let mut pairs = Vec::new();
         BroadPhase::default().find_pairs(&proxies, &mut pairs);
-        assert!(expected.len() > 300 && expected.contains(&(300, 301)), "the boxes must overlap often ({} pairs)", expected.len());
+        assert!(expected.len() > 300 && expected.contains(&(301, 302)), "the boxes must overlap often ({} pairs)", expected.len());
+        assert!(expected.iter().filter(|p| p.0 == 150 || p.1 == 150).count() > 20, "the plane touches boxes on both sides of it");
         assert_eq!(pairs, expected);
     }
 
@@ -495,7 +527,8 @@ mod tests {
                     (Proxy::Box { center: ca, half: ha, activity: a, .. }, Proxy::Box { center: cb, half: hb, activity: b, .. }) => {
                         pairable(a, b, false) && aabb_overlap(ca, ha, cb, hb)
                     }
-                    (Proxy::Box { center, half, activity, .. }, Proxy::Plane { normal, offset, .. }) => {
+                    (Proxy::Box { center, half, activity, .. }, Proxy::Plane { normal, offset, .. })
+                    | (Proxy::Plane { normal, offset, .. }, Proxy::Box { center, half, activity, .. }) => {
                         pairable(Activity::Static, activity, false) && normal.dot(center) - normal.abs().dot(half) < offset
                     }
                     _ => false,
