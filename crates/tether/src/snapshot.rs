@@ -6,7 +6,8 @@
 //!
 //! Format (little endian): a 28-byte header, magic `TETHERSN`, format
 //! version (u32), payload length (u64), FNV-1a 64 checksum (u64) of the
-//! version and the payload (of the payload alone before version 5); then the payload: world identity, config, time, body slot table
+//! version and the payload (of the payload alone before version 5); then
+//! the payload: world identity, config, time, body slot table
 //! (generation and dense index per slot, then the free list), bodies, joint
 //! slot table, joints, contact manifolds and points, then (from version 4)
 //! the sensor overlaps and the events waiting for the next step.
@@ -26,8 +27,9 @@
 //! with [`Error::BadSnapshot`] naming what is wrong. Versions 3 and 4 are
 //! read too (version 3 as a world without sleeping, filters or sensors,
 //! whose contacts report no step impulse until it steps; both with every
-//! manifold found within the whole margin, as they were); older ones are refused by name, version
-//! 1 (magic `TETHERS1`, no checksum) with that reason.
+//! manifold found within the whole margin, as they were); older ones are
+//! refused by name, version 1 (magic `TETHERS1`, no checksum) with that
+//! reason.
 
 use crate::body::Body;
 use crate::collide::narrow::{Manifold, ManifoldPoint};
@@ -670,26 +672,32 @@ impl World {
         let n = r.len(72)?;
         let mut touching = Vec::with_capacity(n);
         for _ in 0..n {
+            let (a, b) = (r.u32()?, r.u32()?);
+            let (normal, local_normal, rel_position, rel_rotation) = (r.vec3()?, r.vec3()?, r.vec3()?, r.quat()?);
+            let (first, count, subshape) = (r.u32()?, r.u32()?, r.u32()?);
+            // Bit 0: it touched (version 4 on; any non-zero in 4); bit 1: its
+            // points were found within the short reach (5 on).
+            let flags = if v4 { r.u8()? } else { 0 };
+            if version >= 5 && flags > 3 {
+                let k = world.contacts.manifolds.len();
+                return Err(bad(format!("manifold {k}'s flags {flags} are not below 4 (1 touched, 2 short reach)")));
+            }
+            let short = version >= 5 && flags & 2 != 0;
             world.contacts.manifolds.push(Manifold {
-                a: r.u32()?,
-                b: r.u32()?,
-                normal: r.vec3()?,
-                local_normal: r.vec3()?,
-                rel_position: r.vec3()?,
-                rel_rotation: r.quat()?,
-                first: r.u32()?,
-                count: r.u32()?,
-                subshape: r.u32()?,
-                short: false,
+                a,
+                b,
+                normal,
+                local_normal,
+                rel_position,
+                rel_rotation,
+                first,
+                count,
+                subshape,
+                short,
                 touching: false,
                 was_touching: false,
             });
-            let flags = if v4 { r.u8()? } else { 0 };
-            if version >= 5 && flags > 3 {
-                return Err(bad(format!("manifold {}'s flags {flags} are not below 4 (1 touched, 2 short reach)", world.contacts.manifolds.len() - 1)));
-            }
-            world.contacts.manifolds.last_mut().expect("just pushed").short = version >= 5 && flags & 2 != 0;
-            touching.push(if v4 { Some(if version >= 5 { flags & 1 != 0 } else { flags != 0 }) } else { None });
+            touching.push(v4.then(|| if version >= 5 { flags & 1 != 0 } else { flags != 0 }));
         }
         let n = r.len(76)?;
         for _ in 0..n {
