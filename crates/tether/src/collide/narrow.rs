@@ -655,8 +655,9 @@ impl NarrowPhase {
     ///   bounds the error of points that do not ride with a body (where an
     ///   edge crosses a face);
     /// - `moved` plus this step's sweep is within [`REUSE_REACH`] of the
-    ///   margin, so a feature out of reach then cannot touch before the
-    ///   next step;
+    ///   margin the points were looked for within (the whole margin, or
+    ///   [`SHORT_MARGIN`] of it), so a feature out of reach then cannot
+    ///   touch before the next step;
     /// - B's deepest point toward A has come no deeper, relative to the
     ///   manifold's deepest point, than [`REUSE_DEPTH`] of the margin: a
     ///   manifold keeps four points, and a turn lowers the corners left
