@@ -188,10 +188,11 @@ pub(crate) fn skew(r: Vec3) -> Mat3 {
 /// polynomial of degree 15 in `t`, the smaller of |x| and |y| over the
 /// larger, fitted to `atan t` on [0, 1] (its own largest error there is
 /// 1.5e-7 rad, evaluated in f32), then moved to the octant of `(x, y)`.
-/// The solver takes the angles of limited joints and the turn of every
-/// body from it, some 600,000 times per second of a pile of ten limited
-/// ragdolls: the platform's `atan2f` took three times the instructions.
-/// Both zero gives 0.
+/// The solver takes the angles of limited joints from it, some 600,000
+/// times per second of a pile of ten limited ragdolls: the platform's
+/// `atan2f` took three times the instructions. (The contacts' rotation
+/// vectors keep the platform's: with this one there, contact-only scenes
+/// took other chaotic paths for no gain.) Both zero gives 0.
 pub(crate) fn atan2(y: f32, x: f32) -> f32 {
     const C: [f32; 8] = [
         0.999_999_34,

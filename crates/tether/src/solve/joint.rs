@@ -169,8 +169,6 @@ impl JointRow {
         }
     }
 
-    /// Whether the Newton projection holds this row: locked rows, and
-    /// limits already passed.
     /// Whether the row is unused (a test of the variant alone: the derived
     /// comparison with `RowKind::Off` compared the motors' fields too).
     #[inline]
@@ -178,6 +176,8 @@ impl JointRow {
         matches!(self.kind, RowKind::Off)
     }
 
+    /// Whether the Newton projection holds this row: locked rows, and
+    /// limits already passed.
     pub(super) fn projected(&self) -> bool {
         match self.kind {
             RowKind::Locked => true,
