@@ -203,11 +203,17 @@ const REUSE_DEPTH: f32 = 0.005;
 /// of each ranged over a third).
 const SHORT_MARGIN: f32 = 0.25;
 
+/// How far from its centre of mass a point of `b`'s shape can be: what a
+/// turn of it moves its points by, per radian.
+fn lever(b: &Body) -> f32 {
+    b.collider.bounding_radius + b.center.distance(b.position())
+}
+
 /// A bound on how far any point of B moves relative to A in one step of
 /// `dt` at the bodies' current velocities (what `NarrowPhase::reused`
 /// measures after the fact).
 fn relative_motion(a: &Body, b: &Body, dt: f32) -> f32 {
-    let lever = b.collider.bounding_radius + b.center.distance(b.position());
+    let lever = lever(b);
     let spin_a = a.angular_velocity.length() * (lever + b.center.distance(a.center));
     ((b.linear_velocity - a.linear_velocity).length() + spin_a + b.angular_velocity.length() * lever) * dt
 }
@@ -680,7 +686,7 @@ impl NarrowPhase {
         let reach_margin = if first_old.short { SHORT_MARGIN * margin } else { margin };
         let Relative { position: rel_position, rotation: rel_rotation, size } = now;
         let turn = first_old.rel_rotation.angle_between(rel_rotation);
-        let lever = bb.collider.bounding_radius + bb.center.distance(bb.position());
+        let lever = lever(bb);
         let shift = (first_old.rel_position - rel_position).length();
         let moved = shift + turn * lever;
         let barely = shift <= REUSE_STILL * size && turn <= REUSE_STILL;

@@ -707,16 +707,15 @@ impl JointForest {
                     (o.x_axis.x, o.y_axis.x, o.z_axis.x) = (o.x_axis.x * l.x_axis.x, o.y_axis.x * l.x_axis.x, o.z_axis.x * l.x_axis.x);
                     *o = flush_cols(*o);
                 }
-                let row_of = |m: &Mat3A| Vec3A::new(m.x_axis.x, m.y_axis.x, m.z_axis.x);
                 let outer = |a: Vec3A, b: Vec3A| Mat3A::from_cols(a * b.x, a * b.y, a * b.z);
                 let mut pair = self.pair_first[idx] as usize;
                 for (i, si) in slots.clone().enumerate() {
-                    let bi = row_of(&self.off[si]);
+                    let bi = first_row(&self.off[si]);
                     let p = self.neighbours[si] as usize;
                     self.pivot[p] -= outer(bi, bi);
                     for sj in slots.clone().skip(i + 1) {
                         let target = self.pairs[pair] as usize;
-                        let update = outer(bi, row_of(&self.off[sj]));
+                        let update = outer(bi, first_row(&self.off[sj]));
                         self.off[target] -= update;
                         pair += 1;
                     }
@@ -753,7 +752,6 @@ impl JointForest {
             let slots = n.first as usize..(n.first + n.count) as usize;
             self.neighbours[slots.clone()].iter().map(move |&k| k as usize - first).zip(&self.off[slots])
         };
-        let first_row = |o: &Mat3A| Vec3A::new(o.x_axis.x, o.y_axis.x, o.z_axis.x);
         for i in 0..order.len() {
             if empty[i] {
                 continue;
@@ -833,9 +831,9 @@ impl JointForest {
             let size = joints[n.joint as usize].size();
             // A one-row node (a distance joint) padded then and now has
             // nothing to compare in its last two rows.
-            let (stored, padded) = (&mut self.row[idx], |r: &[JointRow; 3]| r[1].is_off() && r[2].is_off());
-            let used = if padded(stored) && padded(fresh) { 1 } else { 3 };
-            for (stored, fresh) in stored.iter_mut().zip(fresh.iter()).take(used) {
+            let padded = |r: &[JointRow; 3]| r[1].is_off() && r[2].is_off();
+            let used = if padded(&self.row[idx]) && padded(fresh) { 1 } else { 3 };
+            for (stored, fresh) in self.row[idx].iter_mut().zip(fresh.iter()).take(used) {
                 if std::mem::discriminant(&stored.kind) == std::mem::discriminant(&fresh.kind) {
                     // A motor whose terms changed (a new target or
                     // stiffness, another step length) changes its
@@ -1364,6 +1362,12 @@ fn node_rows(
     }
     let g = 3 * n.group as usize;
     [six.1[g], six.1[g + 1], six.1[g + 2]]
+}
+
+/// The first row of a block: a one-row node's part of it.
+#[inline(always)]
+fn first_row(m: &Mat3A) -> Vec3A {
+    Vec3A::new(m.x_axis.x, m.y_axis.x, m.z_axis.x)
 }
 
 /// The position projection's right-hand side for one node: `−C` of the
