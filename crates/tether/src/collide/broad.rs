@@ -58,7 +58,7 @@ pub(crate) struct BroadPhase {
     /// Boxes much larger than a cell (walls, the ground as a box, fast
     /// bodies' swept boxes), tested against the grid's boxes in the slab of
     /// cells their x range reaches, and against each other along x.
-    large: Vec<u32>,
+    large: Vec<Entry>,
     sizes: Vec<f32>,
     /// Scratch of [`sort_pairs`] and of the entries' sort.
     sorted: Vec<(u32, u32)>,
@@ -132,8 +132,8 @@ const FORWARD: [(i32, i32, i32); 13] = [
     (1, 1, 1),
 ];
 
-/// A box in the grid: its cell's key, its proxy's index, and what the
-/// pair test reads.
+/// A box in the grid: its cell's key (0 for a large box, in no cell), its
+/// proxy's index, and what the pair test reads.
 #[derive(Copy, Clone, Debug)]
 struct Entry {
     key: u64,
@@ -152,10 +152,10 @@ impl BroadPhase {
     /// Boxes go into a uniform grid, each into the one cell of its lower
     /// corner. The cell is as large as the largest box no more than twice
     /// the median size (larger boxes, walls or the ground as a box, are
-    /// tested against the boxes of the cells their x range reaches): two boxes that overlap then have lower
-    /// corners at most one cell apart on each axis, so a cell's boxes meet
-    /// those of its own cell and of the 13 neighbours after it, each pair
-    /// once. The cost is O(n log n) for the sort plus the boxes near each
+    /// tested against the boxes of the cells their x range reaches): two
+    /// boxes that overlap then have lower corners at most one cell apart on
+    /// each axis, so a cell's boxes meet those of its own cell and of the 13
+    /// neighbours after it, each pair once. The cost is O(n log n) for the sort plus the boxes near each
     /// other. (A sweep along one axis, tried first, tested 77,000 pairs per
     /// step for 1000 balls in a pit: everything in the same x slab. Each box
     /// in every cell it touched, with cells of twice the median size, took
@@ -249,7 +249,7 @@ impl BroadPhase {
                 Proxy::Box { center, half, activity, sensor } => {
                     let lo = ((center - half) * inv).floor();
                     if 2.0 * half.max_element() > cell || lo.min_element() < -CELL_RANGE || lo.max_element() >= CELL_RANGE {
-                        self.large.push(i as u32);
+                        self.large.push(Entry { key: 0, index: i as u32, center, half, activity, sensor });
                         continue;
                     }
                     let lo = lo.as_ivec3();
@@ -338,43 +338,26 @@ impl BroadPhase {
             let cell = x.clamp(-CELL_RANGE, CELL_RANGE) as i32;
             u64::from((cell + (1 << 20)) as u32) << 42
         };
-        for &l in &self.large {
-            let Proxy::Box { center: ca, half: ha, activity: ma, sensor: sa } = proxies[l as usize] else { continue };
-            let (from, to) = (x_part(((ca.x - ha.x) * inv).floor() - 2.0), x_part(((ca.x + ha.x) * inv).floor() + 2.0));
+        for l in &self.large {
+            let (lo, hi) = (l.center.x - l.half.x, l.center.x + l.half.x);
+            let (from, to) = (x_part((lo * inv).floor() - 2.0), x_part((hi * inv).floor() + 2.0));
             let start = entries.partition_point(|e| e.key < from);
             let end = start + entries[start..].partition_point(|e| e.key < to);
             for e in &entries[start..end] {
-                if !pairable(ma, e.activity, sa || e.sensor) {
-                    continue;
-                }
-                tested += 1;
-                if aabb_overlap(ca, ha, e.center, e.half) {
-                    pairs.push((l.min(e.index), l.max(e.index)));
-                }
+                test(l, e, pairs);
             }
         }
         // Large against large: along x, each against those whose lower x is
         // within its range (sorted by lower x, ties by index; the range with
         // slack for round-off, as `aabb_overlap` computes it otherwise).
-        let lower_x = |i: u32| match proxies[i as usize] {
-            Proxy::Box { center, half, .. } => center.x - half.x,
-            Proxy::Plane { .. } => f32::INFINITY,
-        };
-        self.large.sort_unstable_by(|&i, &j| lower_x(i).total_cmp(&lower_x(j)).then(i.cmp(&j)));
-        for (k, &l) in self.large.iter().enumerate() {
-            let Proxy::Box { center: ca, half: ha, activity: ma, sensor: sa } = proxies[l as usize] else { continue };
-            for &j in &self.large[k + 1..] {
-                let Proxy::Box { center: cb, half: hb, activity: mb, sensor: sb } = proxies[j as usize] else { continue };
-                if cb.x - hb.x > ca.x + ha.x + 1e-5 * (ca.x.abs() + ha.x + cb.x.abs() + hb.x) {
+        let lower_x = |e: &Entry| e.center.x - e.half.x;
+        self.large.sort_unstable_by(|p, q| lower_x(p).total_cmp(&lower_x(q)).then(p.index.cmp(&q.index)));
+        for (k, a) in self.large.iter().enumerate() {
+            for b in &self.large[k + 1..] {
+                if lower_x(b) > a.center.x + a.half.x + 1e-5 * (a.center.x.abs() + a.half.x + b.center.x.abs() + b.half.x) {
                     break;
                 }
-                if !pairable(ma, mb, sa || sb) {
-                    continue;
-                }
-                tested += 1;
-                if aabb_overlap(ca, ha, cb, hb) {
-                    pairs.push((l.min(j), l.max(j)));
-                }
+                test(a, b, pairs);
             }
         }
         sort_pairs(pairs, &mut self.sorted, proxies.len());
