@@ -2,7 +2,8 @@
 //! `World::stats()`: `cargo run --release --example stages -- pyramid`.
 //!
 //! Environment: `ITER=n` biased passes per substep; `NUDGE=k` moves every
-//! body by a micrometre (a seed, for averaging chaotic scenes); `FROM=s`
+//! dynamic body by a few µm (a seed, for averaging chaotic scenes; see
+//! `support::scene::nudge`); `FROM=s`
 //! times only the steps from `s` on (a pile at rest); `TO=s` stops before
 //! step `s`; `TRACE=1` prints, every
 //! `WINDOW` steps (60), the factorisations, Newton steps and time per step,
@@ -19,33 +20,26 @@ fn main() {
     let names: Vec<String> = std::env::args().skip(1).collect();
     let names = if names.is_empty() { support::SCENE_NAMES.iter().map(|s| s.to_string()).collect() } else { names };
     for name in names {
-        let scene = support::scene(&name, Size::Full);
+        let mut scene = support::scene(&name, Size::Full);
+        // A seed for runs of a chaotic scene that differ only by a nudge of
+        // a few µm per body (`NUDGE=k`, as the report's `SCENE_NUDGE`): their
+        // mean cost is what a change to the solver does, not the path one
+        // run happened to take.
+        if let Some(k) = std::env::var("NUDGE").ok().and_then(|v| v.parse::<u32>().ok()) {
+            support::scene::nudge(&mut scene, k);
+        }
         let settings = match (std::env::var("ITER").ok().and_then(|v| v.parse().ok()), default_settings()) {
             (Some(iterations), support::Settings::Tether { substeps, .. }) => support::Settings::Tether { substeps, iterations },
             (_, s) => s,
         };
         let mut engine = TetherEngine::new(&scene, &settings).expect("scene builds");
         engine.world_mut().set_profiling(true);
-        // A seed for runs of a chaotic scene that differ only by a nudge of
-        // 1 µm per body (`NUDGE=k`): their mean cost is what a change to the
-        // solver does, not the path one run happened to take.
-        if let Some(k) = std::env::var("NUDGE").ok().and_then(|v| v.parse::<u32>().ok()) {
-            let w = engine.world_mut();
-            let handles: Vec<_> = w.body_handles().collect();
-            for (i, h) in handles.into_iter().enumerate() {
-                let b = w.body(h).expect("a body");
-                if b.kind == tether::BodyKind::Dynamic {
-                    let nudge = 1e-6 * (((i as u32).wrapping_mul(2_654_435_761).wrapping_add(k) % 7) as f32 - 3.0);
-                    let p = b.position + tether::Vec3::new(nudge, 0.0, -nudge);
-                    w.set_position(h, p).expect("nudge");
-                }
-            }
-        }
         let mut sum = tether::StageTimes::default();
         let (mut factorizations, mut newton) = (0u64, 0u64);
         let trace = std::env::var_os("TRACE").is_some();
         let from: usize = std::env::var("FROM").ok().and_then(|v| v.parse().ok()).unwrap_or(0).min(scene.steps.saturating_sub(1));
         let to: usize = std::env::var("TO").ok().and_then(|v| v.parse().ok()).unwrap_or(scene.steps).clamp(from + 1, scene.steps);
+        let window: usize = std::env::var("WINDOW").ok().and_then(|v| v.parse().ok()).unwrap_or(60).max(1);
         let (mut window_f, mut window_n, mut window_t) = (0u64, 0u64, Duration::ZERO);
         for step in 0..to {
             engine.step().expect("step");
@@ -53,7 +47,7 @@ fn main() {
                 window_f += u64::from(engine.world().stats().joint_factorizations);
                 window_n += u64::from(engine.world().stats().joint_newton_steps);
                 window_t += engine.world().stats().times.total;
-                if (step + 1) % std::env::var("WINDOW").ok().and_then(|v| v.parse().ok()).unwrap_or(60) == 0 {
+                if (step + 1) % window == 0 {
                     let w = engine.world();
                     let fastest = w.body_handles().filter_map(|h| w.body(h).ok()).map(|b| b.linear_velocity.length()).fold(0.0f32, f32::max);
                     print!("  fastest {fastest:.2} m/s;");
@@ -65,7 +59,7 @@ fn main() {
                         }
                     }
                     let (most, mean) = (spins.iter().copied().fold(0.0f32, f32::max), spins.iter().sum::<f32>() / spins.len().max(1) as f32);
-                    println!("  steps to {:4}: {:.2} factorisations, {:.2} Newton steps, {:.1} µs per step; spin (rad/s) largest {most:.3}, mean {mean:.3}", step + 1, window_f as f64 / 60.0, window_n as f64 / 60.0, window_t.as_secs_f64() * 1e6 / 60.0);
+                    println!("  steps to {:4}: {:.2} factorisations, {:.2} Newton steps, {:.1} µs per step; spin (rad/s) largest {most:.3}, mean {mean:.3}", step + 1, window_f as f64 / window as f64, window_n as f64 / window as f64, window_t.as_secs_f64() * 1e6 / window as f64);
                     (window_f, window_n, window_t) = (0, 0, Duration::ZERO);
                 }
             }

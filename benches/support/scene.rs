@@ -454,14 +454,21 @@ impl Scene {
 pub fn scene(name: &str, size: Size) -> Scene {
     let mut s = scene_inner(name, size);
     if let Some(k) = std::env::var("SCENE_NUDGE").ok().and_then(|v| v.parse::<u32>().ok()) {
-        for (i, b) in s.bodies.iter_mut().enumerate() {
-            if b.motion == Motion::Dynamic {
-                let n = 1e-6 * (((i as u32).wrapping_mul(2_654_435_761).wrapping_add(k) % 7) as f32 - 3.0);
-                b.position += Vec3::new(n, 0.0, -n);
-            }
-        }
+        nudge(&mut s, k);
     }
     s
+}
+
+/// Moves every dynamic body of `scene` by up to 3 µm along (1, 0, −1), by an amount that
+/// seed `k` and the body's index choose: runs of a chaotic scene that differ only by the
+/// seed take other paths, and their mean is what a change did, not the path one run took.
+pub fn nudge(scene: &mut Scene, k: u32) {
+    for (i, b) in scene.bodies.iter_mut().enumerate() {
+        if b.motion == Motion::Dynamic {
+            let n = 1e-6 * (((i as u32).wrapping_mul(2_654_435_761).wrapping_add(k) % 7) as f32 - 3.0);
+            b.position += Vec3::new(n, 0.0, -n);
+        }
+    }
 }
 
 /// The catalog scene `name`, as built.
