@@ -32,7 +32,7 @@ fn state_hash(world: &World, hash: &mut u64) {
 /// `cargo test --test determinism -- --nocapture golden`, which prints the
 /// new value, paste it here, and say in the commit message that results
 /// changed and why. Debug and release builds give the same value.
-const GOLDEN_HASH: u64 = 0x6b77_cb3f_92ba_219d;
+const GOLDEN_HASH: u64 = 0xad8b_eed9_0b73_0cd4;
 
 /// 600 steps of a scene with everything: a floor, a pyramid of boxes, balls,
 /// capsules, a convex hull, a chain of ball joints from a fixed pivot, a

@@ -282,5 +282,84 @@ fn version_3_snapshots_are_read_and_continue_as_that_tether_would() {
     };
     assert_eq!(contacts(&old), contacts(&again));
     // Written back, it is a current snapshot.
-    assert_eq!(u32_at(&old.snapshot(), 8), 5);
+    assert_eq!(u32_at(&old.snapshot(), 8), 6);
+}
+
+/// The world of [`world`] ends with what the direct joint solver keeps for
+/// the next step: one node (the ball joint to the world, three locked rows
+/// of 41 bytes after its joint index and group), then one body (its index,
+/// inverse mass and inverse inertia). Each value no step could write is
+/// refused by name.
+#[test]
+fn kept_factorisations_no_step_could_produce_are_refused() {
+    let (w, _) = world();
+    let good = w.snapshot();
+    let bodies = good.len() - (4 + 44);
+    let nodes = bodies - (4 + 5 + 3 * 41);
+    assert_eq!((u32_at(&good, nodes), u32_at(&good, bodies)), (1, 1), "one kept node and body");
+    let edit = |at: usize, bytes: &[u8]| {
+        let mut blob = good.clone();
+        blob[at..at + bytes.len()].copy_from_slice(bytes);
+        reseal(&mut blob);
+        refused(&blob)
+    };
+    let cases: [(usize, Vec<u8>, &str); 8] = [
+        (nodes + 4, 7u32.to_le_bytes().to_vec(), "no such joint"),
+        (nodes + 8, vec![2], "no such joint or group"),
+        (nodes + 9, vec![4], "row kind 4"),
+        (nodes + 10, f32::NAN.to_bits().to_le_bytes().to_vec(), "Jacobian entry"),
+        (nodes + 10, f32::INFINITY.to_bits().to_le_bytes().to_vec(), "Jacobian entry"),
+        (bodies + 4, 9u32.to_le_bytes().to_vec(), "not a dynamic body"),
+        (bodies + 4, 0u32.to_le_bytes().to_vec(), "not a dynamic body"),
+        (bodies + 8, 0f32.to_bits().to_le_bytes().to_vec(), "inverse mass"),
+    ];
+    for (at, bytes, why) in cases {
+        let got = edit(at, &bytes);
+        assert!(got.contains("kept factorisation") && got.contains(why), "{why}: {got}");
+    }
+    // The same node twice.
+    let mut blob = good[..bodies].to_vec();
+    blob.extend_from_slice(&good[nodes + 4..bodies]);
+    blob.extend_from_slice(&good[bodies..]);
+    put_u32(&mut blob, nodes, 2);
+    let len = (blob.len() - HEADER) as u64;
+    blob[12..20].copy_from_slice(&len.to_le_bytes());
+    reseal(&mut blob);
+    assert!(refused(&blob).contains("twice"));
+}
+
+/// A world whose first chain sleeps while its second swings solves only the
+/// second's joints, so the factorisation it keeps names them as the step
+/// did; restored, the world keeps it too and goes on bit for bit, through
+/// the first chain waking when the second swings into it.
+#[test]
+fn kept_factorisations_of_a_partly_sleeping_world_restore_bit_for_bit() {
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    let link = |w: &mut World, at: Vec3| w.add_body(&BodyDesc::dynamic(Shape::Capsule { half_height: 0.3, radius: 0.1 }).position(at)).unwrap();
+    let mut chains = Vec::new();
+    for x in [0.0, 0.9] {
+        let mut up = None;
+        let mut bodies = Vec::new();
+        for k in 0..4 {
+            let b = link(&mut w, Vec3::new(x, 3.6 - 0.8 * k as f32, 0.0));
+            let anchor_a = if up.is_some() { Vec3::new(0.0, -0.4, 0.0) } else { Vec3::new(x, 4.0, 0.0) };
+            w.add_joint(BallJointDesc::new(up, b, anchor_a, Vec3::new(0.0, 0.4, 0.0))).unwrap();
+            up = Some(b);
+            bodies.push(b);
+        }
+        chains.push(bodies);
+    }
+    w.sleep(chains[0][0]).unwrap();
+    w.set_linear_velocity(chains[1][3], Vec3::new(1.5, 0.0, 1.0)).unwrap();
+    for _ in 0..20 {
+        w.step(1.0 / 60.0).unwrap();
+    }
+    assert!(w.is_sleeping(chains[0][0]).unwrap() && !w.is_sleeping(chains[1][0]).unwrap());
+    let mut restored = World::restore(&w.snapshot()).unwrap();
+    assert_eq!(restored.snapshot(), w.snapshot());
+    for i in 0..240 {
+        w.step(1.0 / 60.0).unwrap();
+        restored.step(1.0 / 60.0).unwrap();
+        assert_eq!(w.snapshot(), restored.snapshot(), "step {i}");
+    }
 }

@@ -61,12 +61,13 @@ fn chain(links: usize, swing: bool) -> World {
 #[test]
 fn a_jointed_tree_at_rest_reuses_its_factorisation() {
     let mut w = chain(5, false);
-    for _ in 0..600 {
+    for step in 0..600 {
         w.step(1.0 / 60.0).unwrap();
         let s = w.stats();
         // Nothing moves enough to change the Jacobian, and nothing needs
-        // projecting: the step's own factorisation serves all its substeps.
-        assert_eq!((s.joint_factorizations, s.joint_newton_steps), (1, 0));
+        // projecting: the first step's factorisation serves every substep of
+        // every step.
+        assert_eq!((s.joint_factorizations, s.joint_newton_steps), (u32::from(step == 0), 0), "step {step}");
         assert!(s.errors.max_joint_violation < 1e-5, "{:?}", s.errors);
     }
 }
@@ -77,17 +78,16 @@ fn a_swinging_tree_refactors_every_substep() {
     for step in 0..120 {
         w.step(1.0 / 60.0).unwrap();
         let s = w.stats();
-        // The step's own, then each substep's position update turns the
-        // links, and with them the Jacobian, by more than an even-mass
-        // tree's 1e-3 of a link: all but the first substep of all, which
-        // starts from rest (4 cm/s after one substep of gravity, 3e-4 of a
-        // link).
-        if step == 0 {
-            assert!(s.joint_factorizations >= s.substeps, "{} factorisations in {} substeps", s.joint_factorizations, s.substeps);
-            continue;
-        }
-        assert!(s.joint_factorizations > s.substeps, "{} factorisations in {} substeps", s.joint_factorizations, s.substeps);
-        assert!(s.joint_newton_steps >= 1);
+        // Each substep's position update turns the links, and with them the
+        // Jacobian, by more than an even-mass tree's 1e-3 of a link (all
+        // but the first substep of all, which starts from rest: 4 cm/s
+        // after one substep of gravity, 3e-4 of a link, but that step
+        // factors at its start). The step's start keeps the last substep's,
+        // made at the poses the step starts from.
+        assert!(s.joint_factorizations >= s.substeps, "{} factorisations in {} substeps", s.joint_factorizations, s.substeps);
+        // From rest, the first step's motion is within the projection's
+        // tolerance.
+        assert!(step == 0 || s.joint_newton_steps >= 1);
         assert!(s.errors.max_joint_violation < 1e-4, "{:?}", s.errors);
     }
 }
@@ -107,7 +107,7 @@ fn a_wheel_spinning_on_its_axle_keeps_its_factorisation() {
     for step in 0..300 {
         w.step(1.0 / 60.0).unwrap();
         let s = w.stats();
-        assert_eq!(s.joint_factorizations, 1, "step {step}");
+        assert_eq!(s.joint_factorizations, u32::from(step == 0), "step {step}");
         assert!(s.errors.max_joint_violation < 1e-5, "{:?}", s.errors);
     }
     let spin = w.body(wheel).unwrap().angular_velocity;
@@ -129,9 +129,7 @@ fn a_lopsided_rotor_refactors_as_its_inertia_turns() {
     for step in 0..300 {
         w.step(1.0 / 60.0).unwrap();
         let s = w.stats();
-        if step > 0 {
-            assert!(s.joint_factorizations > s.substeps, "step {step}: {} factorisations", s.joint_factorizations);
-        }
+        assert!(s.joint_factorizations >= s.substeps, "step {step}: {} factorisations", s.joint_factorizations);
         assert!(s.errors.max_joint_violation < 1e-5, "{:?}", s.errors);
     }
     let spin = w.body(rotor).unwrap().angular_velocity;

@@ -19,10 +19,10 @@ def test_stats_report_the_steps_errors() -> None:
     for key in ("max_penetration", "max_joint_violation", "max_joint_violation_relative", "max_velocity_residual"):
         assert math.isfinite(s[key]) and s[key] >= 0.0, key
     assert s["substeps"] >= 4
-    # The swinging rope is a tree: the direct solver factors it at the step's
-    # start and again after each substep moves the bob, and projects it by
-    # Newton steps.
-    assert s["joint_factorizations"] > s["substeps"]
+    # The swinging rope is a tree: the direct solver factors it again after
+    # each substep moves the bob (the step's start keeps the last one where
+    # it still fits), and projects it by Newton steps.
+    assert s["joint_factorizations"] >= s["substeps"]
     assert s["joint_newton_steps"] >= 1
     # The resting box overlaps the plane by about the slop, not more.
     assert s["max_penetration"] < 5e-3

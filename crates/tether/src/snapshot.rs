@@ -10,7 +10,8 @@
 //! the payload: world identity, config, time, body slot table
 //! (generation and dense index per slot, then the free list), bodies, joint
 //! slot table, joints, contact manifolds and points, then (from version 4)
-//! the sensor overlaps and the events waiting for the next step.
+//! the sensor overlaps and the events waiting for the next step, then (from
+//! version 6) what the direct joint solver's factorisations were made from.
 //!
 //! Version 4 added what the game-facing API keeps: the sleep settings, and
 //! per body its collision filter, sensor flag, pending force and torque,
@@ -21,13 +22,22 @@
 //! Version 5 says per manifold whether its points were looked for within
 //! the narrow phase's short reach (a pair moving too fast to keep them),
 //! which decides whether the next step may keep them.
+//! Version 6 adds the factorisations the next step may keep: a jointed
+//! tree whose factorisation still fits its poses at a step's start is not
+//! factored again, so a restored world must make the same one. Per node of
+//! such a tree its joint, group of rows and the three rows as factored;
+//! per moving body of it its inverse mass and world inverse inertia then.
 //!
 //! [`World::restore`] checks the header, then every value and index: a blob
 //! is either a world that [`World::step`] could have produced, or refused
-//! with [`Error::BadSnapshot`] naming what is wrong. Versions 3 and 4 are
+//! with [`Error::BadSnapshot`] naming what is wrong. (A kept factorisation
+//! is checked for indices and finite values; one that does not fit the
+//! poses is made again by the first step, as any that no longer fits.)
+//! Versions 3, 4 and 5 are
 //! read too (version 3 as a world without sleeping, filters or sensors,
-//! whose contacts report no step impulse until it steps; both with every
-//! manifold found within the whole margin, as they were); older ones are
+//! whose contacts report no step impulse until it steps; 3 and 4 with every
+//! manifold found within the whole margin, and all three with no kept
+//! factorisation, as they were); older ones are
 //! refused by name, version 1 (magic `TETHERS1`, no checksum) with that
 //! reason.
 
@@ -37,8 +47,9 @@ use crate::events::{ContactEvent, ContactEventKind};
 use crate::handle::{Slot, Slots};
 use crate::joint::{Joint, JointKind, Motor, Softness};
 use crate::math::limits::{MAX_COORDINATE, MAX_FORCE, MAX_IMPULSE, MAX_SPEED};
+use crate::solve::{JointRow, KeptFactors, RowKind};
 use crate::world::{anchor_reach, body_out_of_bounds};
-use crate::{BodyDesc, BodyHandle, BodyKind, CollisionFilter, Error, MassSpec, Quat, Shape, Vec3, World, WorldConfig};
+use crate::{BodyDesc, BodyHandle, BodyKind, CollisionFilter, Error, Mat3, MassSpec, Quat, Shape, Vec3, World, WorldConfig};
 
 const MAGIC: &[u8; 8] = b"TETHERSN";
 /// The first format's magic, which had no version field.
@@ -50,8 +61,9 @@ const MAGIC_V1: &[u8; 8] = b"TETHERS1";
 /// impulses and the step's totals). Version 4 added the game-facing state
 /// (see the module docs). Version 5 added, per manifold, whether its points
 /// were looked for within the short reach of a pair moving too fast to keep
-/// them (bit 1 of the byte that says whether it touched).
-pub(crate) const FORMAT_VERSION: u32 = 5;
+/// them (bit 1 of the byte that says whether it touched). Version 6 added
+/// the joint factorisations the next step may keep.
+pub(crate) const FORMAT_VERSION: u32 = 6;
 /// The oldest version this tether still reads.
 const OLDEST_READABLE: u32 = 3;const HEADER_LEN: usize = 8 + 4 + 8 + 8;
 
@@ -567,6 +579,122 @@ fn read_joint(r: &mut Reader, world: u32) -> Result<Joint, Error> {
     Ok(Joint { slot, body_a, body_b, local_anchor_a, local_anchor_b, frame_a, frame_b, collide_connected, kind, impulse, step_impulse })
 }
 
+/// A row's kind: 0 off (nothing follows), 1 locked, 2 limit, 3 motor.
+fn write_row(w: &mut Writer, row: &JointRow) {
+    let tag = match row.kind {
+        RowKind::Off => 0,
+        RowKind::Locked => 1,
+        RowKind::Limit => 2,
+        RowKind::Motor { .. } => 3,
+    };
+    w.u8(tag);
+    if tag == 0 {
+        return;
+    }
+    w.vec3(row.lin);
+    w.vec3(row.ang_a);
+    w.vec3(row.ang_b);
+    w.f32(row.c);
+    if let RowKind::Motor { gamma, beta, target, damping_share, target_velocity, max, servo } = row.kind {
+        [gamma, beta, target, damping_share, target_velocity, max].into_iter().for_each(|x| w.f32(x));
+        w.u8(u8::from(servo));
+    }
+}
+
+fn read_row(r: &mut Reader, what: &dyn Fn() -> String) -> Result<JointRow, Error> {
+    let tag = r.u8()?;
+    if tag == 0 {
+        return Ok(JointRow::default());
+    }
+    let (lin, ang_a, ang_b, c) = (r.vec3()?, r.vec3()?, r.vec3()?, r.f32()?);
+    let values = lin.to_array().into_iter().chain(ang_a.to_array()).chain(ang_b.to_array()).chain([c]);
+    // Finite is all a step guarantees (a limit's distance inside it is as
+    // large as its range); a row that does not fit the poses is measured
+    // stale and factored again by the first step.
+    if values.into_iter().any(|x| !x.is_finite()) {
+        return Err(bad(format!("{}: a Jacobian entry or error is not finite", what())));
+    }
+    let kind = match tag {
+        1 => RowKind::Locked,
+        2 => RowKind::Limit,
+        3 => {
+            let (gamma, beta, target, damping_share, target_velocity, max) = (r.f32()?, r.f32()?, r.f32()?, r.f32()?, r.f32()?, r.f32()?);
+            let servo = match r.u8()? {
+                0 => false,
+                1 => true,
+                k => return Err(bad(format!("{}: the motor's servo flag {k} is neither 0 nor 1", what()))),
+            };
+            // The compliance and the bound may be infinite (a motor without
+            // a force limit), not negative.
+            if [beta, target, damping_share, target_velocity].iter().any(|x| !x.is_finite()) || !(gamma >= 0.0 && max >= 0.0) {
+                return Err(bad(format!("{}: a motor term is not finite, or its compliance or bound is negative or NaN", what())));
+            }
+            RowKind::Motor { gamma, beta, target, damping_share, target_velocity, max, servo }
+        }
+        k => return Err(bad(format!("{}: row kind {k} is not 0 to 3 (off, locked, limit, motor)", what()))),
+    };
+    Ok(JointRow { lin, ang_a, ang_b, c, kind })
+}
+
+/// The direct solver's factorisations the next step may keep (version 6):
+/// per node its joint, group and three rows, then per moving body its index,
+/// inverse mass and world inverse inertia as factored.
+fn write_kept(w: &mut Writer, kept: &KeptFactors) {
+    w.u32(kept.nodes.len() as u32);
+    for (joint, group, rows) in &kept.nodes {
+        w.u32(*joint);
+        w.u8(*group);
+        rows.iter().for_each(|row| write_row(w, row));
+    }
+    w.u32(kept.bodies.len() as u32);
+    for &(body, inv_mass, inv_i) in &kept.bodies {
+        w.u32(body);
+        w.f32(inv_mass);
+        inv_i.to_cols_array().into_iter().for_each(|x| w.f32(x));
+    }
+}
+
+fn read_kept(r: &mut Reader, world: &World) -> Result<KeptFactors, Error> {
+    let mut kept = KeptFactors::default();
+    let n = r.len(8)?;
+    for k in 0..n {
+        let (joint, group) = (r.u32()?, r.u8()?);
+        let what = || format!("kept factorisation node {k} (joint {joint}, rows {group})");
+        if joint as usize >= world.joints.len() || group > 1 {
+            return Err(bad(format!("{}: no such joint or group of rows ({} joints, groups 0 and 1)", what(), world.joints.len())));
+        }
+        let rows = [read_row(r, &what)?, read_row(r, &what)?, read_row(r, &what)?];
+        kept.nodes.push((joint, group, rows));
+    }
+    let mut nodes: Vec<_> = kept.nodes.iter().map(|n| (n.0, n.1)).collect();
+    nodes.sort_unstable();
+    if nodes.windows(2).any(|w| w[0] == w[1]) {
+        return Err(bad("a kept factorisation names a joint's rows twice"));
+    }
+    let n = r.len(44)?;
+    for _ in 0..n {
+        let body = r.u32()?;
+        let inv_mass = r.f32()?;
+        let mut inv_i = [0.0f32; 9];
+        for x in &mut inv_i {
+            *x = r.f32()?;
+        }
+        if !world.bodies.get(body as usize).is_some_and(Body::is_dynamic) {
+            return Err(bad(format!("kept factorisation body {body} is not a dynamic body of the world")));
+        }
+        if !(inv_mass.is_finite() && inv_mass > 0.0) || inv_i.iter().any(|x| !x.is_finite()) {
+            return Err(bad(format!("kept factorisation body {body}: its inverse mass is not finite and positive, or its inverse inertia not finite")));
+        }
+        kept.bodies.push((body, inv_mass, Mat3::from_cols_array(&inv_i)));
+    }
+    let mut bodies: Vec<_> = kept.bodies.iter().map(|b| b.0).collect();
+    bodies.sort_unstable();
+    if bodies.windows(2).any(|w| w[0] == w[1]) {
+        return Err(bad("a kept factorisation names a body twice"));
+    }
+    Ok(kept)
+}
+
 impl World {
     /// The world's complete state as bytes (see [`World::restore`]). A world
     /// and its copies give equal bytes for equal states: bodies and joints
@@ -634,6 +762,7 @@ impl World {
             w.u8(e.sensor as u8);
             w.f32(e.impulse);
         }
+        write_kept(&mut w, &self.kept_factors().unwrap_or_default());
         let mut bytes = w.0;
         let payload_len = (bytes.len() - HEADER_LEN) as u64;
         let checksum = checksum(FORMAT_VERSION, &bytes[HEADER_LEN..]);
@@ -697,7 +826,7 @@ impl World {
                 touching: false,
                 was_touching: false,
             });
-            touching.push(v4.then(|| if version >= 5 { flags & 1 != 0 } else { flags != 0 }));
+            touching.push(v4.then_some(if version >= 5 { flags & 1 != 0 } else { flags != 0 }));
         }
         let n = r.len(76)?;
         for _ in 0..n {
@@ -733,8 +862,10 @@ impl World {
                 world.pending_events.push(ContactEvent { kind, body_a, body_b, sensor, impulse });
             }
         }
+        let kept = if version >= 6 { Some(read_kept(&mut r, &world)?) } else { None };
         if !r.0.is_empty() {
-            return Err(bad(format!("{} bytes after the last {}", r.0.len(), if v4 { "event" } else { "contact point" })));
+            let last = if version >= 6 { "kept factorisation" } else if v4 { "event" } else { "contact point" };
+            return Err(bad(format!("{} bytes after the last {last}", r.0.len())));
         }
         check_slots("body", &world.body_slots, world.bodies.iter().map(|b| b.slot))?;
         check_slots("joint", &world.joint_slots, world.joints.iter().map(|j| j.slot))?;
@@ -773,6 +904,9 @@ impl World {
             world.link_joint(handle, body_a, body_b);
         }
         world.rebuild_islands();
+        if let Some(kept) = kept.filter(|k| !k.nodes.is_empty()) {
+            world.set_restored_factors(kept);
+        }
         Ok(world)
     }
 

@@ -20,7 +20,7 @@ use crate::query::QueryCache;
 use crate::sleep::Islands;
 use crate::math::limits::{MAX_ANCHOR_REACH, MAX_COORDINATE, MAX_DT, MAX_GRAVITY, MAX_IMPULSE, MAX_SPEED};
 use crate::math::{bounded_vec, coordinate, find_root, non_negative, positive_at_most, union_min, unit_quat};
-use crate::solve::{Laps, Soft, Solver, StepContext};
+use crate::solve::{KeptFactors, Laps, Soft, Solver, StepContext};
 use crate::{BodyDesc, BodyHandle, BodyKind, BodyState, Error, JointDesc, JointHandle, JointType, Motor, Quat, Shape, Vec3};
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
@@ -314,14 +314,14 @@ pub struct StepStats {
     /// spin fast, see [`WorldConfig::substeps`]).
     pub substeps: u32,
     /// Factorisations of the direct joint solver's joint-space matrix in
-    /// the step: one at its start, then after each substep's position
-    /// update and after each Newton step of its projection, but only where the
+    /// the step: at its start, after each substep's position update and
+    /// after each Newton step of its projection, but only where the
     /// Jacobian (or a body's mass or inertia, or a motor) changed since the
-    /// last: a jointed tree at rest, or a wheel spinning on its axle, needs
-    /// only the step's first. Each tree is factored on its own; this counts
-    /// those of the tree that needed the most in each substep (the whole
-    /// forest is factored once at the step's start). 0 without tree-shaped
-    /// jointed islands.
+    /// last: a jointed tree at rest, or a wheel spinning on its axle, keeps
+    /// its first from step to step (0 a step). Each tree is factored on its
+    /// own; this counts those of the tree that needed the most in each
+    /// substep, and 1 at the step's start if any tree was factored there. 0
+    /// without tree-shaped jointed islands.
     pub joint_factorizations: u32,
     /// Newton steps of the direct joint solver's position projection in the
     /// step (usually about one per substep; more for fast or stiff trees),
@@ -1199,6 +1199,12 @@ impl World {
                 }
             }
         }
+        if let (true, Some((_, kept))) = (some_asleep, &mut s.solver.restored) {
+            // A restored world's factorisations name the world's joints;
+            // this step solves the awake ones (`solve_joint_index` ascends).
+            let index = &s.solve_joint_index;
+            kept.nodes.retain_mut(|n| index.binary_search(&n.0).map(|k| n.0 = k as u32).is_ok());
+        }
         stats.solved_manifolds = if some_asleep { s.solve_manifolds.len() } else { self.contacts.manifolds.len() };
         let topology = self.topology;
         let resolve = |h: BodyHandle| slots.get(h.index, h.generation).expect("joints of removed bodies are removed with them");
@@ -1376,6 +1382,9 @@ impl World {
         if bad.is_empty() {
             return 0;
         }
+        // The direct solver's factorisations are of poses the bodies no
+        // longer have (and may hold what sent them out of bounds).
+        self.scratch.solver.forget_factors();
         // Islands: dynamic bodies linked by this step's contacts and joints.
         let n = self.bodies.len();
         let mut parent: Vec<u32> = (0..n as u32).collect();
@@ -1598,6 +1607,31 @@ impl World {
 
     pub(crate) fn joint_handle(&self, slot: u32) -> JointHandle {
         JointHandle { index: slot, generation: self.joint_slots.slots[slot as usize].generation, world: self.id }
+    }
+
+    /// What the next step may keep of the direct solver's factorisations,
+    /// joints as indices into the world's (see
+    /// [`crate::solve::KeptFactors`]): the last step's, while the forest it
+    /// solved is still the world's, or those a restored world will make
+    /// again. For [`World::snapshot`].
+    pub(crate) fn kept_factors(&self) -> Option<KeptFactors> {
+        let s = &self.scratch;
+        if let Some((version, kept)) = &s.solver.restored {
+            return (*version == self.topology).then(|| kept.clone());
+        }
+        let mut kept = s.solver.kept(self.topology)?;
+        if !s.solve_joint_index.is_empty() {
+            for n in &mut kept.nodes {
+                n.0 = s.solve_joint_index[n.0 as usize];
+            }
+        }
+        Some(kept)
+    }
+
+    /// Hands a restored world's stored factorisations to its solver (see
+    /// [`World::kept_factors`]), for the current topology.
+    pub(crate) fn set_restored_factors(&mut self, kept: KeptFactors) {
+        self.scratch.solver.restored = Some((self.topology, kept));
     }
 
     pub(crate) fn from_parts(id: u32, config: WorldConfig, time: f64) -> World {

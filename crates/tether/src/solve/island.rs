@@ -239,6 +239,19 @@ impl Rows {
     }
 }
 
+/// What the factorisations a next step may keep were made from (see
+/// [`JointForest::kept`]); a snapshot stores it, so that a restored world
+/// keeps them too.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct KeptFactors {
+    /// Per node of a kept tree: its joint (an index into the solver's
+    /// joints), which three rows of it, and the rows as factored.
+    pub(crate) nodes: Vec<(u32, u8, [JointRow; 3])>,
+    /// Per moving body of a kept tree: its index, inverse mass and world
+    /// inverse inertia as factored.
+    pub(crate) bodies: Vec<(u32, f32, Mat3)>,
+}
+
 /// One tree's factorisation, against the last measure of its poses. Trees
 /// share no body, so each is factored, measured and projected on its own: a
 /// tree at rest keeps its factorisation while the one beside it moves.
@@ -552,13 +565,20 @@ impl JointForest {
         self.order.is_empty()
     }
 
-    /// At a step's start: factors, always. (Reusing the last step's
-    /// factorisation where it still fitted saved a rested tree its one
-    /// factorisation per step, but a world restored from a snapshot, which
-    /// has none to reuse, then continued differently in the last bits:
-    /// snapshot, restore and continue must give what continuing gives.)
+    /// At a step's start: measures every tree at the step's poses, and
+    /// factors those whose factorisation no longer fits them (see
+    /// [`TreeState::stale`]): a tree whose last factorisation was made at
+    /// the end of the last step, or that has not moved since, keeps it.
+    /// Measured on ten limited ragdolls (mean of four runs nudged by a few
+    /// µm): 3.1% fewer instructions per step, the robot arm holding its
+    /// pose 6% fewer; a moving chain gains nothing. A world restored from a snapshot
+    /// goes on the same way: the snapshot carries what each kept
+    /// factorisation was made from (see [`Self::kept`], [`Self::adopt`]).
+    /// (Until it did, every step factored every tree anew, the price of
+    /// that promise.)
     pub(crate) fn begin_step(&mut self, joints: &[JointConstraint], bodies: &[SolverState], masses: &[SolverMass], ctx: &StepContext) {
         self.newton_steps = 0;
+        self.factorizations = 0;
         for t in 0..self.trees.len() {
             let (most, least) = self.bodies(t).iter().map(|&i| masses[i as usize].inv_mass).filter(|&m| m > 0.0).fold((0.0f32, f32::INFINITY), |(a, b), m| (a.max(m), b.min(m)));
             // Inverse masses: the lightest body's is the most.
@@ -569,9 +589,82 @@ impl JointForest {
             tree.reuse = if even { REUSE_EVEN } else { REUSE };
             (tree.newton_reuse, tree.tolerance) = if small { (REUSE_EVEN, SMALL_TOLERANCE) } else { (REUSE, NEWTON_TOLERANCE) };
             self.measure(t, joints, bodies, ctx.h, 0.0);
-            self.refactor(t, joints, masses);
+            // Kept only while it fits to `REUSE`, even in a tree of even
+            // masses: at `REUSE_EVEN` the car's factorisation aged over many
+            // steps as its chassis pitched (a step's own substeps age it by
+            // one step's motion at most), and its wheels sank into the
+            // ground 0.39 mm on average instead of 0.26 (six nudged runs).
+            if self.trees[t].stale(REUSE) || self.masses_moved(t, joints, masses, REUSE) {
+                self.refactor(t, joints, masses);
+                self.factorizations = 1;
+            }
         }
-        self.factorizations = 1;
+    }
+
+    /// What the trees' factorisations were made from, for those a next
+    /// step may keep (see [`Self::begin_step`]): per node its joint, group
+    /// and rows, per moving body its inverse mass and world inverse
+    /// inertia then. [`Self::adopt`] makes the same factorisations again.
+    pub(crate) fn kept(&self, joints: &[JointConstraint]) -> KeptFactors {
+        let mut kept = KeptFactors::default();
+        for t in 0..self.trees.len() {
+            let tree = &self.trees[t];
+            // A tree that grew factors again whatever it holds. (A value
+            // that is not finite sends the step's bodies out of bounds, and
+            // the quarantine forgets every factorisation: never written.)
+            let finite = |t: usize| {
+                let nodes = self.nodes(t);
+                self.row[nodes.clone()].iter().flatten().all(|r| r.lin.is_finite() && r.ang_a.is_finite() && r.ang_b.is_finite() && r.c.is_finite())
+                    && self.rows[nodes].iter().all(|r| r.inv_mass.iter().all(|m| m.is_finite()) && r.inv_i.iter().all(Mat3::is_finite))
+            };
+            if !tree.factored || tree.grew || !finite(t) {
+                continue;
+            }
+            let first = kept.bodies.len();
+            for idx in self.nodes(t) {
+                let (n, r) = (&self.order[idx], &self.rows[idx]);
+                kept.nodes.push((n.joint, n.group, self.row[idx]));
+                let j = &joints[n.joint as usize];
+                for body in [Some(n.down), n.up].into_iter().flatten() {
+                    let end = usize::from(j.a != body);
+                    kept.bodies.push((body, r.inv_mass[end], r.inv_i[end]));
+                }
+            }
+            kept.bodies[first..].sort_unstable_by_key(|b| b.0);
+            kept.bodies.dedup_by_key(|b| b.0);
+        }
+        kept
+    }
+
+    /// Makes again, from `kept`, the factorisation of every tree whose
+    /// nodes and bodies it all holds, with the masses it holds (not the
+    /// bodies' current ones); other trees stay unfactored. `body_count` is
+    /// the solver's (the static body included). Called after [`Self::build`]
+    /// in a world restored from a snapshot, so that it steps on as the
+    /// original would have.
+    pub(crate) fn adopt(&mut self, kept: &KeptFactors, joints: &[JointConstraint], body_count: usize) {
+        let mut masses = vec![SolverMass::IMMOVABLE; body_count];
+        let mut has_mass = vec![false; body_count];
+        for &(body, inv_mass, inv_i) in &kept.bodies {
+            if let Some(m) = masses.get_mut(body as usize) {
+                *m = SolverMass { inv_mass, inv_i };
+                has_mass[body as usize] = true;
+            }
+        }
+        let mut nodes: Vec<_> = kept.nodes.iter().map(|&(joint, group, _)| (joint, group)).zip(0..).collect();
+        nodes.sort_unstable();
+        let find = |n: &Node| nodes.binary_search_by_key(&(n.joint, n.group), |x| x.0).ok().map(|k| nodes[k].1);
+        for t in 0..self.trees.len() {
+            let whole = self.nodes(t).all(|idx| find(&self.order[idx]).is_some()) && self.bodies(t).iter().all(|&b| has_mass[b as usize]);
+            if !whole {
+                continue;
+            }
+            for idx in self.nodes(t) {
+                let k = find(&self.order[idx]).expect("checked above");
+                self.fresh[idx] = kept.nodes[k].2;
+            }
+            self.refactor(t, joints, &masses);
+        }
     }
 
     /// Marks the trees with a body that has a contact this step
@@ -1005,7 +1098,8 @@ impl JointForest {
             let (mut f, mut n) = (0, 0);
             // After the step's last projection, the relax pass solves only
             // trees that touch nothing (see `solve`), and the next step
-            // factors every tree anew: a tree that touches something needs a
+            // factors again every tree its poses have moved (see
+            // `begin_step`): a tree that touches something needs a
             // factorisation then only for Newton steps.
             let solved_again = !last || !self.trees[t].touches;
             let mut error = self.measure(t, joints, bodies, ctx.h, elapsed);

@@ -98,7 +98,7 @@ pub(super) enum RowSet {
 
 /// What a row does.
 #[derive(Copy, Clone, Debug, Default, PartialEq)]
-pub(super) enum RowKind {
+pub(crate) enum RowKind {
     /// Unused this substep: no impulse.
     #[default]
     Off,
@@ -113,13 +113,13 @@ pub(super) enum RowKind {
 /// One row at the current poses: `Ċ = lin·(v_B − v_A) + ang_a·ω_A + ang_b·ω_B`
 /// and its position error `C` (for a limit, the distance inside it; for a
 /// motor, the joint's position `x`).
-#[derive(Copy, Clone, Debug, Default)]
-pub(super) struct JointRow {
-    pub(super) lin: Vec3,
-    pub(super) ang_a: Vec3,
-    pub(super) ang_b: Vec3,
-    pub(super) c: f32,
-    pub(super) kind: RowKind,
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub(crate) struct JointRow {
+    pub(crate) lin: Vec3,
+    pub(crate) ang_a: Vec3,
+    pub(crate) ang_b: Vec3,
+    pub(crate) c: f32,
+    pub(crate) kind: RowKind,
 }
 
 impl JointRow {
@@ -172,7 +172,7 @@ impl JointRow {
     /// Whether the row is unused (a test of the variant alone: the derived
     /// comparison with `RowKind::Off` compared the motors' fields too).
     #[inline]
-    pub(super) fn is_off(&self) -> bool {
+    pub(crate) fn is_off(&self) -> bool {
         matches!(self.kind, RowKind::Off)
     }
 

@@ -31,7 +31,8 @@ mod soft;
 mod stack;
 mod state;
 
-pub(crate) use joint::{joint_coordinate, joint_errors};
+pub(crate) use island::KeptFactors;
+pub(crate) use joint::{joint_coordinate, joint_errors, JointRow, RowKind};
 pub(crate) use soft::Soft;
 
 use crate::body::{world_inv_inertia, Body};
@@ -138,6 +139,11 @@ pub(crate) struct Solver {
     dynamic: Vec<bool>,
     /// The topology version the forest was built for.
     forest_version: Option<u64>,
+    /// Factorisations to make again once the forest is built, and the
+    /// topology version they belong to (a world restored from a snapshot;
+    /// joints as indices into the step's joints; see
+    /// [`island::JointForest::adopt`]).
+    pub(crate) restored: Option<(u64, KeptFactors)>,
     /// Per solver body: whether it has a contact this step.
     touching: Vec<bool>,
     /// Per body: whether a joint holds it.
@@ -265,9 +271,13 @@ impl Solver {
                 self.dynamic.extend(bodies.iter().map(Body::is_dynamic));
                 self.dynamic.push(false);
                 self.forest.build(&self.joints, &self.dynamic);
+                if let Some((_, kept)) = self.restored.take().filter(|r| Some(r.0) == version) {
+                    self.forest.adopt(&kept, &self.joints, self.states.len());
+                }
             }
             self.forest_version = version;
         }
+        self.restored = None;
         let direct = has_joints && !self.forest.is_empty();
         // The direct solver's factorisation follows the poses: made here,
         // and again each time positions move the Jacobian.
@@ -396,6 +406,20 @@ impl Solver {
         self.write_back(bodies);
         t.lap(&mut times.store);
         times
+    }
+
+    /// What the next step may keep of the direct solver's factorisations
+    /// (joints as indices into the last step's joints), if the forest they
+    /// were made for is still the world's (`topology`).
+    pub(crate) fn kept(&self, topology: u64) -> Option<KeptFactors> {
+        (self.forest_version == Some(topology) && !self.forest.is_empty()).then(|| self.forest.kept(&self.joints))
+    }
+
+    /// Drops the direct solver's factorisations (the next step builds the
+    /// forest again and factors every tree).
+    pub(crate) fn forget_factors(&mut self) {
+        self.forest_version = None;
+        self.restored = None;
     }
 
     /// One pass over every constraint: iterative joints, the direct joint
