@@ -292,7 +292,8 @@ impl TreeState {
     /// axis its joint leaves free (a wheel on its hinge, a ball anchored at
     /// its centre) changes nothing, and keeps the factorisation.
     fn stale(&self, tolerance: f32) -> bool {
-        !self.factored || self.grew || self.drift > tolerance
+        // A drift that is not a number is stale.
+        !self.factored || self.grew || !(self.drift <= tolerance)
     }
 }
 
@@ -748,7 +749,9 @@ impl JointForest {
             // padding of 1 floored a 30 km, 1e12 kg body's alignment rows,
             // 6.7e-21, and its hinge let it turn off the axis).
             let used = row.iter().enumerate().filter(|(_, x)| !x.is_off()).map(|(k, _)| s.col(k)[k] + gammas[k]);
-            let pad = used.fold(0.0f32, f32::max);
+            // (A comparison, not `f32::max`: the same for a start of 0 and
+            // pivots that are never NaN, without its NaN handling.)
+            let pad = used.fold(0.0f32, |a, b| if b > a { b } else { a });
             let pad = if pad > 0.0 { pad } else { 1.0 };
             for (k, x) in row.iter().enumerate() {
                 if x.is_off() {
@@ -911,7 +914,9 @@ impl JointForest {
     fn measure(&mut self, t: usize, joints: &[JointConstraint], bodies: &[SolverState], h: f32, elapsed: f32) -> (f32, f32) {
         let mut error = JointError::default();
         let mut six = (u32::MAX, [JointRow::default(); 6]);
-        let mut drift = 0.0f32;
+        // The largest change of a Jacobian entry, lane-wise (reduced once at
+        // the end: the same maximum as row by row).
+        let mut drift = Vec3A::ZERO;
         let mut grew = self.trees[t].grew;
         for idx in self.nodes(t) {
             let n = &self.order[idx];
@@ -935,7 +940,7 @@ impl JointForest {
                     stored.c = fresh.c;
                     // A row with a linear part has lever arms (m) in its
                     // angular parts; an angular row's are unit axes.
-                    let far = |a: Vec3, b: Vec3| (a - b).abs().max_element();
+                    let far = |a: Vec3, b: Vec3| (a.simd() - b.simd()).abs();
                     let angular = far(stored.ang_a, fresh.ang_a).max(far(stored.ang_b, fresh.ang_b));
                     let lever = if stored.lin == Vec3::ZERO { 1.0 } else { size };
                     drift = drift.max(far(stored.lin, fresh.lin)).max(angular / lever);
@@ -946,7 +951,7 @@ impl JointForest {
             self.x[idx] = projection_rhs(&self.row[idx]);
         }
         let tree = &mut self.trees[t];
-        (tree.drift, tree.grew, tree.limit_error) = (drift, grew, error.limit);
+        (tree.drift, tree.grew, tree.limit_error) = (drift.max_element(), grew, error.limit);
         (error.abs, error.rel)
     }
 
@@ -1009,9 +1014,10 @@ impl JointForest {
             let j = &joints[n.joint as usize];
             [j.a, j.b].iter().zip(r.inv_i.iter().zip(&r.inv_mass)).any(|(&body, (&inv_i, &inv_mass))| {
                 let m = &masses[body as usize];
-                let scale = inv_i.abs().to_cols_array().into_iter().fold(0.0, f32::max);
-                let change = (m.inv_i - inv_i).abs().to_cols_array().into_iter().fold(0.0, f32::max);
-                change > tolerance * scale || m.inv_mass != inv_mass
+                let (then, now) = (inv_i.simd(), m.inv_i.simd());
+                // Not NaN-proof the way `f32::max` is: a change that is not
+                // a number counts as moved.
+                !(largest(now - then) <= tolerance * largest(then)) || m.inv_mass != inv_mass
             })
         })
     }
@@ -1456,6 +1462,13 @@ fn node_rows(
     }
     let g = 3 * n.group as usize;
     [six.1[g], six.1[g + 1], six.1[g + 2]]
+}
+
+/// The largest entry of a block in size (lane-wise maxima; a NaN entry may
+/// make it NaN).
+#[inline(always)]
+fn largest(m: Mat3A) -> f32 {
+    m.x_axis.abs().max(m.y_axis.abs()).max(m.z_axis.abs()).max_element()
 }
 
 /// The first row of a block: a one-row node's part of it.
