@@ -292,8 +292,7 @@ impl TreeState {
     /// axis its joint leaves free (a wheel on its hinge, a ball anchored at
     /// its centre) changes nothing, and keeps the factorisation.
     fn stale(&self, tolerance: f32) -> bool {
-        // A drift that is not a number is stale.
-        !self.factored || self.grew || !(self.drift <= tolerance)
+        !self.factored || self.grew || beyond(self.drift, tolerance)
     }
 }
 
@@ -919,9 +918,12 @@ impl JointForest {
         let mut drift = Vec3A::ZERO;
         let mut grew = self.trees[t].grew;
         for idx in self.nodes(t) {
+            if self.simple_node(self.order[idx].joint, idx, joints, bodies, elapsed, &mut error, &mut drift) {
+                continue;
+            }
             let n = &self.order[idx];
             let fresh = &mut self.fresh[idx];
-            *fresh = node_rows(n, joints, bodies, h, elapsed, &mut six, &mut error);
+            node_rows(n, joints, bodies, h, elapsed, &mut six, &mut error, fresh);
             for x in fresh.iter_mut().filter(|x| x.is_off()) {
                 // A padded row: a pivot of its own, no coupling.
                 *x = JointRow::default();
@@ -953,6 +955,54 @@ impl JointForest {
         let tree = &mut self.trees[t];
         (tree.drift, tree.grew, tree.limit_error) = (drift.max_element(), grew, error.limit);
         (error.abs, error.rel)
+    }
+
+    /// [`Self::measure`] of one node of a distance or unlimited ball joint
+    /// (most of a chain's): its rows are locked (a distance joint's last two
+    /// padded) now and when factored, so there is no kind to compare and no
+    /// padding to clear, and its `−C` is the projection's right-hand side
+    /// whole. Its fresh rows go straight into `fresh` (each copy of three
+    /// rows was a tenth of a chain's measure); false for any other node (or
+    /// one whose factorisation held other kinds: then the general measure
+    /// decides). The same values as the general measure, bit for bit.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn simple_node(
+        &mut self,
+        joint: u32,
+        idx: usize,
+        joints: &[JointConstraint],
+        bodies: &[SolverState],
+        elapsed: f32,
+        error: &mut JointError,
+        drift: &mut Vec3A,
+    ) -> bool {
+        let j = &joints[joint as usize];
+        let stored = &mut self.row[idx];
+        let used = if stored[1].is_off() { 1 } else { 3 };
+        let rows = &mut self.fresh[idx];
+        if !stored[..used].iter().all(|r| r.kind == RowKind::Locked) || !j.simple_rows_into(&bodies[j.a as usize], &bodies[j.b as usize], elapsed, rows) {
+            return false;
+        }
+        if (used == 1) != rows[1].is_off() {
+            // (`rows` holds the fresh rows all the same.)
+            return false;
+        }
+        let gap = Vec3::new(rows[0].c, rows[1].c, rows[2].c).length();
+        let size = j.size();
+        error.rel = error.rel.max(gap / size);
+        error.abs = error.abs.max(gap);
+        let far = |a: Vec3, b: Vec3| (a.simd() - b.simd()).abs();
+        let mut rhs = [0.0f32; 3];
+        for ((stored, fresh), rhs) in stored.iter_mut().zip(rows.iter()).zip(&mut rhs).take(used) {
+            stored.c = fresh.c;
+            *rhs = -fresh.c;
+            // Every row has a linear part: its angular parts are lever arms.
+            let angular = far(stored.ang_a, fresh.ang_a).max(far(stored.ang_b, fresh.ang_b));
+            *drift = drift.max(far(stored.lin, fresh.lin)).max(angular / size);
+        }
+        self.x[idx] = flush(Vec3A::from_array(rhs));
+        true
     }
 
     /// One Newton step `J Δx = −C(x)` along `M⁻¹ Jᵀ` of the current
@@ -1017,7 +1067,7 @@ impl JointForest {
                 let (then, now) = (inv_i.simd(), m.inv_i.simd());
                 // Not NaN-proof the way `f32::max` is: a change that is not
                 // a number counts as moved.
-                !(largest(now - then) <= tolerance * largest(then)) || m.inv_mass != inv_mass
+                beyond(largest(now - then), tolerance * largest(then)) || m.inv_mass != inv_mass
             })
         })
     }
@@ -1434,7 +1484,9 @@ struct JointError {
 
 /// Node `n`'s three rows at the current poses, for a substep of `h`, with
 /// the joint's error added to `error` at its first node (`six` keeps the
-/// six rows of the last joint made, so its second node reuses them).
+/// six rows of the last joint made, so its second node reuses them), into
+/// `out`.
+#[allow(clippy::too_many_arguments)]
 fn node_rows(
     n: &Node,
     joints: &[JointConstraint],
@@ -1443,14 +1495,15 @@ fn node_rows(
     elapsed: f32,
     six: &mut (u32, [JointRow; 6]),
     error: &mut JointError,
-) -> [JointRow; 3] {
+    out: &mut [JointRow; 3],
+) {
     let j = &joints[n.joint as usize];
     let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
-    if let Some(row) = j.simple_rows(a, b, elapsed) {
-        let gap = Vec3::new(row[0].c, row[1].c, row[2].c).length();
+    if j.simple_rows_into(a, b, elapsed, out) {
+        let gap = Vec3::new(out[0].c, out[1].c, out[2].c).length();
         error.rel = error.rel.max(gap / j.size());
         error.abs = error.abs.max(gap);
-        return row;
+        return;
     }
     if six.0 != n.joint {
         six.0 = n.joint;
@@ -1461,7 +1514,14 @@ fn node_rows(
         error.limit = error.limit.max(limit);
     }
     let g = 3 * n.group as usize;
-    [six.1[g], six.1[g + 1], six.1[g + 2]]
+    out.copy_from_slice(&six.1[g..g + 3]);
+}
+
+/// Whether `x` is past `limit`, or either is not a number (a drift or a
+/// change that is not a number counts as moved).
+#[inline(always)]
+fn beyond(x: f32, limit: f32) -> bool {
+    !matches!(x.partial_cmp(&limit), Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal))
 }
 
 /// The largest entry of a block in size (lane-wise maxima; a NaN entry may

@@ -463,8 +463,16 @@ impl JointConstraint {
     /// `None` for the other kinds.
     #[inline]
     pub(super) fn simple_rows(&self, a: &SolverState, b: &SolverState, elapsed: f32) -> Option<[JointRow; 3]> {
+        let mut rows = [JointRow::default(); 3];
+        self.simple_rows_into(a, b, elapsed, &mut rows).then_some(rows)
+    }
+
+    /// [`Self::simple_rows`] into `rows`; false (and `rows` as it was) for
+    /// the other kinds.
+    #[inline]
+    pub(super) fn simple_rows_into(&self, a: &SolverState, b: &SolverState, elapsed: f32, rows: &mut [JointRow; 3]) -> bool {
         if let Row::Rows(_) = self.row {
-            return None;
+            return false;
         }
         let (r_a, r_b, d) = self.geometry(a, b);
         match self.row {
@@ -472,12 +480,14 @@ impl JointConstraint {
                 let n = d.normalize_or_zero();
                 let len = d.length();
                 let c = if len < 1e-6 { 0.0 } else { len - Self::rest_length(length, drive_rate, elapsed).0 };
-                let first = JointRow { lin: n, ang_a: -r_a.cross(n), ang_b: r_b.cross(n), c, kind: RowKind::Locked };
-                Some([first, JointRow::default(), JointRow::default()])
+                rows[0] = JointRow { lin: n, ang_a: -r_a.cross(n), ang_b: r_b.cross(n), c, kind: RowKind::Locked };
+                rows[1] = JointRow::default();
+                rows[2] = JointRow::default();
             }
-            Row::Ball => Some(point_rows(r_a, r_b, d)),
-            Row::Rows(_) => None,
+            Row::Ball => *rows = point_rows(r_a, r_b, d),
+            Row::Rows(_) => return false,
         }
+        true
     }
 
     /// The row on a hinge's or slider's free axis: its limit where it
