@@ -1731,12 +1731,20 @@ mod tests {
         for j in w.joint_handles().collect::<Vec<_>>() {
             assert_eq!(w.joints[w.joint_dense(j).unwrap()].impulse, [0.0; 6]);
         }
-        // The state is one restore accepts, and the next healthy step clears the report.
-        World::restore(&w.snapshot()).unwrap();
+        // The direct solver's factorisations were of poses the island no
+        // longer has: forgotten, so the next step factors the chain anew.
+        assert!(w.kept_factors().is_none());
+        // The state is one restore accepts, and the next healthy step clears
+        // the report, in the restored world as in this one.
+        let mut restored = World::restore(&w.snapshot()).unwrap();
         w.fault = None;
         w.step(1.0 / 60.0).unwrap();
+        restored.step(1.0 / 60.0).unwrap();
         assert!(w.quarantined().is_empty());
         assert_eq!(w.stats().quarantined, 0);
+        assert!(w.stats().joint_factorizations >= 1);
+        assert_eq!(w.snapshot(), restored.snapshot());
+        assert!(w.kept_factors().is_some(), "a healthy step keeps them again");
     }
 
     #[test]
