@@ -222,6 +222,37 @@ pub(crate) struct JointConstraint {
     pub(super) total: (Vec3, Vec3),
     /// See [`Self::size`].
     size: f32,
+    /// What the iterative passes read of a distance or ball joint's poses,
+    /// made by the first pass at them (see [`solve`]).
+    poses: PoseTerms,
+}
+
+/// The terms of a distance or unlimited ball joint's iterative row that
+/// depend only on the poses (and the inverse inertias, which turn with
+/// them): made once per pose epoch (the solver bumps it whenever positions
+/// move) and read by every pass until then, the relax passes of one substep
+/// and the biased passes of the next. The values are those each pass
+/// computed for itself before, so results are the same bit for bit.
+#[derive(Copy, Clone, Debug)]
+struct PoseTerms {
+    /// The epoch they were made at (`u32::MAX`: not yet).
+    epoch: u32,
+    r_a: Vec3,
+    r_b: Vec3,
+    /// Distance: the axis and the anchors' distance (0 below 1e-6: no
+    /// axis); ball: the separation `d` and its length.
+    axis: Vec3,
+    length: f32,
+    /// Distance: the seed's row along the axis.
+    row: Row1<f32>,
+    /// Ball: the inverse of the point mass matrix.
+    inverse: Mat3,
+}
+
+impl Default for PoseTerms {
+    fn default() -> PoseTerms {
+        PoseTerms { epoch: u32::MAX, r_a: Vec3::ZERO, r_b: Vec3::ZERO, axis: Vec3::ZERO, length: 0.0, row: Row1::default(), inverse: Mat3::ZERO }
+    }
 }
 
 /// `q` with a non-negative scalar part (the same rotation).
@@ -631,6 +662,7 @@ impl JointConstraint {
             impulse: [0.0; 6],
             substep: [0.0; 6],
             total: (Vec3::ZERO, Vec3::ZERO),
+            poses: PoseTerms::default(),
         }
     }
 }
@@ -703,6 +735,7 @@ pub(crate) fn warm_start(
 /// One pass over the joints the direct solver does not take
 /// (`in_forest[k]` false). `elapsed` is the time from the step start to the
 /// end of this substep (where a driven rest length has got to).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn solve(
     joints: &mut [JointConstraint],
     in_forest: &[bool],
@@ -711,6 +744,7 @@ pub(crate) fn solve(
     ctx: &StepContext,
     elapsed: f32,
     use_bias: bool,
+    epoch: u32,
 ) -> Errors {
     let mut errors = Errors::default();
     for (k, j) in joints.iter_mut().enumerate() {
@@ -720,16 +754,32 @@ pub(crate) fn solve(
         let (mut a, mut b) = (states[j.a as usize], states[j.b as usize]);
         let (ma, mb) = (&masses[j.a as usize], &masses[j.b as usize]);
         let j_size = j.size();
-        let (r_a, r_b, d) = j.geometry(&a, &b);
+        if j.poses.epoch != epoch && !matches!(j.row, Row::Rows(_)) {
+            let (r_a, r_b, d) = j.geometry(&a, &b);
+            let mut p = PoseTerms { epoch, r_a, r_b, ..PoseTerms::default() };
+            if let Row::Distance { .. } = j.row {
+                let len = d.length();
+                if len >= 1e-6 {
+                    p.axis = d / len;
+                    p.length = len;
+                    p.row = Row1::new(p.axis.into(), r_a.into(), r_b.into(), ma.inv_mass, mb.inv_mass, &ma.inv_i.into(), &mb.inv_i.into());
+                }
+            } else {
+                (p.axis, p.length) = (d, d.length());
+                p.inverse = point_mass_matrix(ma, mb, r_a, r_b).inverse();
+            }
+            j.poses = p;
+        }
+        let PoseTerms { r_a, r_b, axis, length: len, row, inverse, .. } = j.poses;
+        let (r_a, r_b, d) = if let Row::Rows(_) = j.row { j.geometry(&a, &b) } else { (r_a, r_b, axis) };
         let dv = b.point_velocity(r_b) - a.point_velocity(r_a);
         match &mut j.row {
             Row::Distance { length, drive_rate, spring } => {
-                let len = d.length();
-                if len < 1e-6 {
+                if len == 0.0 {
                     // No direction: the seed's Normalise() of a zero vector.
                     continue;
                 }
-                let n = d / len;
+                let n = axis;
                 let (rest, rate) = JointConstraint::rest_length(*length, *drive_rate, elapsed);
                 let c = len - rest;
                 let soft = match spring {
@@ -740,7 +790,6 @@ pub(crate) fn solve(
                 let position_bias = if spring.is_some() || use_bias { soft.bias_rate * c } else { 0.0 };
                 let bias = position_bias - rate;
                 // The seed's row along n: λ = −(JV + b)/m_c, softened (see `Soft`).
-                let row = Row1::new(n.into(), r_a.into(), r_b.into(), ma.inv_mass, mb.inv_mass, &ma.inv_i.into(), &mb.inv_i.into());
                 let (mut va, mut vb) = (velocity(&a), velocity(&b));
                 let jv = row.velocity(n.into(), &va, &vb);
                 errors.add(c.abs(), c.abs() / j_size, (jv + bias).abs());
@@ -753,10 +802,9 @@ pub(crate) fn solve(
             Row::Ball => {
                 let soft = if use_bias { ctx.joint_soft } else { Soft::RIGID };
                 let bias = d * soft.bias_rate;
-                errors.add(d.length(), d.length() / j_size, (dv + bias).length());
-                let k = point_mass_matrix(ma, mb, r_a, r_b);
+                errors.add(len, len / j_size, (dv + bias).length());
                 let impulse = Vec3::from_slice(&j.impulse[..3]);
-                let lambda = -(k.inverse() * (dv + bias)) * soft.mass_scale - impulse * soft.impulse_scale;
+                let lambda = -(inverse * (dv + bias)) * soft.mass_scale - impulse * soft.impulse_scale;
                 (impulse + lambda).write_to_slice(&mut j.impulse[..3]);
                 j.total.0 += lambda;
                 apply_impulse(&mut a, ma, -lambda, r_a);

@@ -144,6 +144,9 @@ pub(crate) struct Solver {
     /// joints as indices into the step's joints; see
     /// [`island::JointForest::adopt`]).
     pub(crate) restored: Option<(u64, KeptFactors)>,
+    /// Bumped whenever positions move within a step: the iterative joints
+    /// keep what they read of the poses while it holds (see `joint::solve`).
+    pose_epoch: u32,
     /// Per solver body: whether it has a contact this step.
     touching: Vec<bool>,
     /// Per body: whether a joint holds it.
@@ -250,6 +253,9 @@ impl Solver {
         let mut times = SolverTimes::default();
         let mut t = Laps::start(ctx.profile);
         self.load(bodies);
+        // The joints are prepared anew below, with no pose terms: epochs
+        // need only differ within the step.
+        self.pose_epoch = 0;
         let has_joints = !joints.is_empty();
         let has_contacts = !contact_set.manifolds.is_empty();
         // The world anchor of joints with no body A is this static body.
@@ -359,6 +365,7 @@ impl Solver {
             if direct {
                 let last = substep + 1 == ctx.substeps;
                 self.forest.post_stabilize(&self.joints, &mut self.states, &self.masses, ctx, elapsed, last);
+                self.pose_epoch += 1;
             }
             if has_contacts {
                 for (theta, s) in self.theta.iter_mut().zip(&self.states) {
@@ -442,7 +449,7 @@ impl Solver {
     fn solve_pass(&mut self, ctx: &StepContext, elapsed: f32, use_bias: bool, direct: bool, contacts: bool, measure: bool, trees_last: bool) -> SolverErrors {
         let mut errors = SolverErrors::default();
         if !self.joints.is_empty() {
-            let e = joint::solve(&mut self.joints, &self.forest.in_forest, &mut self.states, &self.masses, ctx, elapsed, use_bias);
+            let e = joint::solve(&mut self.joints, &self.forest.in_forest, &mut self.states, &self.masses, ctx, elapsed, use_bias, self.pose_epoch);
             errors.joint = e.position;
             errors.joint_relative = e.relative;
             errors.velocity_residual = e.velocity;
@@ -532,6 +539,7 @@ impl Solver {
     /// follows the rotation only where joints read it (contact rows use the
     /// step start's, folded in when they were prepared).
     fn integrate_positions(&mut self, ctx: &StepContext, joints: bool) {
+        self.pose_epoch += 1;
         let h = ctx.h;
         for ((s, m), f) in self.states.iter_mut().zip(&mut self.masses).zip(&self.frames) {
             if s.v == Vec3::ZERO && s.w == Vec3::ZERO {
