@@ -243,15 +243,17 @@ struct PoseTerms {
     /// axis); ball: the separation `d` and its length.
     axis: Vec3,
     length: f32,
-    /// Distance: the seed's row along the axis.
+    /// Distance: the seed's row along the axis; the axis as the warm start
+    /// takes it (`normalize_or_zero`, a reciprocal, not the division).
     row: Row1<f32>,
+    unit: Vec3,
     /// Ball: the inverse of the point mass matrix.
     inverse: Mat3,
 }
 
 impl Default for PoseTerms {
     fn default() -> PoseTerms {
-        PoseTerms { epoch: u32::MAX, r_a: Vec3::ZERO, r_b: Vec3::ZERO, axis: Vec3::ZERO, length: 0.0, row: Row1::default(), inverse: Mat3::ZERO }
+        PoseTerms { epoch: u32::MAX, r_a: Vec3::ZERO, r_b: Vec3::ZERO, axis: Vec3::ZERO, length: 0.0, row: Row1::default(), unit: Vec3::ZERO, inverse: Mat3::ZERO }
     }
 }
 
@@ -667,6 +669,32 @@ impl JointConstraint {
     }
 }
 
+impl JointConstraint {
+    /// Makes [`PoseTerms`] at the current poses unless they are this
+    /// `epoch`'s already (a distance or unlimited ball joint).
+    #[inline]
+    fn update_poses(&mut self, a: &SolverState, b: &SolverState, ma: &SolverMass, mb: &SolverMass, epoch: u32) {
+        if self.poses.epoch == epoch {
+            return;
+        }
+        let (r_a, r_b, d) = self.geometry(a, b);
+        let mut p = PoseTerms { epoch, r_a, r_b, ..PoseTerms::default() };
+        if let Row::Distance { .. } = self.row {
+            p.unit = d.normalize_or_zero();
+            let len = d.length();
+            if len >= 1e-6 {
+                p.axis = d / len;
+                p.length = len;
+                p.row = Row1::new(p.axis.into(), r_a.into(), r_b.into(), ma.inv_mass, mb.inv_mass, &ma.inv_i.into(), &mb.inv_i.into());
+            }
+        } else {
+            (p.axis, p.length) = (d, d.length());
+            p.inverse = point_mass_matrix(ma, mb, r_a, r_b).inverse();
+        }
+        self.poses = p;
+    }
+}
+
 /// `Jᵀλ` of one row applied to its two bodies.
 #[inline]
 fn apply_row(row: &JointRow, lambda: f32, a: &mut SolverState, b: &mut SolverState, ma: &SolverMass, mb: &SolverMass) {
@@ -699,6 +727,7 @@ pub(crate) fn warm_start(
     masses: &[SolverMass],
     ctx: &StepContext,
     elapsed: f32,
+    epoch: u32,
 ) {
     for (k, j) in joints.iter_mut().enumerate() {
         if in_forest.get(k).copied().unwrap_or(false) {
@@ -706,9 +735,12 @@ pub(crate) fn warm_start(
         }
         let (mut a, mut b) = (states[j.a as usize], states[j.b as usize]);
         let (ma, mb) = (&masses[j.a as usize], &masses[j.b as usize]);
-        let (r_a, r_b, d) = j.geometry(&a, &b);
+        if !matches!(j.row, Row::Rows(_)) {
+            j.update_poses(&a, &b, ma, mb, epoch);
+        }
+        let (r_a, r_b) = (j.poses.r_a, j.poses.r_b);
         let impulse = match j.row {
-            Row::Distance { .. } => d.normalize_or_zero() * j.impulse[0],
+            Row::Distance { .. } => j.poses.unit * j.impulse[0],
             Row::Ball => Vec3::from_slice(&j.impulse[..3]),
             Row::Rows(_) => {
                 if j.impulse.iter().any(|&l| l != 0.0) {
@@ -754,21 +786,8 @@ pub(crate) fn solve(
         let (mut a, mut b) = (states[j.a as usize], states[j.b as usize]);
         let (ma, mb) = (&masses[j.a as usize], &masses[j.b as usize]);
         let j_size = j.size();
-        if j.poses.epoch != epoch && !matches!(j.row, Row::Rows(_)) {
-            let (r_a, r_b, d) = j.geometry(&a, &b);
-            let mut p = PoseTerms { epoch, r_a, r_b, ..PoseTerms::default() };
-            if let Row::Distance { .. } = j.row {
-                let len = d.length();
-                if len >= 1e-6 {
-                    p.axis = d / len;
-                    p.length = len;
-                    p.row = Row1::new(p.axis.into(), r_a.into(), r_b.into(), ma.inv_mass, mb.inv_mass, &ma.inv_i.into(), &mb.inv_i.into());
-                }
-            } else {
-                (p.axis, p.length) = (d, d.length());
-                p.inverse = point_mass_matrix(ma, mb, r_a, r_b).inverse();
-            }
-            j.poses = p;
+        if !matches!(j.row, Row::Rows(_)) {
+            j.update_poses(&a, &b, ma, mb, epoch);
         }
         let PoseTerms { r_a, r_b, axis, length: len, row, inverse, .. } = j.poses;
         let (r_a, r_b, d) = if let Row::Rows(_) = j.row { j.geometry(&a, &b) } else { (r_a, r_b, axis) };

@@ -329,7 +329,7 @@ impl Solver {
             }
             if ctx.warm_starting {
                 if has_joints {
-                    joint::warm_start(&mut self.joints, &self.forest.in_forest, &mut self.states, &self.masses, ctx, elapsed);
+                    joint::warm_start(&mut self.joints, &self.forest.in_forest, &mut self.states, &self.masses, ctx, elapsed, self.pose_epoch);
                 }
                 if has_contacts {
                     self.contacts.warm_start(&mut self.states);
