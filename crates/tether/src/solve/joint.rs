@@ -672,11 +672,15 @@ impl JointConstraint {
 impl JointConstraint {
     /// Makes [`PoseTerms`] at the current poses unless they are this
     /// `epoch`'s already (a distance or unlimited ball joint).
-    #[inline]
+    #[inline(always)]
     fn update_poses(&mut self, a: &SolverState, b: &SolverState, ma: &SolverMass, mb: &SolverMass, epoch: u32) {
-        if self.poses.epoch == epoch {
-            return;
+        if self.poses.epoch != epoch {
+            self.make_poses(a, b, ma, mb, epoch);
         }
+    }
+
+    #[inline(never)]
+    fn make_poses(&mut self, a: &SolverState, b: &SolverState, ma: &SolverMass, mb: &SolverMass, epoch: u32) {
         let (r_a, r_b, d) = self.geometry(a, b);
         let mut p = PoseTerms { epoch, r_a, r_b, ..PoseTerms::default() };
         if let Row::Distance { .. } = self.row {
