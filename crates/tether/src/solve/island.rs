@@ -1086,7 +1086,7 @@ impl JointForest {
     /// rows' linearisation exactly and leaves each motor's and free limit's
     /// coordinate where it is. (It used to have rows of its own, which took
     /// a second factorisation per substep wherever a joint had a limit or a
-    /// motor.) A factorisation is made again only where [`Self::stale`]
+    /// motor.) A factorisation is made again only where [`TreeState::stale`]
     /// says the bodies moved: a tree at rest keeps the step's first.
     ///
     /// Each tree is projected on its own, and stops when it is within the

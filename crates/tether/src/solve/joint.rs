@@ -51,7 +51,7 @@
 //! substep (`C + h Ċ < 0`, with `C` the distance inside the limit), and
 //! then pushes only: speculatively, it lets the joint close the gap `C` in
 //! this substep and no more (`b = C/h`). A motor row is the implicit spring
-//! and damper of [`Motor`](crate::Motor): integrating `f = k(x* − x) +
+//! and damper of [`Motor`]: integrating `f = k(x* − x) +
 //! c(v* − ẋ)` at the end of the substep gives, for the substep's impulse
 //! `λ = h f`,
 //!

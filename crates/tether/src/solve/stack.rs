@@ -327,7 +327,7 @@ fn write(states: &mut [SolverState], index: u32, v: &Velocity<f32>) {
     <f32 as super::lane::Real>::scatter(states, index, v);
 }
 
-/// Scratch of [`StackSolver::select`], kept from step to step.
+/// Scratch of [`Selection::select`], kept from step to step.
 #[derive(Default, Clone)]
 pub(super) struct Selection {
     parent: Vec<u32>,

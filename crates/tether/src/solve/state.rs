@@ -8,8 +8,8 @@
 //! row), so only the joint solvers read it during a pass.
 //!
 //! Fixed bodies have no state of their own: a contact with one names the
-//! [`FIXED`](super::lane::FIXED) sentinel, read as zero velocity and never
-//! written.
+//! static state after the bodies' with the [`READ_ONLY`](super::lane::READ_ONLY)
+//! bit set, read as zero velocity and never written.
 
 use crate::{Mat3, Quat, Vec3};
 
