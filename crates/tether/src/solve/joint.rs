@@ -781,58 +781,79 @@ pub(crate) fn solve(
     elapsed: f32,
     use_bias: bool,
     epoch: u32,
+    measure: bool,
 ) -> Errors {
     let mut errors = Errors::default();
     for (k, j) in joints.iter_mut().enumerate() {
         if in_forest.get(k).copied().unwrap_or(false) {
             continue;
         }
-        let (mut a, mut b) = (states[j.a as usize], states[j.b as usize]);
-        let (ma, mb) = (&masses[j.a as usize], &masses[j.b as usize]);
+        let (ia, ib) = (j.a as usize, j.b as usize);
+        let (ma, mb) = (&masses[ia], &masses[ib]);
         let j_size = j.size();
         if !matches!(j.row, Row::Rows(_)) {
-            j.update_poses(&a, &b, ma, mb, epoch);
-        }
-        let PoseTerms { r_a, r_b, axis, length: len, row, inverse, .. } = j.poses;
-        let (r_a, r_b, d) = if let Row::Rows(_) = j.row { j.geometry(&a, &b) } else { (r_a, r_b, axis) };
-        let dv = b.point_velocity(r_b) - a.point_velocity(r_a);
-        match &mut j.row {
-            Row::Distance { length, drive_rate, spring } => {
-                if len == 0.0 {
-                    // No direction: the seed's Normalise() of a zero vector.
-                    continue;
+            // A distance or ball joint reads only the bodies' velocities
+            // here (its pose terms hold what it needs of the poses) and
+            // writes back only them, to the bodies an impulse may move.
+            j.update_poses(&states[ia], &states[ib], ma, mb, epoch);
+            let PoseTerms { r_a, r_b, axis, length: len, row, inverse, .. } = j.poses;
+            let (mut va, mut vb) = (velocity(&states[ia]), velocity(&states[ib]));
+            match &mut j.row {
+                Row::Distance { length, drive_rate, spring } => {
+                    if len == 0.0 {
+                        // No direction: the seed's Normalise() of a zero vector.
+                        continue;
+                    }
+                    let n = axis;
+                    let (rest, rate) = JointConstraint::rest_length(*length, *drive_rate, elapsed);
+                    let c = len - rest;
+                    let soft = match spring {
+                        Some(s) => *s,
+                        None if use_bias => ctx.joint_soft,
+                        None => Soft::RIGID,
+                    };
+                    let position_bias = if spring.is_some() || use_bias { soft.bias_rate * c } else { 0.0 };
+                    let bias = position_bias - rate;
+                    // The seed's row along n: λ = −(JV + b)/m_c, softened (see `Soft`).
+                    let jv = row.velocity(n.into(), &va, &vb);
+                    if measure {
+                        errors.add(c.abs(), c.abs() / j_size, (jv + bias).abs());
+                    }
+                    let lambda = row.impulse(jv, bias, soft.mass_scale, soft.impulse_scale, j.impulse[0]);
+                    j.impulse[0] += lambda;
+                    j.total.0 += n * lambda;
+                    row.apply(n.into(), ma.inv_mass, mb.inv_mass, &mut va, &mut vb, lambda);
                 }
-                let n = axis;
-                let (rest, rate) = JointConstraint::rest_length(*length, *drive_rate, elapsed);
-                let c = len - rest;
-                let soft = match spring {
-                    Some(s) => *s,
-                    None if use_bias => ctx.joint_soft,
-                    None => Soft::RIGID,
-                };
-                let position_bias = if spring.is_some() || use_bias { soft.bias_rate * c } else { 0.0 };
-                let bias = position_bias - rate;
-                // The seed's row along n: λ = −(JV + b)/m_c, softened (see `Soft`).
-                let (mut va, mut vb) = (velocity(&a), velocity(&b));
-                let jv = row.velocity(n.into(), &va, &vb);
-                errors.add(c.abs(), c.abs() / j_size, (jv + bias).abs());
-                let lambda = row.impulse(jv, bias, soft.mass_scale, soft.impulse_scale, j.impulse[0]);
-                j.impulse[0] += lambda;
-                j.total.0 += n * lambda;
-                row.apply(n.into(), ma.inv_mass, mb.inv_mass, &mut va, &mut vb, lambda);
-                (a.v, a.w, b.v, b.w) = (va.v.into(), va.w.into(), vb.v.into(), vb.w.into());
+                Row::Ball => {
+                    let d = axis;
+                    let soft = if use_bias { ctx.joint_soft } else { Soft::RIGID };
+                    let bias = d * soft.bias_rate;
+                    let (v_a, w_a, v_b, w_b): (Vec3, Vec3, Vec3, Vec3) = (va.v.into(), va.w.into(), vb.v.into(), vb.w.into());
+                    let dv = (v_b + w_b.cross(r_b)) - (v_a + w_a.cross(r_a));
+                    if measure {
+                        errors.add(len, len / j_size, (dv + bias).length());
+                    }
+                    let impulse = Vec3::from_slice(&j.impulse[..3]);
+                    let lambda = -(inverse * (dv + bias)) * soft.mass_scale - impulse * soft.impulse_scale;
+                    (impulse + lambda).write_to_slice(&mut j.impulse[..3]);
+                    j.total.0 += lambda;
+                    // `apply_impulse` on each body: v += p m⁻¹, ω += I⁻¹ (r × p).
+                    let p = -lambda;
+                    (va.v, va.w) = ((v_a + p * ma.inv_mass).into(), (w_a + ma.inv_i * r_a.cross(p)).into());
+                    (vb.v, vb.w) = ((v_b + lambda * mb.inv_mass).into(), (w_b + mb.inv_i * r_b.cross(lambda)).into());
+                }
+                Row::Rows(_) => unreachable!("rows joints take the general path"),
             }
-            Row::Ball => {
-                let soft = if use_bias { ctx.joint_soft } else { Soft::RIGID };
-                let bias = d * soft.bias_rate;
-                errors.add(len, len / j_size, (dv + bias).length());
-                let impulse = Vec3::from_slice(&j.impulse[..3]);
-                let lambda = -(inverse * (dv + bias)) * soft.mass_scale - impulse * soft.impulse_scale;
-                (impulse + lambda).write_to_slice(&mut j.impulse[..3]);
-                j.total.0 += lambda;
-                apply_impulse(&mut a, ma, -lambda, r_a);
-                apply_impulse(&mut b, mb, lambda, r_b);
+            for (i, m, v) in [(ia, ma, va), (ib, mb, vb)] {
+                if m.inv_mass > 0.0 {
+                    (states[i].v, states[i].w) = (v.v.into(), v.w.into());
+                }
             }
+            continue;
+        }
+        let (mut a, mut b) = (states[ia], states[ib]);
+        match &mut j.row {
+            Row::Distance { .. } | Row::Ball => unreachable!("solved above"),
             Row::Rows(_) => {
                 let rows = j.rows(&a, &b, ctx.h, elapsed);
                 let (lin, ang) = JointConstraint::row_errors(&rows);

@@ -449,7 +449,7 @@ impl Solver {
     fn solve_pass(&mut self, ctx: &StepContext, elapsed: f32, use_bias: bool, direct: bool, contacts: bool, measure: bool, trees_last: bool) -> SolverErrors {
         let mut errors = SolverErrors::default();
         if !self.joints.is_empty() {
-            let e = joint::solve(&mut self.joints, &self.forest.in_forest, &mut self.states, &self.masses, ctx, elapsed, use_bias, self.pose_epoch);
+            let e = joint::solve(&mut self.joints, &self.forest.in_forest, &mut self.states, &self.masses, ctx, elapsed, use_bias, self.pose_epoch, measure);
             errors.joint = e.position;
             errors.joint_relative = e.relative;
             errors.velocity_residual = e.velocity;
