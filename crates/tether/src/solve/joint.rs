@@ -737,15 +737,26 @@ pub(crate) fn warm_start(
         if in_forest.get(k).copied().unwrap_or(false) {
             continue;
         }
-        let (mut a, mut b) = (states[j.a as usize], states[j.b as usize]);
-        let (ma, mb) = (&masses[j.a as usize], &masses[j.b as usize]);
+        let (ia, ib) = (j.a as usize, j.b as usize);
+        let (ma, mb) = (&masses[ia], &masses[ib]);
         if !matches!(j.row, Row::Rows(_)) {
-            j.update_poses(&a, &b, ma, mb, epoch);
+            // As in `solve`: velocities only, of the bodies an impulse moves.
+            j.update_poses(&states[ia], &states[ib], ma, mb, epoch);
+            let impulse = match j.row {
+                Row::Distance { .. } => j.poses.unit * j.impulse[0],
+                _ => Vec3::from_slice(&j.impulse[..3]),
+            };
+            j.total.0 += impulse;
+            for (i, m, p, r) in [(ia, ma, -impulse, j.poses.r_a), (ib, mb, impulse, j.poses.r_b)] {
+                if m.inv_mass > 0.0 {
+                    apply_impulse(&mut states[i], m, p, r);
+                }
+            }
+            continue;
         }
-        let (r_a, r_b) = (j.poses.r_a, j.poses.r_b);
-        let impulse = match j.row {
-            Row::Distance { .. } => j.poses.unit * j.impulse[0],
-            Row::Ball => Vec3::from_slice(&j.impulse[..3]),
+        let (mut a, mut b) = (states[ia], states[ib]);
+        match j.row {
+            Row::Distance { .. } | Row::Ball => unreachable!("warm started above"),
             Row::Rows(_) => {
                 if j.impulse.iter().any(|&l| l != 0.0) {
                     let rows = j.rows(&a, &b, ctx.h, elapsed);
@@ -758,13 +769,8 @@ pub(crate) fn warm_start(
                     }
                     write_back(states, masses, j, a, b);
                 }
-                continue;
             }
-        };
-        j.total.0 += impulse;
-        apply_impulse(&mut a, ma, -impulse, r_a);
-        apply_impulse(&mut b, mb, impulse, r_b);
-        write_back(states, masses, j, a, b);
+        }
     }
 }
 
