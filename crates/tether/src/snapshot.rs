@@ -654,6 +654,13 @@ fn write_kept(w: &mut Writer, kept: &KeptFactors) {
     }
 }
 
+/// Whether some key comes more than once.
+fn repeats<T: Ord>(keys: impl Iterator<Item = T>) -> bool {
+    let mut keys: Vec<T> = keys.collect();
+    keys.sort_unstable();
+    keys.windows(2).any(|w| w[0] == w[1])
+}
+
 fn read_kept(r: &mut Reader, world: &World) -> Result<KeptFactors, Error> {
     let mut kept = KeptFactors::default();
     let n = r.len(8)?;
@@ -666,9 +673,7 @@ fn read_kept(r: &mut Reader, world: &World) -> Result<KeptFactors, Error> {
         let rows = [read_row(r, &what)?, read_row(r, &what)?, read_row(r, &what)?];
         kept.nodes.push((joint, group, rows));
     }
-    let mut nodes: Vec<_> = kept.nodes.iter().map(|n| (n.0, n.1)).collect();
-    nodes.sort_unstable();
-    if nodes.windows(2).any(|w| w[0] == w[1]) {
+    if repeats(kept.nodes.iter().map(|n| (n.0, n.1))) {
         return Err(bad("a kept factorisation names a joint's rows twice"));
     }
     let n = r.len(44)?;
@@ -687,9 +692,7 @@ fn read_kept(r: &mut Reader, world: &World) -> Result<KeptFactors, Error> {
         }
         kept.bodies.push((body, inv_mass, Mat3::from_cols_array(&inv_i)));
     }
-    let mut bodies: Vec<_> = kept.bodies.iter().map(|b| b.0).collect();
-    bodies.sort_unstable();
-    if bodies.windows(2).any(|w| w[0] == w[1]) {
+    if repeats(kept.bodies.iter().map(|b| b.0)) {
         return Err(bad("a kept factorisation names a body twice"));
     }
     Ok(kept)

@@ -643,19 +643,19 @@ impl JointForest {
     /// in a world restored from a snapshot, so that it steps on as the
     /// original would have.
     pub(crate) fn adopt(&mut self, kept: &KeptFactors, joints: &[JointConstraint], body_count: usize) {
+        // A kept body is a moving one (restore refuses any other): a mass
+        // here says it was kept.
         let mut masses = vec![SolverMass::IMMOVABLE; body_count];
-        let mut has_mass = vec![false; body_count];
         for &(body, inv_mass, inv_i) in &kept.bodies {
             if let Some(m) = masses.get_mut(body as usize) {
                 *m = SolverMass { inv_mass, inv_i };
-                has_mass[body as usize] = true;
             }
         }
         let mut nodes: Vec<_> = kept.nodes.iter().map(|&(joint, group, _)| (joint, group)).zip(0..).collect();
         nodes.sort_unstable();
         let find = |n: &Node| nodes.binary_search_by_key(&(n.joint, n.group), |x| x.0).ok().map(|k| nodes[k].1);
         for t in 0..self.trees.len() {
-            let whole = self.nodes(t).all(|idx| find(&self.order[idx]).is_some()) && self.bodies(t).iter().all(|&b| has_mass[b as usize]);
+            let whole = self.nodes(t).all(|idx| find(&self.order[idx]).is_some()) && self.bodies(t).iter().all(|&b| masses[b as usize].inv_mass > 0.0);
             if !whole {
                 continue;
             }
@@ -942,10 +942,8 @@ impl JointForest {
                     stored.c = fresh.c;
                     // A row with a linear part has lever arms (m) in its
                     // angular parts; an angular row's are unit axes.
-                    let far = |a: Vec3, b: Vec3| (a.simd() - b.simd()).abs();
-                    let angular = far(stored.ang_a, fresh.ang_a).max(far(stored.ang_b, fresh.ang_b));
                     let lever = if stored.lin == Vec3::ZERO { 1.0 } else { size };
-                    drift = drift.max(far(stored.lin, fresh.lin)).max(angular / lever);
+                    drift = drift.max(row_drift(stored, fresh, lever));
                 } else if stored.is_off() {
                     grew = true;
                 }
@@ -988,18 +986,14 @@ impl JointForest {
             // (`rows` holds the fresh rows all the same.)
             return false;
         }
-        let gap = Vec3::new(rows[0].c, rows[1].c, rows[2].c).length();
+        error.add_gap(rows, j.size());
         let size = j.size();
-        error.rel = error.rel.max(gap / size);
-        error.abs = error.abs.max(gap);
-        let far = |a: Vec3, b: Vec3| (a.simd() - b.simd()).abs();
         let mut rhs = [0.0f32; 3];
         for ((stored, fresh), rhs) in stored.iter_mut().zip(rows.iter()).zip(&mut rhs).take(used) {
             stored.c = fresh.c;
             *rhs = -fresh.c;
             // Every row has a linear part: its angular parts are lever arms.
-            let angular = far(stored.ang_a, fresh.ang_a).max(far(stored.ang_b, fresh.ang_b));
-            *drift = drift.max(far(stored.lin, fresh.lin)).max(angular / size);
+            *drift = drift.max(row_drift(stored, fresh, size));
         }
         self.x[idx] = flush(Vec3A::from_array(rhs));
         true
@@ -1482,6 +1476,17 @@ struct JointError {
     limit: f32,
 }
 
+impl JointError {
+    /// Adds a distance or unlimited ball joint's error: the length of its
+    /// rows' `C` (`size`: the joint's).
+    #[inline]
+    fn add_gap(&mut self, rows: &[JointRow; 3], size: f32) {
+        let gap = Vec3::new(rows[0].c, rows[1].c, rows[2].c).length();
+        self.rel = self.rel.max(gap / size);
+        self.abs = self.abs.max(gap);
+    }
+}
+
 /// Node `n`'s three rows at the current poses, for a substep of `h`, with
 /// the joint's error added to `error` at its first node (`six` keeps the
 /// six rows of the last joint made, so its second node reuses them), into
@@ -1500,9 +1505,7 @@ fn node_rows(
     let j = &joints[n.joint as usize];
     let (a, b) = (&bodies[j.a as usize], &bodies[j.b as usize]);
     if j.simple_rows_into(a, b, elapsed, out) {
-        let gap = Vec3::new(out[0].c, out[1].c, out[2].c).length();
-        error.rel = error.rel.max(gap / j.size());
-        error.abs = error.abs.max(gap);
+        error.add_gap(out, j.size());
         return;
     }
     if six.0 != n.joint {
@@ -1515,6 +1518,17 @@ fn node_rows(
     }
     let g = 3 * n.group as usize;
     out.copy_from_slice(&six.1[g..g + 3]);
+}
+
+/// How far a row's Jacobian moved from `stored` to `fresh`, entry by entry
+/// (lane-wise), its angular parts divided by `lever` (the joint's size for a
+/// row with a linear part, whose angular parts are lever arms; 1 for an
+/// angular row's unit axes).
+#[inline(always)]
+fn row_drift(stored: &JointRow, fresh: &JointRow, lever: f32) -> Vec3A {
+    let far = |a: Vec3, b: Vec3| (a.simd() - b.simd()).abs();
+    let angular = far(stored.ang_a, fresh.ang_a).max(far(stored.ang_b, fresh.ang_b));
+    far(stored.lin, fresh.lin).max(angular / lever)
 }
 
 /// Whether `x` is past `limit`, or either is not a number (a drift or a
@@ -1561,7 +1575,7 @@ fn zero_below(v: Vec3A, floor: f32) -> Vec3A {
 /// keeps every entry.
 #[inline(always)]
 fn flush_cols(m: Mat3A) -> Mat3A {
-    let floor = NEGLIGIBLE * m.x_axis.abs().max(m.y_axis.abs()).max(m.z_axis.abs()).max_element();
+    let floor = NEGLIGIBLE * largest(m);
     Mat3A::from_cols(zero_below(m.x_axis, floor), zero_below(m.y_axis, floor), zero_below(m.z_axis, floor))
 }
 

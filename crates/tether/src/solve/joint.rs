@@ -747,29 +747,32 @@ pub(crate) fn warm_start(
                 _ => Vec3::from_slice(&j.impulse[..3]),
             };
             j.total.0 += impulse;
-            for (i, m, p, r) in [(ia, ma, -impulse, j.poses.r_a), (ib, mb, impulse, j.poses.r_b)] {
-                if m.inv_mass > 0.0 {
-                    apply_impulse(&mut states[i], m, p, r);
-                }
-            }
+            apply_pair(states, (ia, ma, j.poses.r_a), (ib, mb, j.poses.r_b), impulse);
             continue;
         }
-        let (mut a, mut b) = (states[ia], states[ib]);
-        match j.row {
-            Row::Distance { .. } | Row::Ball => unreachable!("warm started above"),
-            Row::Rows(_) => {
-                if j.impulse.iter().any(|&l| l != 0.0) {
-                    let rows = j.rows(&a, &b, ctx.h, elapsed);
-                    let impulse = j.impulse;
-                    for (row, &l) in rows.iter().zip(&impulse) {
-                        if !row.is_off() && l != 0.0 {
-                            apply_row(row, l, &mut a, &mut b, ma, mb);
-                            j.add_total(row, l);
-                        }
-                    }
-                    write_back(states, masses, j, a, b);
+        if j.impulse.iter().any(|&l| l != 0.0) {
+            let (mut a, mut b) = (states[ia], states[ib]);
+            let rows = j.rows(&a, &b, ctx.h, elapsed);
+            let impulse = j.impulse;
+            for (row, &l) in rows.iter().zip(&impulse) {
+                if !row.is_off() && l != 0.0 {
+                    apply_row(row, l, &mut a, &mut b, ma, mb);
+                    j.add_total(row, l);
                 }
             }
+            write_back(states, masses, j, a, b);
+        }
+    }
+}
+
+/// The seed's velocity update for an impulse `p` on B (at its anchor offset)
+/// and `−p` on A, each applied by [`apply_impulse`] to the state itself, and
+/// only to a body an impulse may move.
+#[inline]
+fn apply_pair(states: &mut [SolverState], a: (usize, &SolverMass, Vec3), b: (usize, &SolverMass, Vec3), p: Vec3) {
+    for ((i, m, r), p) in [(a, -p), (b, p)] {
+        if m.inv_mass > 0.0 {
+            apply_impulse(&mut states[i], m, p, r);
         }
     }
 }
@@ -843,10 +846,8 @@ pub(crate) fn solve(
                     let lambda = -(inverse * (dv + bias)) * soft.mass_scale - impulse * soft.impulse_scale;
                     (impulse + lambda).write_to_slice(&mut j.impulse[..3]);
                     j.total.0 += lambda;
-                    // `apply_impulse` on each body: v += p m⁻¹, ω += I⁻¹ (r × p).
-                    let p = -lambda;
-                    (va.v, va.w) = ((v_a + p * ma.inv_mass).into(), (w_a + ma.inv_i * r_a.cross(p)).into());
-                    (vb.v, vb.w) = ((v_b + lambda * mb.inv_mass).into(), (w_b + mb.inv_i * r_b.cross(lambda)).into());
+                    apply_pair(states, (ia, ma, r_a), (ib, mb, r_b), lambda);
+                    continue;
                 }
                 Row::Rows(_) => unreachable!("rows joints take the general path"),
             }
@@ -858,79 +859,74 @@ pub(crate) fn solve(
             continue;
         }
         let (mut a, mut b) = (states[ia], states[ib]);
-        match &mut j.row {
-            Row::Distance { .. } | Row::Ball => unreachable!("solved above"),
-            Row::Rows(_) => {
-                let rows = j.rows(&a, &b, ctx.h, elapsed);
-                let (lin, ang) = JointConstraint::row_errors(&rows);
-                let mut residual = 0.0f32;
-                let mut lambda = [0.0f32; 6];
-                // Limits and motors first, one at a time, clamped on the
-                // accumulated impulse, so that the locked rows have the last
-                // word (the other order let a limit's impulse open a hinge's
-                // anchor by 2.7 cm).
-                for i in 0..6 {
-                    let row = &rows[i];
-                    match row.kind {
-                        RowKind::Off => j.impulse[i] = 0.0,
-                        RowKind::Locked => {}
-                        RowKind::Limit | RowKind::Motor { .. } => {
-                            let m = coupling(row, row, ma, mb) as f32;
-                            let (bias, gamma) = row.bias(ctx, use_bias);
-                            let e = row.velocity(&a, &b) + bias;
-                            if row.kind == RowKind::Limit {
-                                residual = residual.max((-e).max(0.0));
-                            }
-                            let delta = -(e + gamma * j.impulse[i]) / (m + gamma).max(f32::MIN_POSITIVE);
-                            let (lo, hi) = row.bounds();
-                            let total = (j.impulse[i] + delta).clamp(lo, hi);
-                            lambda[i] = total - j.impulse[i];
-                            apply_row(row, lambda[i], &mut a, &mut b, ma, mb);
-                        }
+        let rows = j.rows(&a, &b, ctx.h, elapsed);
+        let (lin, ang) = JointConstraint::row_errors(&rows);
+        let mut residual = 0.0f32;
+        let mut lambda = [0.0f32; 6];
+        // Limits and motors first, one at a time, clamped on the
+        // accumulated impulse, so that the locked rows have the last
+        // word (the other order let a limit's impulse open a hinge's
+        // anchor by 2.7 cm).
+        for i in 0..6 {
+            let row = &rows[i];
+            match row.kind {
+                RowKind::Off => j.impulse[i] = 0.0,
+                RowKind::Locked => {}
+                RowKind::Limit | RowKind::Motor { .. } => {
+                    let m = coupling(row, row, ma, mb) as f32;
+                    let (bias, gamma) = row.bias(ctx, use_bias);
+                    let e = row.velocity(&a, &b) + bias;
+                    if row.kind == RowKind::Limit {
+                        residual = residual.max((-e).max(0.0));
                     }
+                    let delta = -(e + gamma * j.impulse[i]) / (m + gamma).max(f32::MIN_POSITIVE);
+                    let (lo, hi) = row.bounds();
+                    let total = (j.impulse[i] + delta).clamp(lo, hi);
+                    lambda[i] = total - j.impulse[i];
+                    apply_row(row, lambda[i], &mut a, &mut b, ma, mb);
                 }
-                // The locked rows together: λ = −K⁻¹(JV + b), softened.
-                let soft = if use_bias { ctx.joint_soft } else { Soft::RIGID };
-                let mut locked = [0usize; 6];
-                let mut n = 0;
-                for (k, row) in rows.iter().enumerate() {
-                    if row.kind == RowKind::Locked {
-                        locked[n] = k;
-                        n += 1;
-                    }
-                }
-                let locked = &locked[..n];
-                if n > 0 {
-                    let mut kmat = [0.0f64; 36];
-                    let mut rhs = [0.0f64; 6];
-                    for (p, &i) in locked.iter().enumerate() {
-                        for (q, &k) in locked.iter().enumerate() {
-                            kmat[p * n + q] = coupling(&rows[i], &rows[k], ma, mb);
-                        }
-                        let (bias, _) = rows[i].bias(ctx, use_bias);
-                        let e = rows[i].velocity(&a, &b) + bias;
-                        residual = residual.max(e.abs());
-                        rhs[p] = -f64::from(e);
-                    }
-                    dense_spd_solve(&mut kmat[..n * n], &mut rhs[..n], n);
-                    for (p, &i) in locked.iter().enumerate() {
-                        lambda[i] = rhs[p] as f32 * soft.mass_scale - j.impulse[i] * soft.impulse_scale;
-                        apply_row(&rows[i], lambda[i], &mut a, &mut b, ma, mb);
-                    }
-                }
-                for i in 0..6 {
-                    if !rows[i].is_off() {
-                        j.impulse[i] += lambda[i];
-                    }
-                }
-                for (row, &l) in rows.iter().zip(&lambda) {
-                    if l != 0.0 && !row.is_off() {
-                        j.add_total(row, l);
-                    }
-                }
-                errors.add(lin, (lin / j_size).max(ang), residual);
             }
         }
+        // The locked rows together: λ = −K⁻¹(JV + b), softened.
+        let soft = if use_bias { ctx.joint_soft } else { Soft::RIGID };
+        let mut locked = [0usize; 6];
+        let mut n = 0;
+        for (k, row) in rows.iter().enumerate() {
+            if row.kind == RowKind::Locked {
+                locked[n] = k;
+                n += 1;
+            }
+        }
+        let locked = &locked[..n];
+        if n > 0 {
+            let mut kmat = [0.0f64; 36];
+            let mut rhs = [0.0f64; 6];
+            for (p, &i) in locked.iter().enumerate() {
+                for (q, &k) in locked.iter().enumerate() {
+                    kmat[p * n + q] = coupling(&rows[i], &rows[k], ma, mb);
+                }
+                let (bias, _) = rows[i].bias(ctx, use_bias);
+                let e = rows[i].velocity(&a, &b) + bias;
+                residual = residual.max(e.abs());
+                rhs[p] = -f64::from(e);
+            }
+            dense_spd_solve(&mut kmat[..n * n], &mut rhs[..n], n);
+            for (p, &i) in locked.iter().enumerate() {
+                lambda[i] = rhs[p] as f32 * soft.mass_scale - j.impulse[i] * soft.impulse_scale;
+                apply_row(&rows[i], lambda[i], &mut a, &mut b, ma, mb);
+            }
+        }
+        for i in 0..6 {
+            if !rows[i].is_off() {
+                j.impulse[i] += lambda[i];
+            }
+        }
+        for (row, &l) in rows.iter().zip(&lambda) {
+            if l != 0.0 && !row.is_off() {
+                j.add_total(row, l);
+            }
+        }
+        errors.add(lin, (lin / j_size).max(ang), residual);
         write_back(states, masses, j, a, b);
     }
     errors
