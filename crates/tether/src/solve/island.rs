@@ -1603,30 +1603,39 @@ pub(super) fn dense_cholesky(g: &mut [f64], m: usize) {
     let scale = (0..m).map(|i| g[i * m + i].abs()).fold(1e-300, f64::max);
     let floor = 1e-12 * scale;
     for j in 0..m {
-        let mut d = g[j * m + j];
-        for p in 0..j {
-            d -= g[j * m + p] * g[j * m + p];
-        }
+        let (done, rest) = g.split_at_mut((j + 1) * m);
+        let row_j = &mut done[j * m..];
+        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
         let l = if d > floor { d.sqrt() } else { floor.sqrt() };
-        g[j * m + j] = l;
-        for i in j + 1..m {
-            let mut s = g[i * m + j];
-            for p in 0..j {
-                s -= g[i * m + p] * g[j * m + p];
-            }
-            g[i * m + j] = s / l;
+        row_j[j] = l;
+        let row_j = &row_j[..j];
+        for row_i in rest.chunks_exact_mut(m) {
+            row_i[j] = (row_i[j] - dot(&row_i[..j], row_j)) / l;
         }
     }
+}
+
+/// `a · b` with four running sums (a single sum waits on each
+/// multiply-add before the next: the dense factorisation of a 32-point
+/// contact island was bound by that latency).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    let mut s = [0.0f64; 4];
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            s[k] += x[k] * y[k];
+        }
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
 /// Solves `L Lᵀ μ = b` in place for a factor from [`dense_cholesky`].
 pub(super) fn dense_substitute(g: &[f64], b: &mut [f64], m: usize) {
     for i in 0..m {
-        let mut s = b[i];
-        for p in 0..i {
-            s -= g[i * m + p] * b[p];
-        }
-        b[i] = s / g[i * m + i];
+        let row = &g[i * m..i * m + i];
+        b[i] = (b[i] - dot(row, &b[..i])) / g[i * m + i];
     }
     for i in (0..m).rev() {
         let mut s = b[i];

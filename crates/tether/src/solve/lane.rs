@@ -93,13 +93,25 @@ impl Real for f32 {
     fn lane(self, _: usize) -> f32 {
         self
     }
+    /// One comparison, as the lanes' `maxps` takes it (`o` where either
+    /// is NaN), not `f32::max`'s NaN handling: the scalar rows then give
+    /// what one lane of four would.
     #[inline]
     fn max(self, o: Self) -> Self {
-        f32::max(self, o)
+        if self > o {
+            self
+        } else {
+            o
+        }
     }
+    /// One comparison, as `minps` takes it (see [`Self::max`]).
     #[inline]
     fn min(self, o: Self) -> Self {
-        f32::min(self, o)
+        if self < o {
+            self
+        } else {
+            o
+        }
     }
     #[inline]
     fn sqrt(self) -> Self {

@@ -88,6 +88,8 @@ pub(super) struct StackSolver {
     /// row's right-hand side and change of impulse.
     free: Vec<usize>,
     ends: Vec<(Vec3, [End; 2])>,
+    /// Scratch of `push`: each block's rows, `start..end` in the island.
+    spans: Vec<(usize, usize)>,
     reduced: Vec<f64>,
     rhs: Vec<f64>,
     delta: Vec<f64>,
@@ -139,24 +141,55 @@ impl StackSolver {
             let blk = &scalar.blocks[r.block as usize];
             self.ends.push((blk.normal.lane(0), ends(blk, &scalar.points[r.point as usize].normal)));
         }
-        for i in 0..count {
-            let (ni, ei) = self.ends[i];
-            for j in 0..=i {
-                let (nj, ej) = self.ends[j];
-                // Through every body the two rows share (that can move).
-                let mut s = 0.0f32;
-                for &(u, sign_u, inv_m, ang, _) in &ei {
+        // Rows come block by block, and a block's rows share its bodies
+        // and normal: block pairs with no moving body in common (a cube on
+        // the ground and the next cube under the slab) couple no rows, and
+        // the others through one or two bodies known once per pair.
+        self.spans.clear();
+        let mut i = 0;
+        while i < count {
+            let block = self.rows[first + i].block;
+            let start = i;
+            while i < count && self.rows[first + i].block == block {
+                i += 1;
+            }
+            self.spans.push((start, i));
+        }
+        for (bi, &(si, ei_end)) in self.spans.iter().enumerate() {
+            for &(sj, ej_end) in &self.spans[..=bi] {
+                // The (end of i, end of j) pairs on a shared body, in the
+                // order the sum below has always taken them.
+                let (ends_i, ends_j) = (self.ends[si].1, self.ends[sj].1);
+                let mut shared = [(0usize, 0usize); 4];
+                let mut count_shared = 0;
+                for (eu, &(u, ..)) in ends_i.iter().enumerate() {
                     if u & READ_ONLY != 0 {
                         continue;
                     }
-                    for &(w, sign_w, _, _, k) in &ej {
+                    for (ew, &(w, ..)) in ends_j.iter().enumerate() {
                         if w == u {
-                            s += sign_u * sign_w * (inv_m * ni.dot(nj) + ang.dot(k));
+                            shared[count_shared] = (eu, ew);
+                            count_shared += 1;
                         }
                     }
                 }
-                self.matrix[entry + i * count + j] = f64::from(s);
-                self.matrix[entry + j * count + i] = f64::from(s);
+                if count_shared == 0 {
+                    continue;
+                }
+                for i in si..ei_end {
+                    let (ni, ei) = self.ends[i];
+                    for j in sj..ej_end.min(i + 1) {
+                        let (nj, ej) = self.ends[j];
+                        let mut s = 0.0f32;
+                        for &(eu, ew) in &shared[..count_shared] {
+                            let (_, sign_u, inv_m, ang, _) = ei[eu];
+                            let (_, sign_w, _, _, k) = ej[ew];
+                            s += sign_u * sign_w * (inv_m * ni.dot(nj) + ang.dot(k));
+                        }
+                        self.matrix[entry + i * count + j] = f64::from(s);
+                        self.matrix[entry + j * count + i] = f64::from(s);
+                    }
+                }
             }
         }
         // Four coplanar points between two bodies are four rows with three
@@ -200,16 +233,16 @@ impl StackSolver {
                     // Apart: close the gap within the substep, no further.
                     s * ctx.inv_h
                 } else if use_bias {
-                    (blk.soft.bias_rate * (s + blk.slop).min(0.0)).max(-ctx.max_push)
+                    larger(blk.soft.bias_rate * smaller(s + blk.slop, 0.0), -ctx.max_push)
                 } else {
                     0.0
                 };
                 let jv = p.normal.velocity(blk.normal, &va, &vb);
                 if p.normal_impulse > 0.0 {
-                    residual = residual.max((jv + bias).abs());
-                    error = error.max((jv + bias).abs());
+                    residual = larger(residual, (jv + bias).abs());
+                    error = larger(error, (jv + bias).abs());
                 } else if jv + bias < 0.0 {
-                    error = error.max(-(jv + bias));
+                    error = larger(error, -(jv + bias));
                 }
                 self.rhs.push(-f64::from(jv + bias));
             }
@@ -314,6 +347,27 @@ impl StackSolver {
                 break;
             }
         }
+    }
+}
+
+/// The larger of two numbers that are never NaN, by one comparison
+/// (`f32::max`'s NaN handling was a fifth of this pass's time).
+#[inline(always)]
+fn larger(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// The smaller of two numbers that are never NaN (see [`larger`]).
+#[inline(always)]
+fn smaller(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
     }
 }
 
