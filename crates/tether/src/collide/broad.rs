@@ -99,6 +99,32 @@ fn inside(p: &Proxy, outer: &Proxy) -> bool {
     }
 }
 
+/// Up to this many proxies the search tests every pair: the grid's sort,
+/// cells and neighbour cursors cost more than the pairs themselves
+/// (instructions: a cradle of 5 balls −7.4%, a chain of 10 links with a
+/// bob −2.2%, 50 overlapping boxes −2.8%; at 128, a 100-link chain +1.7%).
+const FEW: usize = 64;
+
+/// Every pair `(i, j)`, `i < j`, of boxes that overlap and are
+/// [`pairable`] into `pairs`, in order; returns how many were tested.
+fn every_pair(proxies: &[Proxy], pairs: &mut Vec<(u32, u32)>) -> usize {
+    let mut tested = 0;
+    for (i, a) in proxies.iter().enumerate() {
+        let Proxy::Box { center: ca, half: ha, activity: aa, sensor: sa } = *a else { continue };
+        for (j, b) in proxies.iter().enumerate().skip(i + 1) {
+            let Proxy::Box { center: cb, half: hb, activity: ab, sensor: sb } = *b else { continue };
+            if !pairable(aa, ab, sa || sb) {
+                continue;
+            }
+            tested += 1;
+            if aabb_overlap(ca, ha, cb, hb) {
+                pairs.push((i as u32, j as u32));
+            }
+        }
+    }
+    tested
+}
+
 /// Cells per axis are numbered within ±2²⁰; a box outside that range is
 /// treated as large.
 const CELL_RANGE: f32 = (1 << 20) as f32;
@@ -224,8 +250,13 @@ impl BroadPhase {
 
     /// The grid search: every pair of boxes of `proxies` that overlap and
     /// are [`pairable`] into `pairs`, sorted; returns how many were tested.
+    /// A world of at most [`FEW`] proxies tests every pair instead (the
+    /// same pairs in the same order).
     fn search(&mut self, proxies: &[Proxy], pairs: &mut Vec<(u32, u32)>) -> usize {
         pairs.clear();
+        if proxies.len() <= FEW {
+            return every_pair(proxies, pairs);
+        }
         self.entries.clear();
         self.large.clear();
         self.sizes.clear();
@@ -428,7 +459,7 @@ fn radix_sort<T: Copy>(items: &mut Vec<T>, scratch: &mut Vec<T>, bits: u32, key:
 
 #[cfg(test)]
 mod tests {
-    use super::{pairable, sort_pairs, Activity, BroadPhase, Proxy};
+    use super::{pairable, sort_pairs, Activity, BroadPhase, Proxy, FEW};
     use crate::collide::aabb_overlap;
     use crate::Vec3;
 
@@ -499,6 +530,31 @@ mod tests {
         assert!(expected.len() > 300 && expected.contains(&(301, 302)), "the boxes must overlap often ({} pairs)", expected.len());
         assert!(expected.iter().filter(|p| p.0 == 150 || p.1 == 150).count() > 20, "the plane touches boxes on both sides of it");
         assert_eq!(pairs, expected);
+    }
+
+    /// On both sides of [`FEW`] proxies (the test of every pair below it,
+    /// the grid above) the broad phase returns the pairs of a test of every
+    /// pair, in order: boxes packed tightly enough to overlap often, some
+    /// asleep, a plane among them.
+    #[test]
+    fn few_proxies_and_many_find_the_same_pairs() {
+        let mut next = unit_floats(0xBB67_AE85_84CA_A73B);
+        for count in [2, 9, FEW - 1, FEW, FEW + 1, 2 * FEW] {
+            let mut proxies: Vec<Proxy> = (0..count - 1)
+                .map(|i| {
+                    let center = Vec3::new(next() * 3.0 - 1.5, next() * 2.0, next() * 3.0 - 1.5);
+                    let size = 0.2 + 0.4 * next();
+                    let activity = if i % 5 == 0 { Activity::Sleeping } else { Activity::Awake };
+                    Proxy::Box { center, half: Vec3::splat(size), activity, sensor: false }
+                })
+                .collect();
+            proxies.insert(count / 2, Proxy::Plane { normal: Vec3::Y, offset: 0.5, sensor: false });
+            let expected = every_pair(&proxies);
+            let mut pairs = Vec::new();
+            BroadPhase::default().find_pairs(&proxies, &mut pairs);
+            assert!(count < 9 || expected.len() > count, "{count} proxies: the boxes must overlap often ({} pairs)", expected.len());
+            assert_eq!(pairs, expected, "{count} proxies");
+        }
     }
 
     /// The pairs a test of every pair finds, sorted.
