@@ -107,7 +107,7 @@ const FEW: usize = 64;
 
 /// Every pair `(i, j)`, `i < j`, of boxes that overlap and are
 /// [`pairable`] into `pairs`, in order; returns how many were tested.
-fn every_pair(proxies: &[Proxy], pairs: &mut Vec<(u32, u32)>) -> usize {
+fn search_every_pair(proxies: &[Proxy], pairs: &mut Vec<(u32, u32)>) -> usize {
     let mut tested = 0;
     for (i, a) in proxies.iter().enumerate() {
         let Proxy::Box { center: ca, half: ha, activity: aa, sensor: sa } = *a else { continue };
@@ -255,7 +255,7 @@ impl BroadPhase {
     fn search(&mut self, proxies: &[Proxy], pairs: &mut Vec<(u32, u32)>) -> usize {
         pairs.clear();
         if proxies.len() <= FEW {
-            return every_pair(proxies, pairs);
+            return search_every_pair(proxies, pairs);
         }
         self.entries.clear();
         self.large.clear();
