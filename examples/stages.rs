@@ -7,11 +7,15 @@
 //! times only the steps from `s` on (a pile at rest); `TO=s` stops before
 //! step `s`; `TRACE=1` prints, every
 //! `WINDOW` steps (60), the factorisations, Newton steps and time per step,
-//! the fastest body and the spins.
+//! the fastest body and the spins; `RAPIER=1` also steps the scene in
+//! rapier at its defaults and prints rapier's own stage counters, which
+//! need its timers built in: `cargo run --release --features
+//! rapier-profiler --example stages -- pyramid`.
 
 #[path = "../benches/support/mod.rs"]
 mod support;
 
+use support::rapier_engine::RapierEngine;
 use support::tether_engine::{default_settings, TetherEngine};
 use support::{Engine, Size};
 use std::time::Duration;
@@ -95,5 +99,42 @@ fn main() {
             factorizations as f64 / to as f64,
             newton as f64 / to as f64
         );
+        if std::env::var_os("RAPIER").is_some() {
+            if cfg!(feature = "rapier-profiler") {
+                rapier_stages(&scene, from, to);
+            } else {
+                println!("          rapier: its stage timers need `--features rapier-profiler`");
+            }
+        }
     }
+}
+
+/// rapier's own counters for the same steps, per step (µs): where the two
+/// engines differ stage by stage.
+fn rapier_stages(scene: &support::Scene, from: usize, to: usize) {
+    let mut engine = RapierEngine::new(scene, &support::rapier_engine::default_settings());
+    engine.world_mut().physics_pipeline.counters.enable();
+    let names = ["total", "broad", "narrow", "islands", "assembly", "resolution", "ccd"];
+    let mut sum = [0.0f64; 7];
+    for step in 0..to {
+        engine.step().expect("step");
+        if step < from {
+            continue;
+        }
+        let c = &engine.world_mut().physics_pipeline.counters;
+        let now = [
+            c.step_time_ms(),
+            c.broad_phase_time_ms(),
+            c.narrow_phase_time_ms(),
+            c.island_construction_time_ms(),
+            c.assembly_time_ms(),
+            c.velocity_resolution_time_ms(),
+            c.ccd_time_ms(),
+        ];
+        for (s, t) in sum.iter_mut().zip(now) {
+            *s += t * 1e3;
+        }
+    }
+    let line: Vec<String> = names.iter().zip(sum).map(|(n, s)| format!("{n} {:7.1}", s / (to - from) as f64)).collect();
+    println!("          rapier: {}", line.join(" "));
 }

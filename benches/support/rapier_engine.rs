@@ -55,6 +55,12 @@ fn shape_of(shape: &ShapeDesc) -> SharedShape {
 }
 
 impl RapierEngine {
+    /// The rapier world (for its own stage counters).
+    #[allow(dead_code)]
+    pub fn world_mut(&mut self) -> &mut PhysicsWorld {
+        &mut self.world
+    }
+
     /// Builds `scene` with the given rapier settings (panics on tether settings).
     pub fn new(scene: &Scene, settings: &Settings) -> Self {
         let Settings::Rapier {
