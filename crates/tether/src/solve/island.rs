@@ -11,15 +11,27 @@
 //! with `S` the joint-space matrix: the seed's constraint mass `m_c`, for
 //! every row of the island at once. Its block `S_jk` (3×3; a distance joint
 //! has one row, padded with an identity) is non-zero only when joints `j`
-//! and `k` share a body `u`: `S_jk = J_ju M_u⁻¹ J_kuᵀ`. Root each tree at the
-//! joint that holds it to the ground (or at a body, if it floats) and
-//! eliminate the joints leaves first, each after all the joints below its
-//! lower body. A joint's neighbours still to come are then its later
-//! siblings around its upper body and that body's own joint toward the
-//! root, which are already neighbours of each other: block Cholesky creates
-//! no fill-in outside these cliques, and factoring and solving take `O(n)`
-//! for a tree whose bodies have boundedly many joints (a chain: one 3×3
-//! Cholesky, one 3×3 solve and one 3×3 update per joint).
+//! and `k` share a body `u`: `S_jk = J_ju M_u⁻¹ J_kuᵀ`. Root each tree at a
+//! body (its centre, see [`tree_centre`]; the joint to the ground, if any,
+//! is a leaf) and eliminate the joints leaves first, each after all the
+//! joints below its lower body. A joint's neighbours still to come are then
+//! its siblings around its upper body eliminated after it and that body's
+//! own joint toward the root, which are already neighbours of each other:
+//! block Cholesky creates no fill-in outside these cliques, and factoring
+//! and solving take `O(n)` for a tree whose bodies have boundedly many
+//! joints (a chain: one 3×3 Cholesky, one 3×3 solve and one 3×3 update per
+//! joint). Any order that eliminates a joint after those below it keeps
+//! this; the order used goes by height (see [`by_height`]), so the
+//! branches' eliminations interleave.
+//!
+//! Rooted at its ground joint, as it was before, a chain held at one end
+//! was a single path, each joint's elimination and substitution waiting
+//! on the one before it. Rooted in the middle and eliminated by height,
+//! measured on the 1,000-link chain (per operation, same run): a
+//! factorisation 123 µs instead of 133 (its Cholesky 54 instead of 72, the
+//! blocks beside it a little slower, their bodies now read from both ends),
+//! a substitution 17.4 µs instead of 34; on the 500-link chain 66 µs
+//! instead of 71 and 10.3 µs instead of 18.3.
 //!
 //! Tried first (the previous version of this file): Baraff's 1996
 //! formulation, the symmetric system over bodies and joints together
@@ -164,11 +176,12 @@ struct Node {
     group: u8,
     /// The tree it belongs to.
     tree: u32,
-    /// The body toward the root (`None`: the joint holds its tree to the
-    /// ground).
-    up: Option<u32>,
-    /// The body away from the root.
-    down: u32,
+    /// The body toward the root (the tree's centre body, see
+    /// [`tree_centre`]).
+    up: u32,
+    /// The body away from the root (`None`: the joint holds its tree to the
+    /// ground, a leaf).
+    down: Option<u32>,
     /// Its neighbours still to come: `neighbours[first..first + count]`.
     first: u32,
     count: u32,
@@ -456,37 +469,59 @@ impl JointForest {
                 j.a
             }
         };
-        // Trees: rooted at their ground joint, else at their first body.
-        // Depth-first over bodies; a joint is placed once everything below
-        // its lower body is (post-order).
+        // Trees: each rooted at its centre body (see `tree_centre`), its
+        // ground joint, if any, a leaf toward the ground. Depth-first over
+        // bodies; a joint is placed once everything below its lower body is
+        // (post-order), then the tree's joints are reordered by height (see
+        // `by_height`).
         let mut visited = vec![false; nb];
         let mut position = vec![u32::MAX; joints.len()];
         let mut parent_joint = vec![u32::MAX; nb];
-        let roots: Vec<(u32, Option<u32>)> = grounded
+        // The trees in the order of their first body: grounded ones by their
+        // ground joint, then floating ones by their lowest body.
+        let starts: Vec<u32> = grounded
             .iter()
             .map(|&k| {
                 let j = &joints[k as usize];
-                (if dynamic[j.a as usize] { j.a } else { j.b }, Some(k))
+                if dynamic[j.a as usize] {
+                    j.a
+                } else {
+                    j.b
+                }
             })
-            .chain((0..nb as u32).filter(|&b| !adjacency[b as usize].is_empty()).map(|b| (b, None)))
+            .chain((0..nb as u32).filter(|&b| !adjacency[b as usize].is_empty()))
             .collect();
         // (body, next adjacency index)
         let mut stack: Vec<(u32, usize)> = Vec::new();
-        for (root, ground_joint) in roots {
-            if visited[root as usize] {
+        let mut height = vec![0u32; joints.len()];
+        let mut scratch = CentreScratch::default();
+        for start in starts {
+            if visited[start as usize] {
                 continue;
             }
+            let root = tree_centre(start, joints, dynamic, &adjacency, &mut scratch);
             self.tree_first.push(self.tree_bodies.len() as u32);
-            self.tree_nodes.push(self.order.len() as u32);
+            let tree_start = self.order.len();
+            self.tree_nodes.push(tree_start as u32);
+            let tree = self.tree_first.len() as u32 - 1;
             visited[root as usize] = true;
-            parent_joint[root as usize] = ground_joint.unwrap_or(u32::MAX);
             stack.push((root, 0));
             while let Some(top) = stack.last_mut() {
                 let (u, next) = *top;
                 if let Some(&k) = adjacency[u as usize].get(next) {
                     top.1 += 1;
                     let v = other(k, u);
-                    if k != parent_joint[u as usize] && dynamic[v as usize] && !visited[v as usize] {
+                    if k == parent_joint[u as usize] {
+                        continue;
+                    }
+                    if !dynamic[v as usize] {
+                        // The ground joint: a leaf, nothing below it.
+                        position[k as usize] = self.order.len() as u32;
+                        height[k as usize] = 0;
+                        for group in 0..joints[k as usize].groups() as u8 {
+                            self.order.push(Node { joint: k, group, tree, up: u, down: None, first: 0, count: 0 });
+                        }
+                    } else if !visited[v as usize] {
                         visited[v as usize] = true;
                         parent_joint[v as usize] = k;
                         stack.push((v, 0));
@@ -498,12 +533,24 @@ impl JointForest {
                 // Everything below `u` is placed: now its joint toward the root.
                 let k = parent_joint[u as usize];
                 if k != u32::MAX {
-                    let up = stack.last().map(|&(p, _)| p);
+                    let up = stack.last().expect("a body with a joint toward the root has a body above it").0;
                     position[k as usize] = self.order.len() as u32;
-                    let tree = self.tree_first.len() as u32 - 1;
+                    // One above the highest joint below `u`.
+                    height[k as usize] = adjacency[u as usize]
+                        .iter()
+                        .filter(|&&c| c != k)
+                        .map(|&c| height[c as usize] + 1)
+                        .max()
+                        .unwrap_or(0);
                     for group in 0..joints[k as usize].groups() as u8 {
-                        self.order.push(Node { joint: k, group, tree, up, down: u, first: 0, count: 0 });
+                        self.order.push(Node { joint: k, group, tree, up, down: Some(u), first: 0, count: 0 });
                     }
+                }
+            }
+            by_height(&mut self.order[tree_start..], &height);
+            for (idx, n) in self.order.iter().enumerate().skip(tree_start) {
+                if n.group == 0 {
+                    position[n.joint as usize] = idx as u32;
                 }
             }
         }
@@ -521,11 +568,9 @@ impl JointForest {
             let n = self.order[idx];
             later.clear();
             later.extend(nodes_of(n.joint).filter(|&p| p as usize > idx));
-            if let Some(u) = n.up {
-                for &k in &adjacency[u as usize] {
-                    if position[k as usize] != u32::MAX && k != n.joint {
-                        later.extend(nodes_of(k).filter(|&p| p as usize > idx));
-                    }
+            for &k in &adjacency[n.up as usize] {
+                if position[k as usize] != u32::MAX && k != n.joint {
+                    later.extend(nodes_of(k).filter(|&p| p as usize > idx));
                 }
             }
             later.sort_unstable();
@@ -625,7 +670,7 @@ impl JointForest {
                 let (n, r) = (&self.order[idx], &self.rows[idx]);
                 kept.nodes.push((n.joint, n.group, self.row[idx]));
                 let j = &joints[n.joint as usize];
-                for body in [Some(n.down), n.up].into_iter().flatten() {
+                for body in [n.down, Some(n.up)].into_iter().flatten() {
                     let end = usize::from(j.a != body);
                     kept.bodies.push((body, r.inv_mass[end], r.inv_i[end]));
                 }
@@ -779,7 +824,7 @@ impl JointForest {
                 } else if self.order[k].joint == n.joint {
                     r.coupling(0, theirs, 0, angular) + r.coupling(1, theirs, 1, angular)
                 } else {
-                    let u = n.up.expect("a node with neighbours of other joints has an upper body");
+                    let u = n.up;
                     r.coupling(end_of(idx, u), theirs, end_of(k, u), angular)
                 });
             }
@@ -896,7 +941,7 @@ impl JointForest {
             let j = &joints[n.joint as usize];
             let l = l * scale;
             for (end, body) in [(0, j.a), (1, j.b)] {
-                if Some(body) == n.up || body == n.down {
+                if body == n.up || Some(body) == n.down {
                     let sign = if end == 0 { -1.0 } else { 1.0 };
                     let dv = if rows.point { l } else { rows.lin * l } * (sign * rows.inv_mass[end]);
                     apply(body, dv.into(), (rows.w_ang[end] * l).into());
@@ -1463,6 +1508,103 @@ impl JointForest {
             }
         }
     }
+}
+
+/// Scratch of [`tree_centre`]: per body its distance from where a search
+/// started (`u32::MAX` when not reached) and the body before it, and the
+/// search's queue.
+#[derive(Default)]
+struct CentreScratch {
+    distance: Vec<u32>,
+    before: Vec<u32>,
+    queue: Vec<u32>,
+}
+
+/// The body in the middle of the longest path of `start`'s tree (the
+/// forest joints in `adjacency`), counted in joints, a ground joint being
+/// one more joint to a leaf beyond its body.
+///
+/// Rooted there, the tree's branches are as short as they can be, and
+/// joints of equal height in different branches are eliminated side by
+/// side (see [`by_height`]). A chain held at one end, rooted there, is one
+/// path from its free end: each joint's factorisation waited on the one
+/// below it (the 3×3 Cholesky's square roots and divisions, about half of
+/// a 500-link chain's factorisation). Rooted in its middle it is two
+/// paths, whose joints alternate.
+fn tree_centre(start: u32, joints: &[JointConstraint], dynamic: &[bool], adjacency: &[Vec<u32>], s: &mut CentreScratch) -> u32 {
+    let nb = adjacency.len();
+    if s.distance.len() != nb {
+        s.distance.clear();
+        s.distance.resize(nb, u32::MAX);
+        s.before.clear();
+        s.before.resize(nb, u32::MAX);
+    }
+    let other = |k: u32, body: u32| {
+        let j = &joints[k as usize];
+        if j.a == body {
+            j.b
+        } else {
+            j.a
+        }
+    };
+    // Breadth first from `from`, at distance `d0`: the farthest end, as
+    // its body, whether it is the ground beyond that body, and its
+    // distance. The distances stay set for the walk back.
+    let farthest = |from: u32, d0: u32, s: &mut CentreScratch| {
+        s.queue.clear();
+        s.queue.push(from);
+        s.distance[from as usize] = d0;
+        s.before[from as usize] = u32::MAX;
+        let mut best = (from, false, d0);
+        let mut i = 0;
+        while let Some(&u) = s.queue.get(i) {
+            i += 1;
+            let d = s.distance[u as usize];
+            if d > best.2 {
+                best = (u, false, d);
+            }
+            for &k in &adjacency[u as usize] {
+                let v = other(k, u);
+                if !dynamic[v as usize] {
+                    if d + 1 > best.2 {
+                        best = (u, true, d + 1);
+                    }
+                } else if s.distance[v as usize] == u32::MAX {
+                    s.distance[v as usize] = d + 1;
+                    s.before[v as usize] = u;
+                    s.queue.push(v);
+                }
+            }
+        }
+        best
+    };
+    let clear = |s: &mut CentreScratch| {
+        for &b in &s.queue {
+            s.distance[b as usize] = u32::MAX;
+        }
+    };
+    let (end, through_ground, _) = farthest(start, 0, s);
+    clear(s);
+    // From that end (the ground beyond it at distance 0), to the other.
+    let first = u32::from(through_ground);
+    let (mut body, _, length) = farthest(end, first, s);
+    // Back from the far end to the middle, never past the first body.
+    let middle = (length / 2).max(first);
+    while s.distance[body as usize] > middle {
+        body = s.before[body as usize];
+    }
+    clear(s);
+    body
+}
+
+/// Orders one tree's nodes by the height of their joints (leaves 0, a
+/// joint one above the highest below its lower body), keeping the
+/// depth-first order among equals: every joint still comes after those
+/// below it, and joints of equal height, in different branches, come one
+/// after another, so the eliminations and substitutions of different
+/// branches interleave instead of each waiting on the last.
+fn by_height(nodes: &mut [Node], height: &[u32]) {
+    nodes.sort_by_key(|n| height[n.joint as usize]);
 }
 
 /// The joint errors [`JointForest::measure`] reports.
