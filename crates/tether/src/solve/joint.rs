@@ -287,9 +287,13 @@ fn twist_gradient(frame_a: Quat, q: Quat) -> Vec3 {
 
 /// The three locked rows `x_B − x_A = d` along the world axes, for anchors
 /// `r_a`, `r_b` from the centres of mass.
-fn point_rows(r_a: Vec3, r_b: Vec3, d: Vec3) -> [JointRow; 3] {
-    let row = |e: Vec3, c: f32| JointRow { lin: e, ang_a: -r_a.cross(e), ang_b: r_b.cross(e), c, kind: RowKind::Locked };
-    [row(Vec3::X, d.x), row(Vec3::Y, d.y), row(Vec3::Z, d.z)]
+///
+/// Written in place, row by row: returned as an array, the rows went
+/// through a 216-byte `memcpy` (2% of a 500-link chain's step).
+fn point_rows(r_a: Vec3, r_b: Vec3, d: Vec3, rows: &mut [JointRow]) {
+    for ((row, e), c) in rows.iter_mut().zip([Vec3::X, Vec3::Y, Vec3::Z]).zip([d.x, d.y, d.z]) {
+        *row = JointRow { lin: e, ang_a: -r_a.cross(e), ang_b: r_b.cross(e), c, kind: RowKind::Locked };
+    }
 }
 
 /// Distance inside a limit (rad, or m for a slider) within which it is a
@@ -422,7 +426,7 @@ impl JointConstraint {
             return;
         }
         let (r_a, r_b, d) = self.geometry(a, b);
-        let point_rows = |rows: &mut [JointRow; 6]| rows[..3].copy_from_slice(&point_rows(r_a, r_b, d));
+        let point_rows = |rows: &mut [JointRow; 6]| point_rows(r_a, r_b, d, &mut rows[..3]);
         match self.row {
             Row::Distance { .. } | Row::Ball => unreachable!("simple rows"),
             Row::Rows(set) => {
@@ -517,7 +521,7 @@ impl JointConstraint {
                 rows[1] = JointRow::default();
                 rows[2] = JointRow::default();
             }
-            Row::Ball => *rows = point_rows(r_a, r_b, d),
+            Row::Ball => point_rows(r_a, r_b, d, rows),
             Row::Rows(_) => return false,
         }
         true
