@@ -4,7 +4,7 @@
 //! The growth scenes (larger versions of catalog scenes) run at each engine's default settings
 //! only, and the Markdown report compares each growth pair's step times.
 //!
-//! Run: `cargo run --release --example report` (about 10 minutes on 2 cores).
+//! Run: `cargo run --release --example report` (about 20 minutes on 2 cores).
 //! Options: `--quick` (small scenes, one repeat: a smoke test), `--scenes a,b`,
 //! `--engines tether,rapier`, `--repeats N`, `--out DIR`, `--defaults` (only each engine's
 //! default settings: a quick before-and-after check), `--no-growth` (skip the growth scenes).
@@ -184,6 +184,10 @@ fn run_guarded(scene: &Scene, geo: &Geometry, settings: &Settings) -> RunOutput 
     }
 }
 
+/// How many times each engine's default settings run in all (see [`measure_scene`]), when
+/// the settings run more than once.
+const DEFAULT_REPEATS: usize = 7;
+
 fn median(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     let n = values.len();
@@ -198,11 +202,24 @@ fn median(values: &mut [f64]) -> f64 {
 
 /// Runs every settings of one scene `repeats` times, round-robin (all settings once, then
 /// all again, ...), so that both engines' runs share the same stretch of time and a busy
-/// machine slows them alike. Metrics come from the first run; later runs only add times.
+/// machine slows them alike; then each engine's default settings [`DEFAULT_REPEATS`] times
+/// in all, one engine's run right after the other's. Metrics come from the first run; later
+/// runs only add times.
+///
+/// The extra runs of the defaults are for the ratios the bars are on: within a round
+/// of the sweep the two engines' default runs are a dozen runs apart, and on this shared
+/// machine a slow spell of seconds then fell on one of them (a run of the whole report read
+/// the mesh bowl's tether step 1.44 ms, the run before 0.87 ms, rapier's alike).
 fn measure_scene(scene: &Scene, geo: &Geometry, all: &[Settings], repeats: usize) -> Vec<Row> {
     let mut rows: Vec<Row> = Vec::with_capacity(all.len());
-    for round in 0..repeats {
+    let defaults: Vec<usize> = (0..all.len()).filter(|&i| all[i].is_default()).collect();
+    // A single run (`--quick`, `--repeats 1`) stays single.
+    let extra = if repeats > 1 { DEFAULT_REPEATS.saturating_sub(repeats) } else { 0 };
+    for round in 0..repeats + extra {
         for (i, settings) in all.iter().enumerate() {
+            if round >= repeats && !defaults.contains(&i) {
+                continue;
+            }
             if round == 0 {
                 let first = run_guarded(scene, geo, settings);
                 rows.push(Row {

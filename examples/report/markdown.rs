@@ -33,12 +33,13 @@ fn header(s: &mut String, elapsed: f64, o: &Options, load: (&str, &str)) {
     let _ = writeln!(s, "# tether vs rapier: error against run time\n");
     let _ = writeln!(
         s,
-        "Measured {} on {}; release build; each time is the median over {} run(s) of the mean wall time of one `step` call; the runs of all settings of a scene are interleaved, so a busy machine slows both engines alike. \
+        "Measured {} on {}; release build; each time is the median over {} run(s) of the mean wall time of one `step` call, each engine's default settings over {}; the runs of all settings of a scene are interleaved, and then the two engines' default runs one after the other, so a busy machine slows both engines alike. \
          Sleeping off in both engines. The whole report took {:.0} s. Size: {:?}. \
          Load average (1 min) {} at the start, {} at the end: above 1 means other work shared the machine and times are noisier.\n",
         host::date(),
         host::machine(),
         o.repeats,
+        if o.repeats > 1 { crate::DEFAULT_REPEATS.max(o.repeats) } else { o.repeats },
         elapsed,
         o.size,
         load.0,
