@@ -461,14 +461,7 @@ impl JointForest {
                 grounded.push(k as u32);
             }
         }
-        let other = |k: u32, body: u32| {
-            let j = &joints[k as usize];
-            if j.a == body {
-                j.b
-            } else {
-                j.a
-            }
-        };
+        let other = |k: u32, body: u32| other_end(joints, k, body);
         // Trees: each rooted at its centre body (see `tree_centre`), its
         // ground joint, if any, a leaf toward the ground. Depth-first over
         // bodies; a joint is placed once everything below its lower body is
@@ -1510,6 +1503,16 @@ impl JointForest {
     }
 }
 
+/// The body of joint `k` at the other end from `body`.
+fn other_end(joints: &[JointConstraint], k: u32, body: u32) -> u32 {
+    let j = &joints[k as usize];
+    if j.a == body {
+        j.b
+    } else {
+        j.a
+    }
+}
+
 /// Scratch of [`tree_centre`]: per body its distance from where a search
 /// started (`u32::MAX` when not reached) and the body before it, and the
 /// search's queue.
@@ -1539,14 +1542,7 @@ fn tree_centre(start: u32, joints: &[JointConstraint], dynamic: &[bool], adjacen
         s.before.clear();
         s.before.resize(nb, u32::MAX);
     }
-    let other = |k: u32, body: u32| {
-        let j = &joints[k as usize];
-        if j.a == body {
-            j.b
-        } else {
-            j.a
-        }
-    };
+    let other = |k: u32, body: u32| other_end(joints, k, body);
     // Breadth first from `from`, at distance `d0`: the farthest end, as
     // its body, whether it is the ground beyond that body, and its
     // distance. The distances stay set for the walk back.
