@@ -176,8 +176,8 @@ struct Node {
     group: u8,
     /// The tree it belongs to.
     tree: u32,
-    /// The body toward the root (the tree's centre body, see
-    /// [`tree_centre`]).
+    /// The body toward the root (each tree is rooted at a body, its centre:
+    /// see [`tree_centre`]).
     up: u32,
     /// The body away from the root (`None`: the joint holds its tree to the
     /// ground, a leaf).
