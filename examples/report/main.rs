@@ -188,6 +188,16 @@ fn run_guarded(scene: &Scene, geo: &Geometry, settings: &Settings) -> RunOutput 
 /// the settings run more than once.
 const DEFAULT_REPEATS: usize = 7;
 
+/// How many times the default settings run when every settings runs `repeats` times: a
+/// single run (`--quick`, `--repeats 1`) stays single.
+pub(crate) fn default_runs(repeats: usize) -> usize {
+    if repeats > 1 {
+        DEFAULT_REPEATS.max(repeats)
+    } else {
+        repeats
+    }
+}
+
 fn median(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     let n = values.len();
@@ -212,12 +222,9 @@ fn median(values: &mut [f64]) -> f64 {
 /// the mesh bowl's tether step 1.44 ms, the run before 0.87 ms, rapier's alike).
 fn measure_scene(scene: &Scene, geo: &Geometry, all: &[Settings], repeats: usize) -> Vec<Row> {
     let mut rows: Vec<Row> = Vec::with_capacity(all.len());
-    let defaults: Vec<usize> = (0..all.len()).filter(|&i| all[i].is_default()).collect();
-    // A single run (`--quick`, `--repeats 1`) stays single.
-    let extra = if repeats > 1 { DEFAULT_REPEATS.saturating_sub(repeats) } else { 0 };
-    for round in 0..repeats + extra {
+    for round in 0..default_runs(repeats) {
         for (i, settings) in all.iter().enumerate() {
-            if round >= repeats && !defaults.contains(&i) {
+            if round >= repeats && !settings.is_default() {
                 continue;
             }
             if round == 0 {

@@ -39,7 +39,7 @@ fn header(s: &mut String, elapsed: f64, o: &Options, load: (&str, &str)) {
         host::date(),
         host::machine(),
         o.repeats,
-        if o.repeats > 1 { crate::DEFAULT_REPEATS.max(o.repeats) } else { o.repeats },
+        crate::default_runs(o.repeats),
         elapsed,
         o.size,
         load.0,

@@ -508,9 +508,8 @@ impl JointForest {
                         continue;
                     }
                     if !dynamic[v as usize] {
-                        // The ground joint: a leaf, nothing below it.
-                        position[k as usize] = self.order.len() as u32;
-                        height[k as usize] = 0;
+                        // The ground joint: a leaf, nothing below it
+                        // (height 0).
                         for group in 0..joints[k as usize].groups() as u8 {
                             self.order.push(Node { joint: k, group, tree, up: u, down: None, first: 0, count: 0 });
                         }
@@ -527,7 +526,6 @@ impl JointForest {
                 let k = parent_joint[u as usize];
                 if k != u32::MAX {
                     let up = stack.last().expect("a body with a joint toward the root has a body above it").0;
-                    position[k as usize] = self.order.len() as u32;
                     // One above the highest joint below `u`.
                     height[k as usize] = adjacency[u as usize]
                         .iter()
@@ -540,6 +538,7 @@ impl JointForest {
                     }
                 }
             }
+            // Where each joint's nodes are, once in their final order.
             by_height(&mut self.order[tree_start..], &height);
             for (idx, n) in self.order.iter().enumerate().skip(tree_start) {
                 if n.group == 0 {
