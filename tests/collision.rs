@@ -128,3 +128,43 @@ fn world_contacts_carry_seed_data() {
     assert!(close(sc.normal, Vec3::X, 1e-6));
     assert!(close(sc.point, Vec3::new(0.5, 0.45, 0.0), 1e-5));
 }
+
+/// The narrow phase keeps, from step to step, what shows a pair of convex
+/// shapes apart (a separating axis, a face of a box, an empty region of a
+/// mesh) and skips parry for it while that still holds. Those shortcuts
+/// must find exactly what a full search finds: a world restored from its
+/// snapshot has none of them, so a world restored every step must step bit
+/// for bit as the one that keeps them. Capsules, boxes, balls and a hull,
+/// thrown into a heap on a mesh floor, pass near each other without
+/// touching in many pairs.
+#[test]
+fn kept_separations_find_what_a_full_search_finds() {
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    let floor: Vec<Vec3> = [(-4.0, -4.0), (4.0, -4.0), (4.0, 4.0), (-4.0, 4.0)].iter().map(|&(x, z)| Vec3::new(x, 0.0, z)).collect();
+    w.add_body(&BodyDesc::fixed(Shape::TriMesh { vertices: floor, triangles: vec![[0, 2, 1], [0, 3, 2]], two_sided: true })).unwrap();
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let hull = vec![Vec3::new(0.2, 0.0, 0.0), Vec3::new(-0.1, 0.15, 0.0), Vec3::new(-0.1, -0.15, 0.1), Vec3::new(0.0, 0.0, -0.2), Vec3::new(0.05, 0.1, 0.15)];
+    for k in 0..40 {
+        let shape = match k % 4 {
+            0 => Shape::Capsule { radius: 0.08, half_height: 0.2 },
+            1 => Shape::Cuboid { half_extents: Vec3::new(0.2, 0.1, 0.15) },
+            2 => Shape::Sphere { radius: 0.12 },
+            _ => Shape::ConvexHull { points: hull.clone() },
+        };
+        let at = Vec3::new(rng.range(-1.0, 1.0), 0.4 + 0.25 * k as f32, rng.range(-1.0, 1.0));
+        let turn = tether::Quat::from_scaled_axis(rng.vec(-2.0, 2.0));
+        let spin = rng.vec(-3.0, 3.0);
+        w.add_body(&BodyDesc::dynamic(shape).position(at).rotation(turn).angular_velocity(spin)).unwrap();
+    }
+    let mut restored = World::restore(&w.snapshot()).unwrap();
+    let mut apart = 0;
+    for i in 0..240 {
+        w.step(1.0 / 60.0).unwrap();
+        restored.step(1.0 / 60.0).unwrap();
+        assert_eq!(w.snapshot(), restored.snapshot(), "step {i}");
+        // Candidate pairs the narrow phase found no point for.
+        apart += w.stats().pairs.saturating_sub(w.stats().manifolds);
+        restored = World::restore(&restored.snapshot()).unwrap();
+    }
+    assert!(apart > 2000, "the heap had few pairs near but apart ({apart}): the test tests nothing");
+}

@@ -17,9 +17,10 @@ use crate::body::Body;
 use crate::{Mat3, Quat, Shape, Vec3};
 use parry3d::bounding_volume::{Aabb, BoundingVolume};
 use parry3d::math::Pose;
-use parry3d::query::details::{contact_manifold_convex_ball, contact_manifold_cuboid_triangle, NormalConstraints};
+use parry3d::query::details::{contact_manifold_convex_ball, contact_manifold_cuboid_triangle, contact_support_map_support_map_with_params, NormalConstraints};
+use parry3d::query::gjk::{GJKResult, VoronoiSimplex};
 use parry3d::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
-use parry3d::shape::{Ball, Cuboid, Triangle};
+use parry3d::shape::{Ball, Cuboid, SupportMap, Triangle};
 
 /// One contact point of a manifold.
 #[derive(Copy, Clone, Debug, PartialEq)]
@@ -289,6 +290,17 @@ enum ClearanceKind {
     /// in which a search of a mesh or heightfield A found no triangle:
     /// while B's reach stays inside it, a search would find none.
     Empty { region: Aabb },
+    /// Two convex shapes apart: a unit axis in A's frame along which they
+    /// were farther apart than the reach. The gap along any axis bounds
+    /// their distance from below, so while it is still more than the
+    /// reach (two support points) parry would find no point within it.
+    /// Pairs of capsules, boxes and balls that pass near each other without
+    /// touching were half the parry calls of a ragdoll pile, and found
+    /// nothing at 150 to 400 ns each; with this, instructions per run:
+    /// ragdoll pile −1.5%, limited ragdolls −2.2%, mesh bowl (two boxes
+    /// edge to edge) −1.1%. (Found by parry's exact closest points instead
+    /// of GJK's first separating axis, the pile took 1.2% more.)
+    Axis { normal: Vec3 },
 }
 
 /// How much beyond B's reach a composite pair's region reaches, as a
@@ -315,6 +327,51 @@ fn face_gap(ha: Vec3, hb: Vec3, pos12: &Pose, of_b: bool, i: usize) -> f32 {
 /// round-off, so parry, computing the same gap its own way, agrees.
 fn face_gap_margin(ha: Vec3, hb: Vec3, pos12: &Pose, reach: f32) -> f32 {
     1e-3 * reach + 1e-5 * (pos12.translation.length() + ha.max_element() + hb.max_element())
+}
+
+/// How far a shape reaches along the unit axis `n` of its own frame from
+/// its origin (its support function): in closed form for the shapes
+/// symmetric about their origin, from parry's support point otherwise.
+fn extent(shape: &Shape, support: &dyn SupportMap, n: Vec3) -> f32 {
+    match shape {
+        Shape::Sphere { radius } => *radius,
+        Shape::Cuboid { half_extents } => n.abs().dot(*half_extents),
+        Shape::Capsule { radius, half_height } => n.y.abs() * half_height + radius,
+        _ => support.local_support_point(n).dot(n),
+    }
+}
+
+/// The gap between two convex shapes along the unit axis `normal` of A's
+/// frame, `pos12` B's pose in A's frame: how far B's lowest point along it
+/// lies beyond A's highest. At most their distance.
+fn axis_gap(a: (&Shape, &dyn SupportMap), b: (&Shape, &dyn SupportMap), pos12: &Pose, normal: Vec3) -> f32 {
+    let toward_a = pos12.rotation.inverse() * -normal;
+    normal.dot(pos12.translation) - extent(a.0, a.1, normal) - extent(b.0, b.1, toward_a)
+}
+
+/// How far past the reach an axis gap must be to count (see
+/// [`face_gap_margin`]), for shapes of bounding radii `ra` and `rb`.
+fn axis_gap_margin(ra: f32, rb: f32, pos12: &Pose, reach: f32) -> f32 {
+    1e-3 * reach + 1e-5 * (pos12.translation.length() + ra + rb)
+}
+
+/// An axis (unit, in A's frame) along which two convex shapes that parry
+/// found no point of within `reach` are farther apart than it, if one is
+/// found: the line between their origins, else the first axis that GJK,
+/// stopping as soon as one shows them apart by more, comes to.
+fn separating_axis(a: &Body, b: &Body, pos12: &Pose, reach: f32) -> Option<Vec3> {
+    let (sa, sb) = (a.collider.shape.as_support_map()?, b.collider.shape.as_support_map()?);
+    let need = reach + axis_gap_margin(a.collider.bounding_radius, b.collider.bounding_radius, pos12, reach);
+    let apart = |normal: Vec3| normal.is_finite() && axis_gap((&a.shape, sa), (&b.shape, sb), pos12, normal) > need;
+    let line = pos12.translation.normalize_or_zero();
+    if line != Vec3::ZERO && apart(line) {
+        return Some(line);
+    }
+    let mut simplex = VoronoiSimplex::new();
+    match contact_support_map_support_map_with_params(pos12, sa, sb, need, &mut simplex, None) {
+        GJKResult::NoIntersection(dir) => Some(dir.normalize_or_zero()).filter(|&n| n != Vec3::ZERO && apart(n)),
+        _ => None,
+    }
 }
 
 /// Points of B closer than this fraction of its bounding radius, on two
@@ -563,6 +620,16 @@ impl NarrowPhase {
                 return;
             }
         }
+        if let Some(ClearanceKind::Axis { normal }) = clearance {
+            if let (Some(sa), Some(sb)) = (ba.collider.shape.as_support_map(), bb.collider.shape.as_support_map()) {
+                let pos12 = pos12();
+                let margin = axis_gap_margin(ba.collider.bounding_radius, bb.collider.bounding_radius, &pos12, reach);
+                if axis_gap((&ba.shape, sa), (&bb.shape, sb), &pos12, normal) > reach + margin {
+                    self.keep_clearance(key, ClearanceKind::Axis { normal });
+                    return;
+                }
+            }
+        }
         let template = Manifold {
             a,
             b,
@@ -596,7 +663,13 @@ impl NarrowPhase {
                     );
                     if gap > reach + face_gap_margin(ha, hb, &pos12, reach) {
                         self.keep_clearance(key, ClearanceKind::Face { of_b, axis });
+                        return;
                     }
+                }
+                // Any other convex pair (or two boxes no face axis shows
+                // apart: an edge against an edge), by a general axis.
+                if let Some(normal) = uses_parry(ba, bb).then(|| separating_axis(ba, bb, &pos12(), reach)).flatten() {
+                    self.keep_clearance(key, ClearanceKind::Axis { normal });
                 }
                 return;
             };
