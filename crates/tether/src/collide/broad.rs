@@ -71,7 +71,23 @@ pub(crate) struct BroadPhase {
     /// [`BroadPhase::find_pairs`]).
     inflated: Vec<Proxy>,
     candidates: Vec<(u32, u32)>,
+    /// The boxes that left their inflated ones this step, and per proxy
+    /// whether it is one of them.
+    left: Vec<u32>,
+    moved: Vec<bool>,
 }
+
+/// A search is made again only when more than one box in this many has
+/// left its inflated box; fewer are tested against every box on their own
+/// (see [`BroadPhase::search_again`])...
+const FEW_LEFT: usize = 8;
+/// ... and at most this many: each is tested against every box, where the
+/// search's cost per box is some dozens of pair tests whatever the count.
+/// Instructions per run against a search whenever any box left: limited
+/// ragdolls (111 boxes) −2.1%, 1,000 balls −1.7%, ragdoll pile −0.8%, mesh
+/// bowl −0.5%, the 500-link chain (nearly every box leaves every step)
+/// +0.04%; at most 62 instead of 24, the balls −1.3%.
+const LEFT_MOST: usize = 24;
 
 /// How much larger than a box, in its largest half extent, the box the grid
 /// searches with is (see [`BroadPhase::find_pairs`]).
@@ -189,22 +205,39 @@ impl BroadPhase {
     ///
     /// The grid searches boxes inflated by [`INFLATE`] of their size and
     /// keeps the pairs it finds; each step then tests only those kept pairs
-    /// against the current boxes, and searches again only when a box has
-    /// left its inflated one (or changed activity). A pair of the current
+    /// against the current boxes, and searches again only when many boxes
+    /// have left their inflated ones (or changed activity; a few are tested
+    /// on their own, see [`Self::search_again`]). A pair of the current
     /// boxes that overlaps overlaps inflated, so the kept pairs hold all of
     /// them, and the pairs returned are the same as a search every step:
     /// only cheaper while bodies rest (a settled pile of 200 boxes in a
     /// mesh bowl spent 12% of its step here, searching).
     pub(crate) fn find_pairs(&mut self, proxies: &[Proxy], pairs: &mut Vec<(u32, u32)>) -> usize {
-        let kept = self.inflated.len() == proxies.len() && proxies.iter().zip(&self.inflated).all(|(p, outer)| inside(p, outer));
         let mut tested = 0;
-        if !kept {
+        // The boxes that left their inflated ones, counted until there are
+        // too many to test on their own.
+        self.left.clear();
+        let mut many = self.inflated.len() != proxies.len();
+        if !many {
+            for (i, (p, outer)) in proxies.iter().zip(&self.inflated).enumerate() {
+                if !inside(p, outer) {
+                    self.left.push(i as u32);
+                    if self.left.len() > LEFT_MOST.min(proxies.len() / FEW_LEFT) {
+                        many = true;
+                        break;
+                    }
+                }
+            }
+        }
+        if many {
             let mut inflated = std::mem::take(&mut self.inflated);
             inflated.clear();
             inflated.extend(proxies.iter().map(inflate));
             let mut candidates = std::mem::take(&mut self.candidates);
             tested += self.search(&inflated, &mut candidates);
             (self.inflated, self.candidates) = (inflated, candidates);
+        } else if !self.left.is_empty() {
+            tested += self.search_again(proxies);
         }
         pairs.clear();
         for &(i, j) in &self.candidates {
@@ -244,6 +277,49 @@ impl BroadPhase {
             } else if boxes > 0 {
                 merge_sorted(pairs, boxes, &mut self.sorted);
             }
+        }
+        tested
+    }
+
+    /// The kept pairs brought up to date for the few boxes that left their
+    /// inflated ones (`left`, in index order): each gets a new inflated box
+    /// and is tested against every other, its old pairs dropped. The other
+    /// boxes keep theirs, so the kept pairs are again every pair of
+    /// inflated boxes that overlap and are [`pairable`], as a search would
+    /// make them (from boxes inflated at other steps, which is all
+    /// `find_pairs` needs). Returns how many pairs were tested.
+    fn search_again(&mut self, proxies: &[Proxy]) -> usize {
+        self.moved.clear();
+        self.moved.resize(proxies.len(), false);
+        for &i in &self.left {
+            self.moved[i as usize] = true;
+            self.inflated[i as usize] = inflate(&proxies[i as usize]);
+        }
+        let moved = &self.moved;
+        self.candidates.retain(|&(i, j)| !moved[i as usize] && !moved[j as usize]);
+        let kept = self.candidates.len();
+        let mut tested = 0;
+        for &i in &self.left {
+            let Proxy::Box { center: ca, half: ha, activity: aa, sensor: sa } = self.inflated[i as usize] else { continue };
+            for (j, other) in self.inflated.iter().enumerate() {
+                // A pair of two boxes that left is tested from the first.
+                if j == i as usize || (moved[j] && j < i as usize) {
+                    continue;
+                }
+                let Proxy::Box { center: cb, half: hb, activity: ab, sensor: sb } = *other else { continue };
+                if !pairable(aa, ab, sa || sb) {
+                    continue;
+                }
+                tested += 1;
+                if aabb_overlap(ca, ha, cb, hb) {
+                    let j = j as u32;
+                    self.candidates.push((i.min(j), i.max(j)));
+                }
+            }
+        }
+        if self.candidates.len() > kept {
+            self.candidates[kept..].sort_unstable();
+            merge_sorted(&mut self.candidates, kept, &mut self.sorted);
         }
         tested
     }
@@ -459,7 +535,7 @@ fn radix_sort<T: Copy>(items: &mut Vec<T>, scratch: &mut Vec<T>, bits: u32, key:
 
 #[cfg(test)]
 mod tests {
-    use super::{pairable, sort_pairs, Activity, BroadPhase, Proxy, FEW};
+    use super::{pairable, sort_pairs, Activity, BroadPhase, Proxy, FEW, LEFT_MOST};
     use crate::collide::aabb_overlap;
     use crate::Vec3;
 
@@ -581,9 +657,10 @@ mod tests {
     }
 
     /// Stepped again and again, the broad phase keeps the pairs it found
-    /// while the boxes move within their inflated boxes, and searches again
-    /// when one leaves it or changes activity: every step's pairs are those
-    /// of a test of every pair, and the steps where nothing left test fewer.
+    /// while the boxes move within their inflated boxes, tests again the
+    /// few that leave them or change activity, and searches again when
+    /// many do: every step's pairs are those of a test of every pair, and
+    /// the steps where nothing or few left test fewer.
     #[test]
     fn kept_pairs_agree_with_a_test_of_every_pair_step_after_step() {
         let mut next = unit_floats(0xD1B5_4A32_D192_ED03);
@@ -617,8 +694,22 @@ mod tests {
             let tested = broad.find_pairs(&proxies, &mut pairs);
             assert_eq!(pairs, every_pair(&proxies), "step {step}");
             fewer += usize::from(tested < searched);
+            // The 23 boxes that jumped are tested on their own, not searched
+            // (unless others changed activity too: then more than
+            // `LEFT_MOST` left).
+            if step % 5 == 4 && step % 7 != 6 {
+                assert!((1..=LEFT_MOST).contains(&broad.left.len()), "step {step}: {} boxes left", broad.left.len());
+            }
         }
         assert!(fewer >= 20, "the creeping steps keep their pairs ({fewer} of 40 tested fewer)");
+        // Then nearly every box jumps: a search again, the same pairs.
+        for p in proxies.iter_mut() {
+            if let Proxy::Box { center, .. } = p {
+                *center += Vec3::new(next(), next(), next()) - 0.5;
+            }
+        }
+        broad.find_pairs(&proxies, &mut pairs);
+        assert_eq!(pairs, every_pair(&proxies));
     }
 
     /// The radix sort orders pairs as the comparison sort does, for lists
