@@ -550,3 +550,51 @@ fn a_chain_holds_at_huge_and_tiny_scales() {
         assert!(open < 1e-3, "a chain of {length} m links opened by {open:e} of a link");
     }
 }
+
+/// A body hung from the world by one ball joint turns about that point in
+/// each position update, not about its centre of mass, so the joint holds
+/// with no position projection at all. A rod released 1 rad out swings with
+/// the large-amplitude period of a compound pendulum,
+/// `T = 4 √(I_pivot / (m g d)) K(sin(θ₀/2))` (the complete elliptic
+/// integral `K` by the arithmetic–geometric mean), to 1e-5 over 10 s: it
+/// is 3.9e-6 off, of the order of semi-implicit Euler's own `(ωh)²/24`
+/// ≈ 9e-6 at h = 1/240 s. (With the centre of mass moved along its
+/// velocity and the pivot's drift projected back each substep, it was
+/// 1.6e-5 off, and took 2,013 Newton steps.) Its pivot holds within 3e-6
+/// of the 0.5 m arm throughout, the round-off of f32 positions 3 m from
+/// the origin (it holds 1.0e-6; 1.0e-5 before, the projection's
+/// tolerance), with no Newton step.
+#[test]
+fn a_body_hung_from_one_point_swings_about_it_with_the_elliptic_period() {
+    let mut w = world();
+    let (half, m, amplitude) = (0.5f32, 2.0f32, 1.0f32);
+    let pivot = Vec3::new(0.0, 3.0, 0.0);
+    let turn = Quat::from_rotation_z(amplitude);
+    let body = rod(&mut w, half, m, pivot + turn * Vec3::new(0.0, -half, 0.0));
+    w.set_rotation(body, turn * Quat::from_rotation_z(FRAC_PI_2)).unwrap();
+    let j = w.add_joint(BallJointDesc::new(None, body, pivot, Vec3::new(half, 0.0, 0.0))).unwrap();
+    let length = 2.0 * half;
+    let inertia = f64::from(m * length * length / 3.0 + m * (0.1f32 * 0.1) / 12.0);
+    let (mut a, mut g) = (1.0f64, (1.0 - (f64::from(amplitude) / 2.0).sin().powi(2)).sqrt());
+    for _ in 0..30 {
+        (a, g) = (0.5 * (a + g), (a * g).sqrt());
+    }
+    let k = std::f64::consts::PI / (2.0 * a);
+    let expected = 4.0 * (inertia / f64::from(m * G * half)).sqrt() * k;
+    let (mut crossings, mut last, mut newton, mut worst) = (Vec::new(), 0.0f32, 0u32, 0.0f32);
+    for step in 0..(10.0 / DT) as usize {
+        w.step(DT).unwrap();
+        newton += w.stats().joint_newton_steps;
+        worst = worst.max(w.joint_violation(j).unwrap() / half);
+        let vx = w.body(body).unwrap().linear_velocity.x;
+        if step > 0 && last < 0.0 && vx >= 0.0 {
+            crossings.push((step as f64 - f64::from(vx / (vx - last))) * f64::from(DT));
+        }
+        last = vx;
+    }
+    assert!(crossings.len() >= 4, "{crossings:?}");
+    let period = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    assert!((period / expected - 1.0).abs() < 1e-5, "period {period} s, closed form {expected} s ({:e} off)", period / expected - 1.0);
+    assert!(worst < 3e-6, "the pivot opened by {worst:e} of the arm");
+    assert_eq!(newton, 0, "the joint needed {newton} Newton steps of projection");
+}

@@ -993,6 +993,51 @@ pub(crate) fn store(constraints: &[JointConstraint], in_forest: &[bool], joints:
 }
 
 /// Starts a substep: the direct solver's per-substep impulses from zero.
+/// No pivot (see [`pivots`]).
+pub(crate) const NO_PIVOT: u32 = u32::MAX;
+
+/// For each body held at one point to a body that does not move with the
+/// solve (the world, a fixed or kinematic body) by its only joint, one with
+/// a point constraint (ball, limited ball, hinge, fixed): that joint, as
+/// `2 k` (the body is its B) or `2 k + 1` (its A), into `pivot_of` (per
+/// body, [`NO_PIVOT`] for the others); see [`JointConstraint::pivot`].
+/// `moving(i)` is whether body `i` is dynamic. It depends only on which
+/// joints there are and which bodies are dynamic.
+pub(crate) fn pivots(constraints: &[JointConstraint], bodies: usize, moving: impl Fn(u32) -> bool, pivot_of: &mut Vec<u32>, held: &mut Vec<u8>) {
+    pivot_of.clear();
+    pivot_of.resize(bodies, NO_PIVOT);
+    held.clear();
+    held.resize(bodies, 0);
+    for (k, c) in constraints.iter().enumerate() {
+        let point = matches!(c.row, Row::Ball | Row::Rows(RowSet::LimitedBall { .. } | RowSet::Hinge { .. } | RowSet::Fixed));
+        for (body, other, end) in [(c.b, c.a, 0), (c.a, c.b, 1)] {
+            if (body as usize) < bodies && moving(body) {
+                held[body as usize] = held[body as usize].saturating_add(1);
+                if point && !moving(other) {
+                    pivot_of[body as usize] = 2 * k as u32 + end;
+                }
+            }
+        }
+    }
+    for (p, &n) in pivot_of.iter_mut().zip(held.iter()) {
+        if n != 1 {
+            *p = NO_PIVOT;
+        }
+    }
+}
+
+impl JointConstraint {
+    /// The offset of a [`pivots`] entry's anchor from its body's centre of
+    /// mass, at the step's start (world axes).
+    pub(crate) fn pivot(&self, code: u32) -> Vec3 {
+        if code & 1 == 0 {
+            self.r_b
+        } else {
+            self.r_a
+        }
+    }
+}
+
 pub(crate) fn begin_substep(constraints: &mut [JointConstraint]) {
     for c in constraints {
         c.substep = [0.0; 6];
