@@ -323,10 +323,18 @@ fn face_gap(ha: Vec3, hb: Vec3, pos12: &Pose, of_b: bool, i: usize) -> f32 {
     }
 }
 
-/// How far past the reach a face gap must be to count: far more than
-/// round-off, so parry, computing the same gap its own way, agrees.
+/// How far past the reach a face gap must be to count ([`gap_margin`] of
+/// the boxes' largest half extents).
 fn face_gap_margin(ha: Vec3, hb: Vec3, pos12: &Pose, reach: f32) -> f32 {
-    1e-3 * reach + 1e-5 * (pos12.translation.length() + ha.max_element() + hb.max_element())
+    gap_margin(ha.max_element(), hb.max_element(), pos12, reach)
+}
+
+/// How far past the reach a gap along an axis must be to count, for
+/// shapes of sizes `ra` and `rb` (largest half extents, bounding radii):
+/// far more than round-off, so parry, computing the same gap its own way,
+/// agrees.
+fn gap_margin(ra: f32, rb: f32, pos12: &Pose, reach: f32) -> f32 {
+    1e-3 * reach + 1e-5 * (pos12.translation.length() + ra + rb)
 }
 
 /// How far a shape reaches along the unit axis `n` of its own frame from
@@ -349,19 +357,13 @@ fn axis_gap(a: (&Shape, &dyn SupportMap), b: (&Shape, &dyn SupportMap), pos12: &
     normal.dot(pos12.translation) - extent(a.0, a.1, normal) - extent(b.0, b.1, toward_a)
 }
 
-/// How far past the reach an axis gap must be to count (see
-/// [`face_gap_margin`]), for shapes of bounding radii `ra` and `rb`.
-fn axis_gap_margin(ra: f32, rb: f32, pos12: &Pose, reach: f32) -> f32 {
-    1e-3 * reach + 1e-5 * (pos12.translation.length() + ra + rb)
-}
-
 /// An axis (unit, in A's frame) along which two convex shapes that parry
 /// found no point of within `reach` are farther apart than it, if one is
 /// found: the line between their origins, else the first axis that GJK,
 /// stopping as soon as one shows them apart by more, comes to.
 fn separating_axis(a: &Body, b: &Body, pos12: &Pose, reach: f32) -> Option<Vec3> {
     let (sa, sb) = (a.collider.shape.as_support_map()?, b.collider.shape.as_support_map()?);
-    let need = reach + axis_gap_margin(a.collider.bounding_radius, b.collider.bounding_radius, pos12, reach);
+    let need = reach + gap_margin(a.collider.bounding_radius, b.collider.bounding_radius, pos12, reach);
     let apart = |normal: Vec3| normal.is_finite() && axis_gap((&a.shape, sa), (&b.shape, sb), pos12, normal) > need;
     let line = pos12.translation.normalize_or_zero();
     if line != Vec3::ZERO && apart(line) {
@@ -623,7 +625,7 @@ impl NarrowPhase {
         if let Some(ClearanceKind::Axis { normal }) = clearance {
             if let (Some(sa), Some(sb)) = (ba.collider.shape.as_support_map(), bb.collider.shape.as_support_map()) {
                 let pos12 = pos12();
-                let margin = axis_gap_margin(ba.collider.bounding_radius, bb.collider.bounding_radius, &pos12, reach);
+                let margin = gap_margin(ba.collider.bounding_radius, bb.collider.bounding_radius, &pos12, reach);
                 if axis_gap((&ba.shape, sa), (&bb.shape, sb), &pos12, normal) > reach + margin {
                     self.keep_clearance(key, ClearanceKind::Axis { normal });
                     return;
