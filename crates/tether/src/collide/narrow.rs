@@ -760,12 +760,18 @@ impl NarrowPhase {
         let Some(first_old) = olds.first() else { return false };
         let reach_margin = if first_old.short { SHORT_MARGIN * margin } else { margin };
         let Relative { position: rel_position, rotation: rel_rotation, size } = now;
+        let shift = (first_old.rel_position - rel_position).length();
+        // The shift alone can decide: `moved` is at least it (most pairs
+        // of a pour, without the turn's arc cosine).
+        let far = |moved: f32| moved > REUSE_SIZE * size || moved + sweep > REUSE_REACH * reach_margin;
+        if shift > REUSE_STILL * size && far(shift) {
+            return false;
+        }
         let turn = first_old.rel_rotation.angle_between(rel_rotation);
         let lever = lever(bb);
-        let shift = (first_old.rel_position - rel_position).length();
         let moved = shift + turn * lever;
         let barely = shift <= REUSE_STILL * size && turn <= REUSE_STILL;
-        if !barely && (moved > REUSE_SIZE * size || moved + sweep > REUSE_REACH * reach_margin) {
+        if !barely && far(moved) {
             return false;
         }
         let Some(support_b) = bb.collider.shape.as_support_map() else { return false };

@@ -558,6 +558,21 @@ impl Solver {
     /// but one its joint holds. A hinged pendulum then needs no position
     /// projection (3.2 Newton steps a step before) and keeps the closed-form
     /// period to 3.6e-7 instead of 1.8e-5; instructions per run −16%.
+    ///
+    /// Tried and dropped: the same for every body of a tree hung from one
+    /// point, walked outward from it, each joint's anchor moved with its
+    /// velocity plus what the parent's anchor moved beyond its own (a
+    /// distance joint's line turned at the rate the relative velocity turns
+    /// it), so that `C' = C + h J v` for every joint. The Newton steps all
+    /// but vanished (per step: 1:10⁴ bob 17.5 → 0.07, 100-link chain 4.3 →
+    /// 1.0, 1,000-link chain 10.3 → 2.5, the dt = 0.1 s chain 24.7 → 1.6),
+    /// but the 1:1000 and 1:10⁴ chains blew up (energy 117× and 60× their
+    /// scale) and the 100-link chain's energy drifted 17% instead of 14%.
+    /// The walk puts every joint's curvature on the bodies beyond it: the
+    /// light links' fast jitter lifted the heavy bob, along the manifold,
+    /// with no velocity to pay for it. The projection moves bodies along
+    /// `M⁻¹ Jᵀ`, where a heavy body hardly moves; a single body hung from
+    /// the world has nowhere else to put it, so there the two agree.
     fn integrate_positions(&mut self, ctx: &StepContext, joints: bool) {
         self.pose_epoch += 1;
         let h = ctx.h;
