@@ -992,7 +992,6 @@ pub(crate) fn store(constraints: &[JointConstraint], in_forest: &[bool], joints:
     }
 }
 
-/// Starts a substep: the direct solver's per-substep impulses from zero.
 /// No pivot (see [`pivots`]).
 pub(crate) const NO_PIVOT: u32 = u32::MAX;
 
@@ -1038,6 +1037,7 @@ impl JointConstraint {
     }
 }
 
+/// Starts a substep: the direct solver's per-substep impulses from zero.
 pub(crate) fn begin_substep(constraints: &mut [JointConstraint]) {
     for c in constraints {
         c.substep = [0.0; 6];
