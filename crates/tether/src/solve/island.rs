@@ -1756,7 +1756,7 @@ pub(super) fn dense_cholesky(g: &mut [f64], m: usize) {
 /// multiply-add before the next: the dense factorisation of a 32-point
 /// contact island was bound by that latency).
 #[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
     let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
     let mut s = [0.0f64; 4];

@@ -32,7 +32,7 @@
 //! lanes, where the ratio does no harm.
 
 use super::contact::{Block, Blocks};
-use super::island::{dense_cholesky, dense_substitute};
+use super::island::{dense_cholesky, dense_substitute, dot};
 use super::lane::{Velocity, READ_ONLY};
 use super::state::SolverState;
 use super::StepContext;
@@ -84,9 +84,10 @@ pub(super) struct StackSolver {
     factored: Vec<bool>,
     factored_held: Vec<bool>,
     factor: Vec<f64>,
-    /// Scratch of a solve: the free rows, their right-hand side, each
-    /// row's right-hand side and change of impulse.
+    /// Scratch of a solve: the free rows and the held ones, their
+    /// right-hand side, each row's right-hand side and change of impulse.
     free: Vec<usize>,
+    held_rows: Vec<usize>,
     ends: Vec<(Vec3, [End; 2])>,
     /// Scratch of `push`: each block's rows, `start..end` in the island.
     spans: Vec<(usize, usize)>,
@@ -112,7 +113,10 @@ impl StackSolver {
         self.held.clear();
         self.factored.clear();
         self.factored_held.clear();
-        self.factor.clear();
+        // `factor` keeps its length: a factorisation copies in every entry
+        // it reads before it reads it, so the last step's values do no
+        // harm, and zeroing 8 KB per 32-point island each step was a
+        // fifteenth of a heavy slab on four cubes' instructions.
     }
 
     pub(super) fn is_empty(&self) -> bool {
@@ -205,7 +209,9 @@ impl StackSolver {
         self.held.resize(self.rows.len(), false);
         self.factored_held.resize(self.rows.len(), false);
         self.factored.push(false);
-        self.factor.resize(self.matrix.len(), 0.0);
+        if self.factor.len() < self.matrix.len() {
+            self.factor.resize(self.matrix.len(), 0.0);
+        }
     }
 
     /// One pass over the exact islands' normal rows, biased or not (as
@@ -291,6 +297,8 @@ impl StackSolver {
             let held = &self.held[first..first + n];
             self.free.clear();
             self.free.extend((0..n).filter(|&i| !held[i]));
+            self.held_rows.clear();
+            self.held_rows.extend((0..n).filter(|&i| held[i]));
             if !self.factored[k] || self.factored_held[first..first + n] != *held {
                 // The free rows' matrix, factored.
                 let m = self.free.len();
@@ -310,7 +318,7 @@ impl StackSolver {
             self.reduced.clear();
             for &i in &self.free {
                 let mut r = self.rhs[i];
-                for j in (0..n).filter(|&j| self.held[first + j]) {
+                for &j in &self.held_rows {
                     r += self.matrix[entry + i * n + j] * impulse(j);
                 }
                 self.reduced.push(r);
@@ -333,7 +341,7 @@ impl StackSolver {
                 if self.held[first + i] {
                     // Its velocity error left by the others: approaching
                     // (negative) means it must push after all.
-                    let w: f64 = (0..n).map(|j| self.matrix[entry + i * n + j] * self.delta[j]).sum::<f64>() - self.rhs[i];
+                    let w = dot(&self.matrix[entry + i * n..entry + (i + 1) * n], &self.delta) - self.rhs[i];
                     if w < -1e-6 * scale {
                         self.held[first + i] = false;
                         changed = true;
