@@ -54,6 +54,9 @@ pub(super) struct Blocks<S: Real> {
     /// Whether any block has restitution.
     bouncy: bool,
     pub(super) blocks: Vec<Block<S>>,
+    /// Per block, its friction (apart: only the relax passes, the warm
+    /// start and the store read it).
+    friction: Vec<Friction<S>>,
     pub(super) points: Vec<Point<S>>,
     /// Per block and lane: the manifold's index in the step's contact set
     /// (`u32::MAX` for an empty lane).
@@ -62,11 +65,38 @@ pub(super) struct Blocks<S: Real> {
 
 impl<S: Real> Default for Blocks<S> {
     fn default() -> Self {
-        Blocks { bouncy: false, blocks: Vec::new(), points: Vec::new(), source: Vec::new() }
+        Blocks { bouncy: false, blocks: Vec::new(), friction: Vec::new(), points: Vec::new(), source: Vec::new() }
     }
 }
 
-/// One manifold per lane: what its points share, and its friction.
+/// One manifold per lane: what its points share. Its friction is a
+/// [`Friction`] beside it.
+///
+/// Every pass reads this; the biased passes (half of them) read nothing
+/// else of the manifold but its points. Together with the friction, a
+/// block of four lanes was 1 KB, of which the biased passes read a fifth,
+/// and a pile too large for the cache streamed the rest through it all
+/// the same.
+#[derive(Copy, Clone, Debug)]
+pub(super) struct Block<S: Real> {
+    pub(super) a: S::Index,
+    pub(super) b: S::Index,
+    pub(super) normal: V3<S>,
+    pub(super) inv_mass_a: S,
+    pub(super) inv_mass_b: S,
+    restitution: S,
+    pub(super) slop: S,
+    pub(super) soft: Soft<S>,
+    /// Whether any lane has restitution.
+    bouncy: bool,
+    /// Whether [`StackSolver`] solves its normal rows (then the passes
+    /// here solve only its friction).
+    exact: bool,
+    first: u32,
+    count: u32,
+}
+
+/// A block's friction, one manifold per lane.
 ///
 /// Friction acts at the manifold's centre, not at each point: two tangent
 /// rows through the centroid of the points and one twist row about the
@@ -75,17 +105,9 @@ impl<S: Real> Default for Blocks<S> {
 /// centre). Three rows instead of two per point, solved in the relax pass
 /// only, where the normal impulses have converged most.
 #[derive(Copy, Clone, Debug)]
-pub(super) struct Block<S: Real> {
-    pub(super) a: S::Index,
-    pub(super) b: S::Index,
-    pub(super) normal: V3<S>,
+struct Friction<S: Real> {
     tangents: [V3<S>; 2],
-    pub(super) inv_mass_a: S,
-    pub(super) inv_mass_b: S,
     friction: S,
-    restitution: S,
-    pub(super) slop: S,
-    pub(super) soft: Soft<S>,
     tangent: [Row<S>; 2],
     twist: Row<S>,
     tangent_impulse: [S; 2],
@@ -94,13 +116,6 @@ pub(super) struct Block<S: Real> {
     twist_radius: S,
     /// Whether any lane has a twist radius.
     twists: bool,
-    /// Whether any lane has restitution.
-    bouncy: bool,
-    /// Whether [`StackSolver`] solves its normal rows (then the passes
-    /// here solve only its friction).
-    exact: bool,
-    first: u32,
-    count: u32,
 }
 
 impl<S: Real> Block<S> {
@@ -456,6 +471,7 @@ impl<S: Real> Blocks<S> {
     fn clear(&mut self) {
         self.bouncy = false;
         self.blocks.clear();
+        self.friction.clear();
         self.points.clear();
         self.source.clear();
     }
@@ -568,13 +584,19 @@ impl<S: Real> Blocks<S> {
             a,
             b,
             normal: n,
-            tangents: t,
             inv_mass_a: inv_ma,
             inv_mass_b: inv_mb,
-            friction: S::from_fn(|i| friction[i]),
             restitution: S::from_fn(|i| restitution[i]),
             slop: S::from_fn(|i| slop[i]),
             soft: Soft::pack(|i| soft[i]),
+            bouncy: restitution.iter().any(|&e| e > 0.0),
+            exact: false,
+            first,
+            count,
+        });
+        self.friction.push(Friction {
+            tangents: t,
+            friction: S::from_fn(|i| friction[i]),
             tangent: [
                 Row::new(t[0], r_a, r_b, inv_ma, inv_mb, &inv_ia, &inv_ib),
                 Row::new(t[1], r_a, r_b, inv_ma, inv_mb, &inv_ia, &inv_ib),
@@ -588,10 +610,6 @@ impl<S: Real> Blocks<S> {
             twist_impulse: S::from_fn(|i| if radius[i] > 0.0 { twist_impulse[i] } else { 0.0 }),
             twist_radius: S::from_fn(|i| radius[i]),
             twists: radius.iter().any(|&r| r > 0.0),
-            bouncy: restitution.iter().any(|&e| e > 0.0),
-            exact: false,
-            first,
-            count,
         });
         let mut source = [u32::MAX; 4];
         source[..lanes.len()].copy_from_slice(lanes);
@@ -608,15 +626,15 @@ impl<S: Real> Blocks<S> {
     fn warm_start(&self, states: &mut [SolverState]) {
         let zero = S::splat(0.0);
         let none = V3::default();
-        for blk in &self.blocks {
+        for (blk, f) in self.blocks.iter().zip(&self.friction) {
             let (mut va, mut vb) = (S::gather(states, blk.a), S::gather(states, blk.b));
             for p in &self.points[blk.points()] {
                 p.normal.apply(blk.normal, blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, p.normal_impulse);
             }
             for k in 0..2 {
-                blk.tangent[k].apply(blk.tangents[k], blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, blk.tangent_impulse[k]);
+                f.tangent[k].apply(f.tangents[k], blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, f.tangent_impulse[k]);
             }
-            blk.twist.apply(none, zero, zero, &mut va, &mut vb, blk.twist_impulse);
+            f.twist.apply(none, zero, zero, &mut va, &mut vb, f.twist_impulse);
             S::scatter(states, blk.a, &va);
             S::scatter(states, blk.b, &vb);
         }
@@ -689,7 +707,7 @@ impl<S: Real> Blocks<S> {
                 p.normal.apply(n, blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb, lambda);
             }
             if friction {
-                self.friction(blk_index, &mut va, &mut vb);
+                self.friction(blk_index, blk.inv_mass_a, blk.inv_mass_b, &mut va, &mut vb);
             }
             S::scatter(states, blk.a, &va);
             S::scatter(states, blk.b, &vb);
@@ -700,36 +718,36 @@ impl<S: Real> Blocks<S> {
     /// The manifold's friction: the tangent impulse at the centre within
     /// the disc `|λ_t| ≤ μ Σλ_n`, the twist within `μ ρ Σλ_n`.
     #[inline(always)]
-    fn friction(&mut self, index: usize, va: &mut Velocity<S>, vb: &mut Velocity<S>) {
+    fn friction(&mut self, index: usize, inv_mass_a: S, inv_mass_b: S, va: &mut Velocity<S>, vb: &mut Velocity<S>) {
         let zero = S::splat(0.0);
         let one = S::splat(1.0);
-        let blk = &mut self.blocks[index];
         let mut total = zero;
-        for p in &self.points[blk.points()] {
+        for p in &self.points[self.blocks[index].points()] {
             total += p.normal_impulse;
         }
-        let limit = blk.friction * total;
-        let old = blk.tangent_impulse;
-        let t = blk.tangents;
-        let new0 = old[0] - blk.tangent[0].mass * blk.tangent[0].velocity(t[0], va, vb);
-        let new1 = old[1] - blk.tangent[1].mass * blk.tangent[1].velocity(t[1], va, vb);
+        let f = &mut self.friction[index];
+        let limit = f.friction * total;
+        let old = f.tangent_impulse;
+        let t = f.tangents;
+        let new0 = old[0] - f.tangent[0].mass * f.tangent[0].velocity(t[0], va, vb);
+        let new1 = old[1] - f.tangent[1].mass * f.tangent[1].velocity(t[1], va, vb);
         let len2 = new0 * new0 + new1 * new1;
         let scale = len2.gt_select(limit * limit, limit / len2.sqrt(), one);
         let new = [new0 * scale, new1 * scale];
-        blk.tangent_impulse = new;
+        f.tangent_impulse = new;
         for k in 0..2 {
-            blk.tangent[k].apply(t[k], blk.inv_mass_a, blk.inv_mass_b, va, vb, new[k] - old[k]);
+            f.tangent[k].apply(t[k], inv_mass_a, inv_mass_b, va, vb, new[k] - old[k]);
         }
         // One-point manifolds (a ball on anything) have no twist to resist.
-        if !blk.twists {
+        if !f.twists {
             return;
         }
         let none = V3::default();
-        let twist_limit = limit * blk.twist_radius;
-        let old = blk.twist_impulse;
-        let new = (old - blk.twist.mass * blk.twist.velocity(none, va, vb)).min(twist_limit).max(-twist_limit);
-        blk.twist_impulse = new;
-        blk.twist.apply(none, zero, zero, va, vb, new - old);
+        let twist_limit = limit * f.twist_radius;
+        let old = f.twist_impulse;
+        let new = (old - f.twist.mass * f.twist.velocity(none, va, vb)).min(twist_limit).max(-twist_limit);
+        f.twist_impulse = new;
+        f.twist.apply(none, zero, zero, va, vb, new - old);
     }
 
     /// One collision pass (see [`ContactConstraints::collide`]); whether it
@@ -808,16 +826,16 @@ impl<S: Real> Blocks<S> {
     /// tangent impulse in the plane, the twist impulse (N·m·s) along the
     /// normal, so the next step's manifold can sum them back up.
     fn store(&self, set: &mut ContactSet, warm_starting: bool) {
-        for (blk, source) in self.blocks.iter().zip(&self.source) {
+        for ((blk, f), source) in self.blocks.iter().zip(&self.friction).zip(&self.source) {
             for (lane, &m) in source.iter().enumerate().take(S::LANES) {
                 if m == u32::MAX {
                     continue;
                 }
                 let manifold = set.manifolds[m as usize];
                 let share = 1.0 / manifold.count as f32;
-                let (t1, t2, n) = (blk.tangents[0].lane(lane), blk.tangents[1].lane(lane), blk.normal.lane(lane));
-                let friction = (t1 * blk.tangent_impulse[0].lane(lane) + t2 * blk.tangent_impulse[1].lane(lane)
-                    + n * blk.twist_impulse.lane(lane))
+                let (t1, t2, n) = (f.tangents[0].lane(lane), f.tangents[1].lane(lane), blk.normal.lane(lane));
+                let friction = (t1 * f.tangent_impulse[0].lane(lane) + t2 * f.tangent_impulse[1].lane(lane)
+                    + n * f.twist_impulse.lane(lane))
                     * share;
                 let points = &mut set.points[manifold.first as usize..(manifold.first + manifold.count) as usize];
                 for (q, p) in points.iter_mut().zip(&self.points[blk.points()]) {

@@ -181,14 +181,14 @@ impl StackSolver {
                     continue;
                 }
                 for i in si..ei_end {
-                    let (ni, ei) = self.ends[i];
+                    let (ni, ei) = &self.ends[i];
                     for j in sj..ej_end.min(i + 1) {
-                        let (nj, ej) = self.ends[j];
+                        let (nj, ej) = &self.ends[j];
                         let mut s = 0.0f32;
                         for &(eu, ew) in &shared[..count_shared] {
-                            let (_, sign_u, inv_m, ang, _) = ei[eu];
-                            let (_, sign_w, _, _, k) = ej[ew];
-                            s += sign_u * sign_w * (inv_m * ni.dot(nj) + ang.dot(k));
+                            let (_, sign_u, inv_m, ang, _) = &ei[eu];
+                            let (_, sign_w, _, _, k) = &ej[ew];
+                            s += sign_u * sign_w * (inv_m * ni.dot(*nj) + ang.dot(*k));
                         }
                         self.matrix[entry + i * count + j] = f64::from(s);
                         self.matrix[entry + j * count + i] = f64::from(s);
