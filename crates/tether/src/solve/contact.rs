@@ -199,13 +199,44 @@ pub(crate) fn rotation_vector(q: Quat) -> Vec3 {
     s * (2.0 * sin_half.atan2(q.w) / sin_half)
 }
 
-/// The solver's index for a body: fixed bodies name the static state
-/// `fixed`, kinematic bodies are read but never written.
-fn solver_index(b: &Body, dense: u32, fixed: BodyIndex) -> BodyIndex {
-    match b.kind {
-        BodyKind::Fixed => fixed,
-        BodyKind::Kinematic => dense | READ_ONLY,
-        BodyKind::Dynamic => dense,
+/// What preparing contacts reads of a body, one small record per body in
+/// body order, made while the solver loads the bodies: a manifold's two
+/// bodies are read in colour order, far apart in memory, and each was three
+/// cache lines of a `Body` (the body's kind alone, the first read, was 8% of
+/// preparing 8,000 balls).
+#[derive(Copy, Clone, Debug)]
+pub(crate) struct ContactBody {
+    center: Vec3,
+    /// The collider's bounding radius.
+    radius: f32,
+    friction: f32,
+    restitution: f32,
+    /// Its index in the solver: fixed bodies name the static state
+    /// `fixed`, kinematic bodies are read but never written.
+    index: BodyIndex,
+    dynamic: bool,
+}
+
+impl ContactBody {
+    /// Body `dense` of the world's bodies; `fixed` names the static state.
+    pub(crate) fn new(b: &Body, dense: u32, fixed: BodyIndex) -> ContactBody {
+        let index = match b.kind {
+            BodyKind::Fixed => fixed,
+            BodyKind::Kinematic => dense | READ_ONLY,
+            BodyKind::Dynamic => dense,
+        };
+        ContactBody {
+            center: b.center,
+            radius: b.collider.bounding_radius,
+            friction: b.friction,
+            restitution: b.restitution,
+            index,
+            dynamic: b.is_dynamic(),
+        }
+    }
+
+    fn is_dynamic(&self) -> bool {
+        self.dynamic
     }
 }
 
@@ -217,7 +248,7 @@ impl ContactConstraints {
         &mut self,
         ctx: &StepContext,
         set: &ContactSet,
-        bodies: &[Body],
+        bodies: &[ContactBody],
         sweeps: &[f32],
         states: &[SolverState],
         masses: &[SolverMass],
@@ -462,7 +493,7 @@ impl ContactConstraints {
 struct Input<'a> {
     ctx: &'a StepContext,
     set: &'a ContactSet,
-    bodies: &'a [Body],
+    bodies: &'a [ContactBody],
     states: &'a [SolverState],
     masses: &'a [SolverMass],
 }
@@ -505,7 +536,7 @@ impl<S: Real> Blocks<S> {
         for (i, &k) in lanes.iter().enumerate().take(S::LANES) {
             let m = &set.manifolds[k as usize];
             let (x, y) = (&bodies[m.a as usize], &bodies[m.b as usize]);
-            index[i] = [solver_index(x, m.a, fixed), solver_index(y, m.b, fixed)];
+            index[i] = [x.index, y.index];
             let (mx, my) = (&masses[m.a as usize], &masses[m.b as usize]);
             inv_mass[i] = [mx.inv_mass, my.inv_mass];
             inv_i[i] = [mx.inv_i, my.inv_i];
@@ -526,7 +557,7 @@ impl<S: Real> Blocks<S> {
             // Allow a little overlap before correcting it (resting contacts
             // then keep touching instead of alternating), scaled down for
             // small bodies so the slop stays a small fraction of their size.
-            slop[i] = ctx.linear_slop.min(0.02 * x.collider.bounding_radius.min(y.collider.bounding_radius));
+            slop[i] = ctx.linear_slop.min(0.02 * x.radius.min(y.radius));
             if x.is_dynamic() && y.is_dynamic() {
                 soft[i] = ctx.contact_soft;
             }

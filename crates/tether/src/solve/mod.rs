@@ -133,6 +133,9 @@ pub(crate) struct Solver {
     frames: Vec<Frame>,
     /// Per body: rotation vector since the step start (for contacts).
     theta: Vec<Vec3>,
+    /// Per body: what preparing its contacts reads of it (see
+    /// [`contact::ContactBody`]).
+    contact_bodies: Vec<contact::ContactBody>,
     /// Per body, the joint that holds it at one point to the world (see
     /// `joint::pivots`), the topology it was found for, and scratch.
     pivot_of: Vec<u32>,
@@ -308,7 +311,7 @@ impl Solver {
                 }
             }
         }
-        self.contacts.prepare(ctx, contact_set, bodies, sweeps, &self.states, &self.masses, &self.jointed);
+        self.contacts.prepare(ctx, contact_set, &self.contact_bodies, sweeps, &self.states, &self.masses, &self.jointed);
         if !has_joints {
             self.pivot_of.clear();
             self.pivot_version = None;
@@ -485,7 +488,10 @@ impl Solver {
         self.states.clear();
         self.masses.clear();
         self.frames.clear();
-        for b in bodies {
+        self.contact_bodies.clear();
+        let fixed = bodies.len() as u32 | lane::READ_ONLY;
+        for (i, b) in bodies.iter().enumerate() {
+            self.contact_bodies.push(contact::ContactBody::new(b, i as u32, fixed));
             let moving = b.kind != BodyKind::Fixed;
             self.states.push(SolverState {
                 v: if moving { b.linear_velocity } else { Vec3::ZERO },
