@@ -184,6 +184,70 @@ pub(crate) struct ContactConstraints {
     selection: Selection,
     exact: Vec<bool>,
     island: Vec<u32>,
+    /// Per manifold and per point, what building blocks reads of them,
+    /// made in the contact set's order (see [`Digest`]).
+    digests: Vec<Digest>,
+    point_digests: Vec<PointDigest>,
+}
+
+/// What building a block reads of one manifold, made in one pass over the
+/// contact set in its own order. Blocks take manifolds colour by colour, a
+/// sparse sweep over the whole set for each colour; of a manifold's 100
+/// bytes and its points' 80 each, these 64 and 20 are what they read (the
+/// first read of a manifold's points was the hottest instruction of
+/// preparing the 2,016-box pyramid).
+#[derive(Copy, Clone, Debug, Default)]
+struct Digest {
+    a: u32,
+    b: u32,
+    normal: Vec3,
+    /// The centroid of the points, their mean distance from it, and the
+    /// warm-start friction (each point holds its share) and twist.
+    centroid: Vec3,
+    radius: f32,
+    friction_impulse: Vec3,
+    twist_impulse: f32,
+    /// Its points in `point_digests`.
+    first: u32,
+    count: u32,
+}
+
+/// The digest of manifold `m` of `set`, its points appended to `points`.
+#[inline]
+fn digest(ctx: &StepContext, set: &ContactSet, m: &crate::collide::narrow::Manifold, points: &mut Vec<PointDigest>) -> Digest {
+    let of_m = set.points_of(m);
+    let first = points.len();
+    let warm = ctx.warm_starting;
+    let mut sum = Vec3::ZERO;
+    let (mut friction_impulse, mut twist_impulse) = (Vec3::ZERO, 0.0f32);
+    for p in of_m {
+        let mid = 0.5 * (p.point_a + p.point_b);
+        sum += mid;
+        points.push(PointDigest { mid, separation: p.separation, impulse: if warm { p.normal_impulse } else { 0.0 } });
+        if warm {
+            let along = p.tangent_impulse.dot(m.normal);
+            twist_impulse += along;
+            friction_impulse += p.tangent_impulse - m.normal * along;
+        }
+    }
+    let n = of_m.len() as f32;
+    let centroid = sum / n;
+    let mut spread = 0.0f32;
+    for p in &points[first..] {
+        spread += p.mid.distance(centroid);
+    }
+    let radius = spread / n;
+    Digest { a: m.a, b: m.b, normal: m.normal, centroid, radius, friction_impulse, twist_impulse, first: first as u32, count: m.count }
+}
+
+/// What building a block reads of one point (see [`Digest`]).
+#[derive(Copy, Clone, Debug, Default)]
+struct PointDigest {
+    /// Halfway between the two bodies' points.
+    mid: Vec3,
+    separation: f32,
+    /// The warm-start normal impulse.
+    impulse: f32,
 }
 
 /// The small rotation `θ` with `q = exp(θ/2)`.
@@ -281,10 +345,16 @@ impl ContactConstraints {
         // more than 5 mm apart, and 0.3% of those were ever pushed.)
         let sweep = |i: u32| sweeps.get(i as usize).copied().unwrap_or(f32::INFINITY);
         self.solved.clear();
+        self.digests.clear();
+        self.point_digests.clear();
         for (i, m) in set.manifolds.iter().enumerate() {
             let keep = FAR_SLACK + sweep(m.a) + sweep(m.b);
             let near = set.points_of(m).iter().any(|p| p.separation <= keep);
-            self.solved.push(near || self.exact.get(i).copied().unwrap_or(false));
+            let solved = near || self.exact.get(i).copied().unwrap_or(false);
+            self.solved.push(solved);
+            // (A manifold left out has none, unless a fast body of its
+            // group brings it back below.)
+            self.digests.push(if solved { digest(ctx, set, m, &mut self.point_digests) } else { Digest::default() });
         }
         if self.solved.iter().any(|&s| !s) {
             // The groups, and those with a fast body: all of theirs solved.
@@ -304,10 +374,13 @@ impl ContactConstraints {
                     self.fast[root as usize] = true;
                 }
             }
-            for (m, solved) in set.manifolds.iter().zip(&mut self.solved) {
+            for ((m, solved), d) in set.manifolds.iter().zip(&mut self.solved).zip(&mut self.digests) {
                 if !*solved {
                     let mut fast = |i: u32| bodies[i as usize].is_dynamic() && self.fast[find_root(groups, i) as usize];
                     *solved = fast(m.a) || fast(m.b);
+                    if *solved {
+                        *d = digest(ctx, set, m, &mut self.point_digests);
+                    }
                 }
             }
         }
@@ -365,7 +438,7 @@ impl ContactConstraints {
         let live = &self.order[..self.live];
         let split = live.partition_point(|&i| colours[i as usize] != OVERFLOW);
         let (coloured, rest) = live.split_at(split);
-        let input = Input { ctx, set, bodies, states, masses };
+        let input = Input { ctx, digests: &self.digests, points: &self.point_digests, bodies, states, masses };
         self.wide.clear();
         for run in coloured.chunk_by(|&i, &j| colours[i as usize] == colours[j as usize]) {
             for lanes in run.chunks(4) {
@@ -492,7 +565,8 @@ impl ContactConstraints {
 /// What preparing a block reads.
 struct Input<'a> {
     ctx: &'a StepContext,
-    set: &'a ContactSet,
+    digests: &'a [Digest],
+    points: &'a [PointDigest],
     bodies: &'a [ContactBody],
     states: &'a [SolverState],
     masses: &'a [SolverMass],
@@ -510,7 +584,7 @@ impl<S: Real> Blocks<S> {
     /// Builds one block from the manifolds `lanes` (indices into the
     /// contact set, at most one per lane).
     fn push(&mut self, input: &Input, lanes: &[u32]) {
-        let Input { ctx, set, bodies, states, masses } = *input;
+        let Input { ctx, digests, points, bodies, states, masses } = *input;
         // Each lane's values in plain arrays, looked up once, then packed
         // into lanes (the lanes built value by value through each lane's
         // optional manifold were half of `prepare`). An empty lane keeps
@@ -534,7 +608,7 @@ impl<S: Real> Blocks<S> {
         let mut restitution = [0.0f32; 4];
         let mut friction = [0.0f32; 4];
         for (i, &k) in lanes.iter().enumerate().take(S::LANES) {
-            let m = &set.manifolds[k as usize];
+            let m = &digests[k as usize];
             let (x, y) = (&bodies[m.a as usize], &bodies[m.b as usize]);
             index[i] = [x.index, y.index];
             let (mx, my) = (&masses[m.a as usize], &masses[m.b as usize]);
@@ -543,17 +617,10 @@ impl<S: Real> Blocks<S> {
             centers[i] = [x.center, y.center];
             normals[i] = m.normal;
             spans[i] = (m.first, m.count);
-            let points = set.points_of(m);
-            let mids = points.iter().map(|p| 0.5 * (p.point_a + p.point_b));
-            centroid[i] = mids.clone().sum::<Vec3>() / points.len() as f32;
-            radius[i] = mids.map(|q| q.distance(centroid[i])).sum::<f32>() / points.len() as f32;
-            if ctx.warm_starting {
-                for p in points {
-                    let along = p.tangent_impulse.dot(m.normal);
-                    twist_impulse[i] += along;
-                    friction_impulse[i] += p.tangent_impulse - m.normal * along;
-                }
-            }
+            centroid[i] = m.centroid;
+            radius[i] = m.radius;
+            friction_impulse[i] = m.friction_impulse;
+            twist_impulse[i] = m.twist_impulse;
             // Allow a little overlap before correcting it (resting contacts
             // then keep touching instead of alternating), scaled down for
             // small bodies so the slop stays a small fraction of their size.
@@ -585,15 +652,13 @@ impl<S: Real> Blocks<S> {
             let mut present = [0.0f32; 4];
             let mut separation = [0.0f32; 4];
             let mut impulse = [0.0f32; 4];
-            for (i, &(at, points)) in spans.iter().enumerate().take(S::LANES) {
-                if k < points {
-                    let p = &set.points[(at + k) as usize];
-                    mids[i] = 0.5 * (p.point_a + p.point_b);
+            for (i, &(at, len)) in spans.iter().enumerate().take(S::LANES) {
+                if k < len {
+                    let p = &points[(at + k) as usize];
+                    mids[i] = p.mid;
                     present[i] = 1.0;
                     separation[i] = p.separation;
-                    if ctx.warm_starting {
-                        impulse[i] = p.normal_impulse;
-                    }
+                    impulse[i] = p.impulse;
                 }
             }
             let r_a = V3::from_fn(|i| mids[i] - centers[i][0]);
