@@ -75,8 +75,9 @@ struct Island {
 pub(super) struct StackSolver {
     islands: Vec<Island>,
     rows: Vec<StackRow>,
-    /// Per island: `S` over its rows.
+    /// Per island: `S` over its rows, and whether it is built yet.
     matrix: Vec<f64>,
+    built: Vec<bool>,
     /// Per row: whether the last pass held it at zero; per island, whether
     /// `factor` (same offsets as `matrix`) holds the Cholesky factor of its
     /// free rows, and per row which were held then.
@@ -112,6 +113,7 @@ impl StackSolver {
         self.matrix.clear();
         self.held.clear();
         self.factored.clear();
+        self.built.clear();
         self.factored_held.clear();
         // `factor` keeps its length: a factorisation copies in every entry
         // it reads before it reads it, so the last step's values do no
@@ -124,7 +126,8 @@ impl StackSolver {
     }
 
     /// Adds one island made of the scalar blocks `blocks` (indices into
-    /// `scalar`, already prepared), and builds its `S`.
+    /// `scalar`, already prepared). Its `S` is built by the first pass that
+    /// solves it (see [`Self::build`]).
     pub(super) fn push(&mut self, scalar: &Blocks<f32>, blocks: &[u32]) {
         let first = self.rows.len();
         for &b in blocks {
@@ -138,10 +141,28 @@ impl StackSolver {
         let count = self.rows.len() - first;
         let entry = self.matrix.len();
         self.matrix.resize(entry + count * count, 0.0);
+        self.islands.push(Island { first: first as u32, count: count as u32, entry: entry as u32 });
+        // Rows start free (they were pushing when last seen, or are new).
+        self.held.resize(self.rows.len(), false);
+        self.factored_held.resize(self.rows.len(), false);
+        self.factored.push(false);
+        self.built.push(false);
+        if self.factor.len() < self.matrix.len() {
+            self.factor.resize(self.matrix.len(), 0.0);
+        }
+    }
+
+    /// Builds island `k`'s `S` from its rows. A step whose every pass finds
+    /// an island converged (a stack at rest, warm started) needs none: of a
+    /// heavy slab resting on four cubes, four steps in ten.
+    fn build(&mut self, scalar: &Blocks<f32>, k: usize) {
+        let island = self.islands[k];
+        let (first, count, entry) = (island.first as usize, island.count as usize, island.entry as usize);
+        self.built[k] = true;
         // Per row: its direction, and per end the body, its sign in the
         // row, its inverse mass, the angular part and its image under I⁻¹.
         self.ends.clear();
-        for r in &self.rows[first..] {
+        for r in &self.rows[first..first + count] {
             let blk = &scalar.blocks[r.block as usize];
             self.ends.push((blk.normal.lane(0), ends(blk, &scalar.points[r.point as usize].normal)));
         }
@@ -204,14 +225,6 @@ impl StackSolver {
         for i in 0..count {
             self.matrix[entry + i * count + i] *= 1.0 + REGULARISATION;
         }
-        self.islands.push(Island { first: first as u32, count: count as u32, entry: entry as u32 });
-        // Rows start free (they were pushing when last seen, or are new).
-        self.held.resize(self.rows.len(), false);
-        self.factored_held.resize(self.rows.len(), false);
-        self.factored.push(false);
-        if self.factor.len() < self.matrix.len() {
-            self.factor.resize(self.matrix.len(), 0.0);
-        }
     }
 
     /// One pass over the exact islands' normal rows, biased or not (as
@@ -256,6 +269,9 @@ impl StackSolver {
             // started): nothing to change.
             if error <= CONVERGED {
                 continue;
+            }
+            if !self.built[k] {
+                self.build(scalar, k);
             }
             self.solve_island(scalar, k);
             // Applied block by block (blocks share bodies: each writes its
