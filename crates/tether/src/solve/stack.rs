@@ -257,12 +257,14 @@ impl StackSolver {
                     0.0
                 };
                 let jv = p.normal.velocity(blk.normal, &va, &vb);
-                if p.normal_impulse > 0.0 {
-                    residual = larger(residual, (jv + bias).abs());
-                    error = larger(error, (jv + bias).abs());
-                } else if jv + bias < 0.0 {
-                    error = larger(error, -(jv + bias));
-                }
+                // Selected, not branched on: rows pushing and rows not are
+                // mixed in every island, and the branch was mispredicted.
+                // (A row not pushing, `jv + bias ≥ 0`, offers `−(jv + bias)
+                // ≤ 0`, which leaves the error as it is.)
+                let e = jv + bias;
+                let pushing = p.normal_impulse > 0.0;
+                residual = larger(residual, if pushing { e.abs() } else { 0.0 });
+                error = larger(error, if pushing { e.abs() } else { -e });
                 self.rhs.push(-f64::from(jv + bias));
             }
             // Converged already (a stack at rest, its impulses warm
