@@ -349,7 +349,7 @@ fn bowl(radius: f32, n: u32) -> Shape {
 
 /// A mixed load poured into a mesh bowl stays inside it (every centre at
 /// least its own size inside the sphere the bowl lies on) and comes to rest,
-/// but for the balls, which roll on and must not gain energy.
+/// but for the balls and capsules, which roll on and must not gain energy.
 #[test]
 fn bodies_poured_into_a_mesh_bowl_stay_inside_and_come_to_rest() {
     let radius = 3.0;
@@ -375,13 +375,26 @@ fn bodies_poured_into_a_mesh_bowl_stay_inside_and_come_to_rest() {
     // The bowl's flat triangles lie up to 1.5 cm inside its sphere; allow
     // 1 cm of overlap on top.
     let sag = 0.015 + 0.01;
-    // A ball's energy (I = 2/5 m r², g = 9.81 down y).
-    let ball_energy = |w: &World, h: BodyHandle| {
+    // A roller's energy (g = 9.81 down y), with the principal moments of
+    // inertia per unit mass of a ball (2/5 r²) and of the capsule (axis y):
+    // its cylinder's and its two hemispheres' (centres half_height apart
+    // from its centre), shared by volume.
+    let (r, a) = (0.12f32, 0.2f32);
+    let (cylinder, caps) = (std::f32::consts::PI * r * r * 2.0 * a, 4.0 / 3.0 * std::f32::consts::PI * r * r * r);
+    let (fc, fs) = (cylinder / (cylinder + caps), caps / (cylinder + caps));
+    let capsule_axis = fc * r * r / 2.0 + fs * 0.4 * r * r;
+    let capsule_across = fc * (r * r / 4.0 + (2.0 * a) * (2.0 * a) / 12.0) + fs * (0.4 * r * r + a * a + 0.75 * a * r);
+    let ball = 0.4 * 0.2 * 0.2;
+    let energy = |w: &World, h: BodyHandle, k: usize| {
         let b = w.body(h).unwrap();
-        let i = 0.4 * b.mass * 0.2 * 0.2;
-        0.5 * b.mass * b.linear_velocity.length_squared() + 0.5 * i * b.angular_velocity.length_squared() + b.mass * 9.81 * b.position.y
+        let moments = if k % 4 == 1 { Vec3::splat(ball) } else { Vec3::new(capsule_across, capsule_axis, capsule_across) };
+        let spin = b.rotation.inverse() * b.angular_velocity;
+        0.5 * b.mass * (b.linear_velocity.length_squared() + spin.dot(moments * spin)) + b.mass * 9.81 * b.position.y
     };
-    let balls: Vec<BodyHandle> = bodies.iter().enumerate().filter(|(k, _)| k % 4 == 1).map(|(_, &(h, _))| h).collect();
+    // Balls and capsules roll (a capsule about its axis, as a cylinder
+    // would); the boxes and hulls cannot.
+    let rolls = |k: usize| k % 4 == 1 || k % 4 == 2;
+    let rollers: Vec<(usize, BodyHandle)> = bodies.iter().enumerate().filter(|(k, _)| rolls(*k)).map(|(k, &(h, _))| (k, h)).collect();
     let mut halfway = Vec::new();
     for step in 0..600 {
         w.step(DT).unwrap();
@@ -392,17 +405,18 @@ fn bodies_poured_into_a_mesh_bowl_stay_inside_and_come_to_rest() {
             assert!(inside, "step {step}: a body went through the bowl, at {p} ({} m from its centre)", p.length());
         }
         if step == 299 {
-            halfway = balls.iter().map(|&h| ball_energy(&w, h)).collect();
+            halfway = rollers.iter().map(|&(k, h)| energy(&w, h, k)).collect();
         }
     }
-    // What cannot roll comes to rest. A ball rolls on between the facets'
-    // creases without loss (some still rocked at 4-9 cm/s after 10 s, as
-    // they would in a smooth bowl for ever): it must not gain energy.
-    let fastest = bodies.iter().enumerate().filter(|(k, _)| k % 4 != 1).map(|(_, &(h, _))| w.body(h).unwrap().linear_velocity.length()).fold(0.0, f32::max);
+    // What cannot roll comes to rest. A roller rolls on between the facets'
+    // creases without loss (some balls still rocked at 4-9 cm/s after 10 s,
+    // as they would in a smooth bowl for ever, and a capsule at 15 cm/s on
+    // its axis): it must not gain energy.
+    let fastest = bodies.iter().enumerate().filter(|(k, _)| !rolls(*k)).map(|(_, &(h, _))| w.body(h).unwrap().linear_velocity.length()).fold(0.0, f32::max);
     assert!(fastest < 0.05, "after 10 s the fastest body that cannot roll still moves at {fastest} m/s");
-    for (&h, &before) in balls.iter().zip(&halfway) {
-        let (now, scale) = (ball_energy(&w, h), w.body(h).unwrap().mass * 9.81 * 0.2);
-        assert!(now <= before + 1e-3 * scale, "a ball gained energy from 5 s to 10 s: {before} J to {now} J");
+    for (&(k, h), &before) in rollers.iter().zip(&halfway) {
+        let (now, scale) = (energy(&w, h, k), w.body(h).unwrap().mass * 9.81 * 0.2);
+        assert!(now <= before + 1e-3 * scale, "a roller (body {k}) gained energy from 5 s to 10 s: {before} J to {now} J");
     }
     assert!(w.stats().errors.max_penetration < 0.01, "overlap {}", w.stats().errors.max_penetration);
 }

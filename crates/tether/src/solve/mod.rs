@@ -38,7 +38,6 @@ pub(crate) use soft::Soft;
 use crate::body::{world_inv_inertia, Body};
 use crate::collide::narrow::ContactSet;
 use crate::joint::Joint;
-use crate::math::skew;
 use crate::{BodyKind, Mat3, Quat, Vec3};
 use glam::{Mat3A, Vec3A};
 use state::{SolverMass, SolverState};
@@ -165,13 +164,20 @@ pub(crate) struct Solver {
 struct Frame {
     rotation: Quat,
     inv_inertia: Mat3,
-    inertia: Mat3,
+    /// The body-frame inertia over its trace (see [`unit_inertia`]).
+    unit_inertia: Mat3A,
     /// Spheres and cubes: no gyroscopic torque, nothing to re-rotate.
     isotropic: bool,
 }
 
 /// Turn per substep (rad) below which the gyroscopic term is skipped.
 const GYRO_NEGLIGIBLE: f32 = 1e-6;
+/// Most Newton steps of [`gyroscopic`]'s midpoint equation...
+const GYRO_NEWTON_STEPS: usize = 3;
+/// ... which stops after a step smaller than this, relative to ω. Over ten
+/// limited ragdolls' 10 s, half the terms stop after one step and the rest
+/// after two (none took a third: three steps were always taken before).
+const GYRO_CONVERGED: f32 = 1e-5;
 
 /// The gyroscopic torque `−ω × Iω` of a spinning body, integrated with the
 /// implicit midpoint rule: `I(ω₂ − ω₁) + h ω̄ × Iω̄ = 0`, `ω̄ = (ω₁ + ω₂)/2`,
@@ -179,37 +185,54 @@ const GYRO_NEGLIGIBLE: f32 = 1e-6;
 /// `ω·Iω` of Euler's equations; explicit Euler gains energy and blows up
 /// for a spin about the intermediate axis, implicit Euler (tried first)
 /// is stable but lost 6.6% of the energy over one and a half tumbles.
-/// `inertia` is the world-frame tensor.
-fn gyroscopic(w1: Vec3, inertia: Mat3, h: f32) -> Vec3 {
-    // The equation is homogeneous in the inertia: scaled to unit trace, the
-    // Newton matrix stays near 1 for a 2 mm hull of 5e-9 kg (its
-    // determinant was a denormal, and its inverse overflowed).
-    let trace = inertia.x_axis.x + inertia.y_axis.y + inertia.z_axis.z;
-    if !(trace.is_finite() && trace > 0.0) {
-        return w1;
-    }
-    // In glam's SIMD types: three lanes at a time.
-    let inertia = Mat3A::from(inertia * (1.0 / trace));
-    let w1 = Vec3A::from(w1);
+/// `w1` is in the body frame, `inertia` the body-frame tensor over its
+/// trace ([`unit_inertia`]): the equation holds in any frame fixed over the
+/// substep, and in the body's own the tensor needs no turning each substep.
+fn gyroscopic(w1: Vec3A, inertia: &Mat3A, h: f32) -> Vec3A {
     let iw = inertia * w1;
     // Isotropic bodies (spheres, cubes) have no gyroscopic torque.
     if w1.cross(iw).length_squared() <= 1e-12 * iw.length_squared() * w1.length_squared() {
-        return w1.into();
+        return w1;
     }
-    let skew = |r: Vec3A| Mat3A::from(skew(r.into()));
     let mut w2 = w1;
-    for _ in 0..3 {
+    for _ in 0..GYRO_NEWTON_STEPS {
         let mid = 0.5 * (w1 + w2);
         let imid = inertia * mid;
         let residual = inertia * (w2 - w1) + mid.cross(imid) * h;
-        let jacobian = inertia + (skew(mid) * inertia - skew(imid)) * (0.5 * h);
-        let det = jacobian.determinant();
+        // The Newton matrix `I + ½h ([ω̄] I − [Iω̄])`, column by column:
+        // `I e_k + ½h (ω̄ × I e_k − Iω̄ × e_k)`.
+        let column = |k: usize, e: Vec3A| inertia.col(k) + (mid.cross(inertia.col(k)) - imid.cross(e)) * (0.5 * h);
+        let (x, y, z) = (column(0, Vec3A::X), column(1, Vec3A::Y), column(2, Vec3A::Z));
+        // Cramer's rule: the inverse's rows are the columns' cross
+        // products over the determinant.
+        let (c0, c1, c2) = (y.cross(z), z.cross(x), x.cross(y));
+        let det = z.dot(c2);
         if !(det.is_finite() && det.abs() > 0.0) {
             break;
         }
-        w2 -= jacobian.inverse() * residual;
+        let step = Vec3A::new(c0.dot(residual), c1.dot(residual), c2.dot(residual)) / det;
+        w2 -= step;
+        // The iteration converges quadratically: after a step this small
+        // the next would be below f32's resolution of ω.
+        if step.length_squared() <= GYRO_CONVERGED * GYRO_CONVERGED * w2.length_squared() {
+            break;
+        }
     }
-    w2.into()
+    w2
+}
+
+/// A body-frame inertia tensor over its trace, for [`gyroscopic`]: the
+/// equation is homogeneous in the inertia, and scaled to unit trace the
+/// Newton matrix stays near 1 for a 2 mm hull of 5e-9 kg (its determinant
+/// was a denormal, and its inverse overflowed). Zero for a tensor whose
+/// trace is not a positive number (no gyroscopic term then).
+fn unit_inertia(inertia: Mat3) -> Mat3A {
+    let trace = inertia.x_axis.x + inertia.y_axis.y + inertia.z_axis.z;
+    if trace.is_finite() && trace > 0.0 {
+        Mat3A::from(inertia * (1.0 / trace))
+    } else {
+        Mat3A::ZERO
+    }
 }
 
 /// Whether an inertia tensor is a multiple of the identity.
@@ -506,13 +529,13 @@ impl Solver {
             self.frames.push(Frame {
                 rotation: b.rotation,
                 inv_inertia: b.inv_inertia_local,
-                inertia: b.inertia_local,
+                unit_inertia: unit_inertia(b.inertia_local),
                 isotropic: is_isotropic(b.inertia_local),
             });
         }
         self.states.push(SolverState::REST);
         self.masses.push(SolverMass::IMMOVABLE);
-        self.frames.push(Frame { rotation: Quat::IDENTITY, inv_inertia: Mat3::ZERO, inertia: Mat3::ZERO, isotropic: true });
+        self.frames.push(Frame { rotation: Quat::IDENTITY, inv_inertia: Mat3::ZERO, unit_inertia: Mat3A::ZERO, isotropic: true });
         self.theta.clear();
         self.theta.resize(self.states.len(), Vec3::ZERO);
     }
@@ -540,7 +563,17 @@ impl Solver {
             // bodies about the same about every axis, and below f32's
             // resolution of a slow turn (a resting brick), so skipped there.
             let slow = s.w.length_squared() * h * h < GYRO_NEGLIGIBLE * GYRO_NEGLIGIBLE;
-            let mut w = if f.isotropic || slow { s.w } else { gyroscopic(s.w, world_inv_inertia(f.inertia, s.dq * f.rotation), h) };
+            let mut w = if f.isotropic || slow {
+                s.w
+            } else {
+                let to_world = s.dq * f.rotation;
+                let local = to_world.inverse() * Vec3A::from(s.w);
+                // Only the change turns back to the world frame: turned in
+                // and out whole, ω took the rounding of both turns each
+                // substep, and a free tumbling box gained 1e-4 of its energy
+                // in 6 s (3e-6 with the tensor turned instead).
+                s.w + Vec3::from(to_world * (gyroscopic(local, &f.unit_inertia, h) - local))
+            };
             w *= 1.0 / (1.0 + h * b.angular_damping);
             let speed = v.length();
             if speed > ctx.max_linear_speed {
