@@ -612,6 +612,16 @@ impl Solver {
     /// with no velocity to pay for it. The projection moves bodies along
     /// `M⁻¹ Jᵀ`, where a heavy body hardly moves; a single body hung from
     /// the world has nowhere else to put it, so there the two agree.
+    /// Tried again for hung trees of ball joints whose masses are within 30×
+    /// of each other only: Newton steps per step 100-link chain 4.3 → 1.0,
+    /// 500-link 7.4 → 1.8, dt = 0.1 s 24.7 → 1.9, 1,000-link 10.3 → 2.5,
+    /// but the energy drift (of its scale) grew from 0.14 to 0.17, 0.0085
+    /// to 0.027, 0.17 to 2.1 (a gain) and 0.0025 to 0.17, and the chains
+    /// folded into more contacts (the dt = 0.1 s chain 1,800 instead of
+    /// 500, its step slower). With each walked body's velocity set to its
+    /// walked motion, the drifts were the projection's again (0.0088, 0.18,
+    /// 0.0039), but the 100-link chain blew up and the long ones stepped
+    /// 40% slower.
     fn integrate_positions(&mut self, ctx: &StepContext, joints: bool) {
         self.pose_epoch += 1;
         let h = ctx.h;
