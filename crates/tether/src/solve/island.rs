@@ -1306,6 +1306,17 @@ impl JointForest {
     /// `−(J v + b) − γ λ_substep` per node into `x`, with the rows of the
     /// factorisation (so that the solve is an exact projection in its
     /// metric) and their current `C`.
+    ///
+    /// Tried and dropped: a second-order term in the biased target of a
+    /// ball joint's rows, `½ h C̈` from the anchors' `ω × (ω × r)` (or the
+    /// exponential map's whole remainder), so that the position update
+    /// itself lands on the joint to third order. The 500-link chain's
+    /// Newton steps fell from 7.4 to 2.2 per step over 600 steps, but the
+    /// 100-link chain's energy drift rose from 0.14 to 0.48 of its scale and
+    /// the 500-link and 1:1000 chains blew up (with the exact remainder,
+    /// every chain did, `restore_energy` on or off): the term is quadratic
+    /// in the light links' spin, and the impulse it asks for spins them
+    /// faster.
     #[allow(clippy::too_many_arguments)]
     fn velocity_rhs(
         &self,
