@@ -1314,9 +1314,9 @@ impl JointForest {
     /// Newton steps fell from 7.4 to 2.2 per step over 600 steps, but the
     /// 100-link chain's energy drift rose from 0.14 to 0.48 of its scale and
     /// the 500-link and 1:1000 chains blew up (with the exact remainder,
-    /// every chain did, `restore_energy` on or off): the term is quadratic
-    /// in the light links' spin, and the impulse it asks for spins them
-    /// faster.
+    /// every chain did, `restore_energy` on or off). Not found why; a term
+    /// quadratic in the links' spin, fed back through the impulse it asks
+    /// for, is the suspect.
     #[allow(clippy::too_many_arguments)]
     fn velocity_rhs(
         &self,
