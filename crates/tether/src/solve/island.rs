@@ -1811,7 +1811,19 @@ fn cholesky(a: &Mat3A) -> Mat3A {
     let (c0, c1, c2) = (a.x_axis, a.y_axis, a.z_axis);
     let scale = c0.x.abs().max(c1.y.abs()).max(c2.z.abs());
     let floor = (1e-12 * scale).max(f32::MIN_POSITIVE);
-    let inv_pivot = |d: f32| 1.0 / if d > floor { d } else { floor }.sqrt();
+    // `√d / d`: the root and the reciprocal at once, not one after the
+    // other (a tree's factorisation is a chain of these, each waiting on
+    // the one before: medians of 9 to 15 alternating runs, the 1:1000
+    // chain 1-7% faster, the 100-link chain 2-3%, the 1:10⁴ bob 1-3%). An
+    // infinite pivot gives 0, as `1/√d` did.
+    let inv_pivot = |d: f32| {
+        let d = if d > floor { d } else { floor };
+        if d < f32::INFINITY {
+            d.sqrt() * (1.0 / d)
+        } else {
+            0.0
+        }
+    };
     let i00 = inv_pivot(c0.x);
     let l10 = c0.y * i00;
     let l20 = c0.z * i00;
