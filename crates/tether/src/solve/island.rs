@@ -1745,8 +1745,10 @@ pub(super) fn dense_spd_solve(g: &mut [f64], b: &mut [f64], m: usize) {
 }
 
 /// The lower Cholesky factor of a symmetric positive definite `m × m` `G`
-/// (row major), in place (its lower triangle); a pivot that is not
-/// positive gets a tiny one.
+/// (row major), in place (its lower triangle), its diagonal stored
+/// inverted (`1/L_ii`, so that the solves multiply: an f64 division takes
+/// the time of several multiplications); a pivot that is not positive gets
+/// a tiny one.
 pub(super) fn dense_cholesky(g: &mut [f64], m: usize) {
     let scale = (0..m).map(|i| g[i * m + i].abs()).fold(1e-300, f64::max);
     let floor = 1e-12 * scale;
@@ -1755,10 +1757,11 @@ pub(super) fn dense_cholesky(g: &mut [f64], m: usize) {
         let row_j = &mut done[j * m..];
         let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
         let l = if d > floor { d.sqrt() } else { floor.sqrt() };
-        row_j[j] = l;
+        let inv_l = 1.0 / l;
+        row_j[j] = inv_l;
         let row_j = &row_j[..j];
         for row_i in rest.chunks_exact_mut(m) {
-            row_i[j] = (row_i[j] - dot(&row_i[..j], row_j)) / l;
+            row_i[j] = (row_i[j] - dot(&row_i[..j], row_j)) * inv_l;
         }
     }
 }
@@ -1783,14 +1786,14 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
 pub(super) fn dense_substitute(g: &[f64], b: &mut [f64], m: usize) {
     for i in 0..m {
         let row = &g[i * m..i * m + i];
-        b[i] = (b[i] - dot(row, &b[..i])) / g[i * m + i];
+        b[i] = (b[i] - dot(row, &b[..i])) * g[i * m + i];
     }
     for i in (0..m).rev() {
         let mut s = b[i];
         for p in i + 1..m {
             s -= g[p * m + i] * b[p];
         }
-        b[i] = s / g[i * m + i];
+        b[i] = s * g[i * m + i];
     }
 }
 
