@@ -1061,7 +1061,11 @@ impl JointForest {
             self.distribute(nodes.clone(), joints, &step, scale, |body, dx, turn| {
                 let b = &mut bodies[body as usize];
                 b.dp += dx;
-                b.dq = (Quat::from_scaled_axis(turn) * b.dq).normalize();
+                // The turn by `(1, ½ turn)` normalised, not the exponential
+                // map: the same to first order, all a Newton step needs
+                // (the next measure takes the poses as they are), without
+                // its sine and cosine.
+                b.dq = (Quat::from_xyzw(0.5 * turn.x, 0.5 * turn.y, 0.5 * turn.z, 1.0) * b.dq).normalize();
             });
             // Close to the manifold the step is trusted.
             if attempt == LINE_SEARCH || before.1 < LINE_SEARCH_ABOVE {
