@@ -347,6 +347,24 @@ fn bowl(radius: f32, n: u32) -> Shape {
     Shape::TriMesh { vertices, triangles, two_sided: false }
 }
 
+/// The principal moments of inertia per unit mass (body axes) of a shape
+/// that rolls, a ball (`2/5 r²`) or a capsule (axis y): its cylinder's and
+/// its two hemispheres' (centres `half_height` from its centre), shared by
+/// volume. `None` for shapes that cannot roll.
+fn rolling_moments(shape: &Shape) -> Option<Vec3> {
+    match *shape {
+        Shape::Sphere { radius: r } => Some(Vec3::splat(0.4 * r * r)),
+        Shape::Capsule { radius: r, half_height: a } => {
+            let (cylinder, caps) = (std::f32::consts::PI * r * r * 2.0 * a, 4.0 / 3.0 * std::f32::consts::PI * r * r * r);
+            let (fc, fs) = (cylinder / (cylinder + caps), caps / (cylinder + caps));
+            let axis = fc * r * r / 2.0 + fs * 0.4 * r * r;
+            let across = fc * (r * r / 4.0 + (2.0 * a) * (2.0 * a) / 12.0) + fs * (0.4 * r * r + a * a + 0.75 * a * r);
+            Some(Vec3::new(across, axis, across))
+        }
+        _ => None,
+    }
+}
+
 /// A mixed load poured into a mesh bowl stays inside it (every centre at
 /// least its own size inside the sphere the bowl lies on) and comes to rest,
 /// but for the balls and capsules, which roll on and must not gain energy.
@@ -375,26 +393,17 @@ fn bodies_poured_into_a_mesh_bowl_stay_inside_and_come_to_rest() {
     // The bowl's flat triangles lie up to 1.5 cm inside its sphere; allow
     // 1 cm of overlap on top.
     let sag = 0.015 + 0.01;
-    // A roller's energy (g = 9.81 down y), with the principal moments of
-    // inertia per unit mass of a ball (2/5 r²) and of the capsule (axis y):
-    // its cylinder's and its two hemispheres' (centres half_height apart
-    // from its centre), shared by volume.
-    let (r, a) = (0.12f32, 0.2f32);
-    let (cylinder, caps) = (std::f32::consts::PI * r * r * 2.0 * a, 4.0 / 3.0 * std::f32::consts::PI * r * r * r);
-    let (fc, fs) = (cylinder / (cylinder + caps), caps / (cylinder + caps));
-    let capsule_axis = fc * r * r / 2.0 + fs * 0.4 * r * r;
-    let capsule_across = fc * (r * r / 4.0 + (2.0 * a) * (2.0 * a) / 12.0) + fs * (0.4 * r * r + a * a + 0.75 * a * r);
-    let ball = 0.4 * 0.2 * 0.2;
-    let energy = |w: &World, h: BodyHandle, k: usize| {
+    // Balls and capsules roll (a capsule about its axis, as a cylinder
+    // would); the boxes and hulls cannot. A roller's energy (g = 9.81 down
+    // y) takes its principal moments of inertia per unit mass (see
+    // `rolling_moments`).
+    let energy = |w: &World, h: BodyHandle, moments: Vec3| {
         let b = w.body(h).unwrap();
-        let moments = if k % 4 == 1 { Vec3::splat(ball) } else { Vec3::new(capsule_across, capsule_axis, capsule_across) };
         let spin = b.rotation.inverse() * b.angular_velocity;
         0.5 * b.mass * (b.linear_velocity.length_squared() + spin.dot(moments * spin)) + b.mass * 9.81 * b.position.y
     };
-    // Balls and capsules roll (a capsule about its axis, as a cylinder
-    // would); the boxes and hulls cannot.
-    let rolls = |k: usize| k % 4 == 1 || k % 4 == 2;
-    let rollers: Vec<(usize, BodyHandle)> = bodies.iter().enumerate().filter(|(k, _)| rolls(*k)).map(|(k, &(h, _))| (k, h)).collect();
+    let rolls = |k: usize| rolling_moments(&shapes[k % 4]);
+    let rollers: Vec<(usize, BodyHandle, Vec3)> = bodies.iter().enumerate().filter_map(|(k, &(h, _))| rolls(k).map(|m| (k, h, m))).collect();
     let mut halfway = Vec::new();
     for step in 0..600 {
         w.step(DT).unwrap();
@@ -405,17 +414,17 @@ fn bodies_poured_into_a_mesh_bowl_stay_inside_and_come_to_rest() {
             assert!(inside, "step {step}: a body went through the bowl, at {p} ({} m from its centre)", p.length());
         }
         if step == 299 {
-            halfway = rollers.iter().map(|&(k, h)| energy(&w, h, k)).collect();
+            halfway = rollers.iter().map(|&(_, h, m)| energy(&w, h, m)).collect();
         }
     }
     // What cannot roll comes to rest. A roller rolls on between the facets'
     // creases without loss (some balls still rocked at 4-9 cm/s after 10 s,
     // as they would in a smooth bowl for ever, and a capsule at 15 cm/s on
     // its axis): it must not gain energy.
-    let fastest = bodies.iter().enumerate().filter(|(k, _)| !rolls(*k)).map(|(_, &(h, _))| w.body(h).unwrap().linear_velocity.length()).fold(0.0, f32::max);
+    let fastest = bodies.iter().enumerate().filter(|(k, _)| rolls(*k).is_none()).map(|(_, &(h, _))| w.body(h).unwrap().linear_velocity.length()).fold(0.0, f32::max);
     assert!(fastest < 0.05, "after 10 s the fastest body that cannot roll still moves at {fastest} m/s");
-    for (&(k, h), &before) in rollers.iter().zip(&halfway) {
-        let (now, scale) = (energy(&w, h, k), w.body(h).unwrap().mass * 9.81 * 0.2);
+    for (&(k, h, m), &before) in rollers.iter().zip(&halfway) {
+        let (now, scale) = (energy(&w, h, m), w.body(h).unwrap().mass * 9.81 * 0.2);
         assert!(now <= before + 1e-3 * scale, "a roller (body {k}) gained energy from 5 s to 10 s: {before} J to {now} J");
     }
     assert!(w.stats().errors.max_penetration < 0.01, "overlap {}", w.stats().errors.max_penetration);
