@@ -137,4 +137,10 @@ fn rapier_stages(scene: &support::Scene, from: usize, to: usize) {
     }
     let line: Vec<String> = names.iter().zip(sum).map(|(n, s)| format!("{n} {:7.1}", s / (to - from) as f64)).collect();
     println!("          rapier: {}", line.join(" "));
+    // Its pairs at the end, as tether's line counts them: pairs whose boxes
+    // meet, and the manifolds with points.
+    let narrow = &engine.world_mut().narrow_phase;
+    let pairs = narrow.contact_pairs().count();
+    let manifolds: usize = narrow.contact_pairs().map(|p| p.manifolds().iter().filter(|m| !m.points.is_empty()).count()).sum();
+    println!("          rapier: pairs {pairs}, manifolds {manifolds}");
 }

@@ -32,7 +32,7 @@ fn state_hash(world: &World, hash: &mut u64) {
 /// `cargo test --test determinism -- --nocapture golden`, which prints the
 /// new value, paste it here, and say in the commit message that results
 /// changed and why. Debug and release builds give the same value.
-const GOLDEN_HASH: u64 = 0x30df_3e86_aed6_d9d9;
+const GOLDEN_HASH: u64 = 0x6c70_c519_9f57_c234;
 
 /// 600 steps of a scene with everything: a floor, a pyramid of boxes, balls,
 /// capsules, a convex hull, a chain of ball joints from a fixed pivot, a

@@ -186,6 +186,27 @@ fn robot_arm_holds_its_equilibrium() {
     assert!(m.max_joint_violation <= 1e-4, "hinges opened by {:.2e}", m.max_joint_violation);
 }
 
+/// 40 capsule links on ball joints dropped end first from 1 m: the top links land at 20 m/s,
+/// a third of a link a step, on links the joints tie them to, and the chain piles up on the
+/// ground. Every joint holds within 1e-3 of a link.
+#[test]
+fn a_dropped_chain_holds_its_joints() {
+    holds("chain_drop", 1e-3);
+}
+
+/// The same dropped chain: at no sampled step should any pair overlap by more than 5 mm (a
+/// twentieth of a link's thickness). Not met yet, and not by the narrow phase: measured
+/// 5.2e-2 m (links 1 and 3 folding onto each other as they land), links 2-3 cm into the
+/// ground, the same with and without the relative sweeps of linked bodies
+/// (`narrow::relative_sweep`). The position projection puts the links back on their joints
+/// after the contacts have acted, and can put a landed link back into what stopped it.
+#[test]
+#[ignore]
+fn a_dropped_chain_piles_up_without_passing_through_itself() {
+    let m = run("chain_drop");
+    assert!(m.max_penetration_run <= 5e-3, "links overlapped by {:.2e} m", m.max_penetration_run);
+}
+
 /// Ten ragdolls with hinge knees and elbows and cone-limited shoulders and hips, piled for
 /// 10 s: every joint within 1e-3 of its size (anchors) and rad (axes, limits).
 #[test]

@@ -51,6 +51,7 @@ pub const SCENE_NAMES: &[&str] = &[
     "mesh_bowl",
     "terrain",
     "car",
+    "chain_drop",
 ];
 
 /// Larger versions of catalog scenes, only for the growth pairs: too big for the sweep over
@@ -549,6 +550,7 @@ fn scene_inner(name: &str, size: Size) -> Scene {
         "mesh_bowl" => mesh_bowl(if full { 8 } else { 1 }, if full { 600 } else { 150 }),
         "terrain" => terrain(if full { 5 } else { 2 }, if full { 600 } else { 150 }),
         "car" => car(if full { 600 } else { 120 }),
+        "chain_drop" => chain_drop(if full { 40 } else { 8 }, if full { 600 } else { 120 }),
         other => panic!("no scene named {other:?}"),
     }
 }
@@ -970,6 +972,43 @@ fn chain(name: &'static str, n: usize, dt: f32, steps: usize) -> Scene {
     s.moving_window = (1, steps.min(60));
     s.description = format!(
         "{n} capsule links (r {LINK_RADIUS} m, {LINK_LENGTH} m apart, {LINK_MASS} kg) on ball joints, hanging from a fixed point, released horizontally, dt = {dt:.4} s; no ground"
+    );
+    s
+}
+
+/// `n` capsule links on ball joints in a straight line tilted 0.2 rad from the vertical, the
+/// lowest tip 1 m above the ground, dropped end first: the top links land at up to
+/// `√(2 g h)` (20 m/s for 40 links, a third of a link a step) onto the links that landed
+/// before them, which the joints tie to them. Every step's deepest overlap is sampled.
+fn chain_drop(n: usize, steps: usize) -> Scene {
+    let mut s = Scene::new("chain_drop", steps, MainMetric::Penetration);
+    s.push(BodySpec::ground());
+    let tilt = Quat::from_rotation_z(-0.2);
+    let along = tilt * Vec3::Y;
+    let half = LINK_LENGTH / 2.0;
+    // The lowest link's centre, its lower tip (half-height plus radius below it) 1 m up.
+    let first = Vec3::Y * 1.0 + along * (LINK_HALF_HEIGHT + LINK_RADIUS);
+    for i in 0..n {
+        let b = s.push(BodySpec::dynamic(link_shape(), LINK_MASS, first + along * (LINK_LENGTH * i as f32)).rotated(tilt));
+        if i > 0 {
+            s.joints.push(JointSpec {
+                kind: JointKind::Ball,
+                body_a: Some(b - 1),
+                body_b: b,
+                anchor_a: Vec3::Y * half,
+                anchor_b: -Vec3::Y * half,
+                ref_length: LINK_LENGTH,
+            });
+        }
+    }
+    s.keep_above_ground();
+    s.penetration_every = 1;
+    let height = 1.0 + n as f32 * LINK_LENGTH;
+    s.explode_speed = 4.0 * (2.0 * GRAVITY.length() * height).sqrt();
+    s.settle_steps = steps;
+    s.moving_window = (1, steps.min(60));
+    s.description = format!(
+        "{n} capsule links (r {LINK_RADIUS} m, {LINK_LENGTH} m apart, {LINK_MASS} kg) on ball joints, a straight line 0.2 rad off the vertical dropped end first from 1 m onto the ground, piling up"
     );
     s
 }

@@ -11,7 +11,7 @@
 
 use crate::body::Body;
 use crate::collide::broad::{pairable, Activity, BroadPhase, Proxy};
-use crate::collide::narrow::{ContactSet, Manifold, NarrowPhase};
+use crate::collide::narrow::{motion_of, relative_sweep, ContactSet, Manifold, Motion, NarrowPhase};
 use crate::collide::sensor::Overlaps;
 use crate::events::{ContactEvent, ContactEventKind, RawEvent};
 use crate::handle::{fresh_world_id, Slots};
@@ -434,6 +434,13 @@ struct Scratch {
     proxies: Vec<Proxy>,
     pairs: Vec<(u32, u32)>,
     sweeps: Vec<f32>,
+    /// Per body: how it moves this step (see `narrow::Motion`).
+    motions: Vec<Motion>,
+    /// Per body: the smallest index of the dynamic bodies joints link it
+    /// to (see `World::joint_groups`), for the topology it was found for;
+    /// empty in a world without joints.
+    joint_groups: Vec<u32>,
+    joint_groups_version: Option<u64>,
     next_contacts: ContactSet,
     /// Poses at the step's start, for the quarantine.
     start_poses: Vec<(Vec3, Quat)>,
@@ -1489,6 +1496,7 @@ impl World {
         // Read by the solver (see `Solver::step`): none is known when no
         // body moves.
         s.sweeps.clear();
+        s.motions.clear();
         let moving = s.activity.iter().any(|a| matches!(a, Activity::Awake | Activity::Kinematic));
         if !moving || self.bodies.len() < 2 {
             return;
@@ -1497,29 +1505,17 @@ impl World {
         let dt = ctx.dt;
         let margin = self.config.contact_margin;
         s.proxies.clear();
+        let jointed = !self.joints.is_empty();
         for (b, &activity) in self.bodies.iter().zip(&s.activity) {
             // How far any point of the body can move this step: a bound on
             // the distance at which a contact must exist now so it cannot be
             // missed (speculative contacts).
-            let mut sweep = 0.0;
-            if b.kind != BodyKind::Fixed {
-                // What gravity and the applied force and torque add this
-                // step (the Frobenius norm bounds the inverse inertia's).
-                let push = ctx.gravity.length() * b.gravity_scale.abs() + b.force.length() * b.inv_mass;
-                let speed = b.linear_velocity.length() + push * dt;
-                let turn = b.torque.length() * b.inv_inertia_local.to_cols_array().iter().map(|x| x * x).sum::<f32>().sqrt();
-                let spin = b.angular_velocity.length() + turn * dt;
-                // Turning about its centre of mass, a ball centred there
-                // covers the same space: only its centre's offset from the
-                // centre of mass sweeps (twice the reach for a rolling
-                // ball otherwise).
-                let lever = match b.shape {
-                    Shape::Sphere { .. } => b.center.distance(b.position()),
-                    _ => b.collider.bounding_radius,
-                };
-                sweep = speed * dt + if spin > 0.0 { spin * lever * dt } else { 0.0 };
-            }
+            let (sweep, motion) = motion_of(b, ctx.gravity, dt);
             s.sweeps.push(sweep);
+            // (Read only for bodies joints link.)
+            if jointed {
+                s.motions.push(motion);
+            }
             s.proxies.push(match &b.shape {
                 Shape::Plane { normal } => {
                     let n = b.rotation * *normal;
@@ -1550,6 +1546,36 @@ impl World {
                 !sensor
             });
         }
+        if jointed {
+            if s.joint_groups_version != Some(self.topology) {
+                Self::joint_groups(bodies, &self.joints, &self.body_slots, &mut s.joint_groups);
+                s.joint_groups_version = Some(self.topology);
+            }
+            // Two bodies joints link close by at most their relative sweep
+            // (see `narrow::relative_sweep`): a pair of them whose boxes,
+            // without the sweeps that paired them, are farther apart than
+            // that along an axis can have no point within reach. (Of the
+            // 1,000-link chain's 2,700 pairs a step, nearly all.)
+            let (proxies, sweeps, motions, groups) = (&s.proxies, &s.sweeps, &s.motions, &s.joint_groups);
+            s.pairs.retain(|&(i, j)| {
+                let (i, j) = (i as usize, j as usize);
+                let (Proxy::Box { center: ca, half: ha, .. }, Proxy::Box { center: cb, half: hb, .. }) = (&proxies[i], &proxies[j]) else {
+                    return true;
+                };
+                if groups[i] != groups[j] {
+                    return true;
+                }
+                let reach = (sweeps[i] + sweeps[j]).min(relative_sweep(&bodies[i], &motions[i], &bodies[j], &motions[j], dt));
+                // Each box less its sweep is the body's grown by half the
+                // margin (to rounding, which the slack covers).
+                let gap = (*ca - *cb).abs() - (*ha - Vec3::splat(sweeps[i])) - (*hb - Vec3::splat(sweeps[j]));
+                gap.max_element() <= reach + 1e-5 * (*ha + *hb).max_element()
+            });
+        } else {
+            // (The last joint may have gone since they were found.)
+            s.joint_groups.clear();
+            s.joint_groups_version = None;
+        }
         stats.pairs = s.pairs.len();
         clock.lap(&mut stats.times.broad_phase);
         if s.pairs.is_empty() && self.contacts.manifolds.is_empty() {
@@ -1564,7 +1590,7 @@ impl World {
                 && !b.sensor
                 && a.filter.interacts_with(b.filter)
         };
-        s.narrow.collide(bodies, &s.pairs, &s.sweeps, margin, dt, &self.contacts, carry, self.topology, &mut s.next_contacts, &mut s.ended);
+        s.narrow.collide(bodies, &s.pairs, &s.sweeps, &s.motions, &s.joint_groups, margin, dt, &self.contacts, carry, self.topology, &mut s.next_contacts, &mut s.ended);
         std::mem::swap(&mut self.contacts, &mut s.next_contacts);
         stats.manifolds = self.contacts.manifolds.len();
         stats.contacts = self.contacts.points.len();
@@ -1584,6 +1610,33 @@ impl World {
             for i in woken {
                 self.wake_dense(i);
             }
+        }
+    }
+
+    /// Per body, the smallest dense index of the dynamic bodies that joints
+    /// between dynamic bodies link it to (itself if none), into `groups`;
+    /// empty when there are no joints. The narrow phase bounds how far two
+    /// bodies of one group close by their relative motion (see
+    /// `narrow::relative_sweep`): the joints carry a push from one to the
+    /// others within the step, so a link stopped by a contact does not
+    /// leave the next one moving on into it at its old speed.
+    fn joint_groups(bodies: &[Body], joints: &[Joint], slots: &Slots, groups: &mut Vec<u32>) {
+        groups.clear();
+        if joints.is_empty() {
+            return;
+        }
+        groups.extend(0..bodies.len() as u32);
+        for j in joints {
+            let a = j.body_a.and_then(|h| slots.get(h.index, h.generation));
+            let b = slots.get(j.body_b.index, j.body_b.generation);
+            if let (Some(a), Some(b)) = (a, b) {
+                if bodies[a].is_dynamic() && bodies[b].is_dynamic() {
+                    union_min(groups, a as u32, b as u32);
+                }
+            }
+        }
+        for i in 0..bodies.len() as u32 {
+            groups[i as usize] = find_root(groups, i);
         }
     }
 

@@ -14,7 +14,7 @@
 
 use super::{sphere_plane, sphere_sphere_or, ContactData};
 use crate::body::Body;
-use crate::{Mat3, Quat, Shape, Vec3};
+use crate::{BodyKind, Mat3, Quat, Shape, Vec3};
 use parry3d::bounding_volume::{Aabb, BoundingVolume};
 use parry3d::math::Pose;
 use parry3d::query::details::{contact_manifold_convex_ball, contact_manifold_cuboid_triangle, contact_support_map_support_map_with_params, NormalConstraints};
@@ -217,6 +217,85 @@ fn relative_motion(a: &Body, b: &Body, dt: f32) -> f32 {
     let lever = lever(b);
     let spin_a = a.angular_velocity.length() * (lever + b.center.distance(a.center));
     ((b.linear_velocity - a.linear_velocity).length() + spin_a + b.angular_velocity.length() * lever) * dt
+}
+
+/// How a body moves this step, as far as the gap between it and another
+/// can close: its velocity, what gravity and the applied force add to it
+/// per second, and a bound on its turn rate (with the applied torque's
+/// part). From these [`relative_sweep`] bounds how far two bodies close,
+/// which for bodies moving together is far less than the sum of their
+/// sweeps.
+#[derive(Copy, Clone, Debug, Default)]
+pub(crate) struct Motion {
+    /// Linear velocity, m/s.
+    pub(crate) velocity: Vec3,
+    /// Linear acceleration from gravity and the applied force, m/s².
+    pub(crate) accel: Vec3,
+    /// Bound on the turn rate over the step, rad/s.
+    pub(crate) spin: f32,
+    /// How far a turn about its centre of mass moves its surface, per
+    /// radian (0 for a ball centred there: turning, it covers the same
+    /// space).
+    pub(crate) own_lever: f32,
+}
+
+/// How far any point of `b` can move in a step of `dt` at its current
+/// velocities, with what gravity and its applied force and torque add (the
+/// Frobenius norm bounds the inverse inertia's): its sweep, a bound on the
+/// distance at which a contact must exist now so it cannot be missed. And
+/// its [`Motion`], for [`relative_sweep`]. A fixed body sweeps nothing.
+pub(crate) fn motion_of(b: &Body, gravity: Vec3, dt: f32) -> (f32, Motion) {
+    if b.kind == BodyKind::Fixed {
+        return (0.0, Motion::default());
+    }
+    let push = gravity.length() * b.gravity_scale.abs() + b.force.length() * b.inv_mass;
+    let speed = b.linear_velocity.length() + push * dt;
+    let turn = b.torque.length() * b.inv_inertia_local.to_cols_array().iter().map(|x| x * x).sum::<f32>().sqrt();
+    let spin = b.angular_velocity.length() + turn * dt;
+    // Turning about its centre of mass, a ball centred there covers the
+    // same space: only its centre's offset from the centre of mass sweeps
+    // (twice the reach for a rolling ball otherwise).
+    let lever = match b.shape {
+        Shape::Sphere { .. } => b.center.distance(b.position()),
+        _ => b.collider.bounding_radius,
+    };
+    let sweep = speed * dt + if spin > 0.0 { spin * lever * dt } else { 0.0 };
+    // Only a dynamic body is moved by gravity and forces: a kinematic one
+    // follows its own velocity, and gravity must not cancel against it.
+    let accel = if b.kind == BodyKind::Dynamic { gravity * b.gravity_scale + b.force * b.inv_mass } else { Vec3::ZERO };
+    let own_lever = match b.shape {
+        Shape::Sphere { .. } => lever,
+        _ => self::lever(b),
+    };
+    (sweep, Motion { velocity: b.linear_velocity, accel, spin, own_lever })
+}
+
+/// A bound on how far B's surface moves relative to A's (in A's frame)
+/// this step of `dt`, from the two bodies' motions: the relative velocity
+/// and acceleration (gravity cancels for two bodies that fall alike), B's
+/// turn, and A's turn carrying B round. At the step's velocities both this
+/// and the sum of the two sweeps bound how far the gap closes.
+///
+/// The narrow phase takes the smaller only for two bodies joints link
+/// (see `World::joint_groups`). The sweeps also cover a velocity that
+/// changes within the step: of two boxes falling side by side, one
+/// stopped by the ground leaves the other moving on, and the sum of their
+/// sweeps still has points between them, which this bound would not. Two
+/// links of one chain are held to move together: the joints carry the
+/// stop to the next link in the same solve. The links of a whipping chain
+/// each sweep up to 1.5 m a step, so neighbours many links apart were
+/// paired and given points they could not reach (measured, one run each:
+/// the 1,000-link capsule chain 5.4 ms a step instead of 7.0, the
+/// 1,000-ball distance chain 5.1 instead of 8.1, the 500-link chain 2.4
+/// instead of 2.7; joint errors and energy within their bars).
+pub(crate) fn relative_sweep(a: &Body, ma: &Motion, b: &Body, mb: &Motion, dt: f32) -> f32 {
+    let linear = (mb.velocity - ma.velocity).length() + (mb.accel - ma.accel).length() * dt;
+    // A's turn carries B's points round at up to their distance from A's
+    // centre of mass, which grows by at most the relative motion.
+    let reach = lever(b) + b.center.distance(a.center) + linear * dt;
+    let carried = if ma.spin > 0.0 { ma.spin * reach } else { 0.0 };
+    let own = if mb.spin > 0.0 { mb.spin * mb.own_lever } else { 0.0 };
+    (linear + carried + own) * dt
 }
 
 /// Whether a pair goes to parry (the seed's analytic pairs are cheaper to
@@ -481,7 +560,9 @@ impl NarrowPhase {
     /// impulses of persisting points from `previous`. `prediction[i]` is how
     /// far body `i` may travel this step (of length `dt`); pairs farther
     /// apart than the sum plus `margin` get no points (plus a quarter of it,
-    /// [`SHORT_MARGIN`], for pairs moving too fast to keep them).
+    /// [`SHORT_MARGIN`], for pairs moving too fast to keep them). For two
+    /// bodies of one joint group (`joint_groups`, empty without joints) the
+    /// sum is at most their [`relative_sweep`], from `motions`.
     ///
     /// Old manifolds of pairs the broad phase did not pair again are kept
     /// unchanged where `carry` says so (bodies that did not move: a sleeping
@@ -494,6 +575,8 @@ impl NarrowPhase {
         bodies: &[Body],
         pairs: &[(u32, u32)],
         prediction: &[f32],
+        motions: &[Motion],
+        joint_groups: &[u32],
         margin: f32,
         dt: f32,
         previous: &ContactSet,
@@ -547,7 +630,12 @@ impl NarrowPhase {
                 known += 1;
             }
             let clearance = self.clearances.get(known).filter(|c| c.key == key).map(|c| c.kind);
-            self.collide_one(ba, bb, a, b, olds, margin, dt, prediction[a as usize] + prediction[b as usize], previous, clearance, out);
+            let (ua, ub) = (a as usize, b as usize);
+            let mut sweep = prediction[ua] + prediction[ub];
+            if !joint_groups.is_empty() && joint_groups[ua] == joint_groups[ub] {
+                sweep = sweep.min(relative_sweep(ba, &motions[ua], bb, &motions[ub], dt));
+            }
+            self.collide_one(ba, bb, a, b, olds, margin, dt, sweep, previous, clearance, out);
             for m in &mut out.manifolds[new_from..] {
                 m.was_touching = was_touching;
             }
@@ -1270,5 +1358,88 @@ fn push_parry_points(a: &Body, b: &Body, pose_a: &Pose, pose_b: &Pose, m: &Conta
             tangent_impulse: Vec3::ZERO,
             step_impulse: 0.0,
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::BodyDesc;
+
+    /// A small xorshift generator: the same cases on every run.
+    fn floats(mut seed: u64) -> impl FnMut(f32, f32) -> f32 {
+        move |lo, hi| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            lo + (hi - lo) * (seed >> 40) as f32 / (1u64 << 24) as f32
+        }
+    }
+
+    /// `relative_sweep` against the motion itself: two boxes moving with
+    /// constant velocities, accelerations (gravity, each its own scale and
+    /// force) and turn rates, B's corners followed in A's frame at 64 times
+    /// over the step. No corner may move farther from where it started than
+    /// the bound (the largest move of any point of a box is a corner's: a
+    /// rigid motion moves the points of a box by an affine map of them).
+    /// The sum of the two sweeps bounds the gap the same way when neither
+    /// turns, and the relative bound is far smaller for two bodies falling
+    /// alike.
+    #[test]
+    fn relative_sweep_bounds_the_motion_of_every_corner() {
+        let mut r = floats(0x9e37_79b9_7f4a_7c15);
+        let gravity = Vec3::new(0.0, -9.81, 0.0);
+        let dt = 1.0 / 60.0;
+        let v3 = |r: &mut dyn FnMut(f32, f32) -> f32, s: f32| Vec3::new(r(-s, s), r(-s, s), r(-s, s));
+        let mut tightest = 0.0f32;
+        for case in 0..500 {
+            // Each term alone in some cases (each is zero in half of them),
+            // so that a bound leaving one out fails.
+            let body = |r: &mut dyn FnMut(f32, f32) -> f32| {
+                let mut some = |s: f32| if r(0.0, 1.0) < 0.5 { 0.0 } else { s };
+                let (speed, spin, scale, force) = (some(20.0), some(30.0), some(2.0), some(50.0));
+                let half = Vec3::new(r(0.05, 1.0), r(0.05, 1.0), r(0.05, 1.0));
+                let desc = BodyDesc::dynamic(Shape::Cuboid { half_extents: half })
+                    .position(v3(r, 3.0))
+                    .rotation(Quat::from_scaled_axis(v3(r, 3.0)))
+                    .linear_velocity(v3(r, speed))
+                    .angular_velocity(v3(r, spin))
+                    .gravity_scale(r(-scale, scale));
+                let mut b = Body::from_desc(&desc, 0).expect("valid body");
+                b.force = v3(r, force);
+                (b, half)
+            };
+            let (a, _) = body(&mut r);
+            let (b, half) = body(&mut r);
+            let (_, ma) = motion_of(&a, gravity, dt);
+            let (_, mb) = motion_of(&b, gravity, dt);
+            let bound = relative_sweep(&a, &ma, &b, &mb, dt);
+            let accel = |x: &Body| gravity * x.gravity_scale + x.force * x.inv_mass;
+            let pose = |x: &Body, t: f32| {
+                let center = x.center + x.linear_velocity * t + 0.5 * accel(x) * t * t;
+                (center, Quat::from_scaled_axis(x.angular_velocity * t) * x.rotation)
+            };
+            let corner = |k: usize| Vec3::new(if k & 1 == 0 { -half.x } else { half.x }, if k & 2 == 0 { -half.y } else { half.y }, if k & 4 == 0 { -half.z } else { half.z });
+            let in_a = |t: f32, k: usize| {
+                let ((ca, qa), (cb, qb)) = (pose(&a, t), pose(&b, t));
+                let point = cb + qb * (b.rotation.inverse() * (b.position() - b.center) + corner(k));
+                qa.inverse() * (point - ca)
+            };
+            let moved = (1..=64).flat_map(|i| (0..8).map(move |k| (i as f32 / 64.0 * dt, k))).map(|(t, k)| (in_a(t, k) - in_a(0.0, k)).length()).fold(0.0f32, f32::max);
+            assert!(moved <= bound * (1.0 + 1e-4) + 1e-6, "case {case}: a corner moved {moved} in A's frame, bound {bound}");
+            tightest = tightest.max(moved / bound);
+        }
+        // The bound is not loose everywhere: some case comes within half of it.
+        assert!(tightest > 0.5, "largest moved/bound {tightest}");
+
+        // Two boxes falling side by side at 5 m/s, not turning.
+        let fall = |x: f32| {
+            let desc = BodyDesc::dynamic(Shape::Cuboid { half_extents: Vec3::splat(0.5) }).position(Vec3::new(x, 3.0, 0.0)).linear_velocity(Vec3::new(0.0, -5.0, 0.0));
+            Body::from_desc(&desc, 0).expect("valid body")
+        };
+        let (a, b) = (fall(0.0), fall(1.1));
+        let ((sa, ma), (sb, mb)) = (motion_of(&a, gravity, dt), motion_of(&b, gravity, dt));
+        assert!(sa + sb > 0.16, "the sweeps {sa} + {sb}");
+        assert!(relative_sweep(&a, &ma, &b, &mb, dt) < 1e-6);
     }
 }
