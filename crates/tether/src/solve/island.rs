@@ -732,8 +732,15 @@ impl JointForest {
         let nodes = self.nodes(t);
         let mut bounded = false;
         let mut gammas = [0.0f32; 3];
-        // The factorisation's rows are the last measure's, copied in bulk.
-        self.row[nodes.clone()].copy_from_slice(&self.fresh[nodes.clone()]);
+        // The factorisation's rows are the last measure's, copied in bulk;
+        // or, where the tree is the whole forest (a chain), taken whole:
+        // `fresh` is scratch that every measure writes anew (the copy was
+        // 2% of the 1,000-link chain's step).
+        if nodes.start == 0 && nodes.end == self.row.len() {
+            std::mem::swap(&mut self.row, &mut self.fresh);
+        } else {
+            self.row[nodes.clone()].copy_from_slice(&self.fresh[nodes.clone()]);
+        }
         for idx in nodes.clone() {
             let n = self.order[idx];
             let j = &joints[n.joint as usize];
