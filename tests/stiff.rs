@@ -196,9 +196,10 @@ fn a_dropped_chain_holds_its_joints() {
 
 /// The same dropped chain: at no sampled step should any pair overlap by more than 5 mm (a
 /// twentieth of a link's thickness). Not met yet, and not by the narrow phase: measured
-/// 5.2e-2 m (links 1 and 3 folding onto each other as they land), links 2-3 cm into the
-/// ground, the same with and without the relative sweeps of linked bodies
-/// (`narrow::relative_sweep`). The position projection puts the links back on their joints
+/// 5.2e-2 m (links 1 and 3 folding onto each other as they land, at step 50), links 2-3 cm
+/// into the ground later, the same with and without the relative sweeps of linked bodies
+/// (`narrow::relative_sweep`). The links then move at 0.3-6 m/s, slowly enough for their
+/// points to be found in time: the position projection puts the links back on their joints
 /// after the contacts have acted, and can put a landed link back into what stopped it.
 #[test]
 #[ignore]
