@@ -11,7 +11,7 @@
 
 use crate::body::Body;
 use crate::collide::broad::{pairable, Activity, BroadPhase, Proxy};
-use crate::collide::narrow::{motion_of, relative_sweep, ContactSet, Manifold, Motion, NarrowPhase};
+use crate::collide::narrow::{motion_of, relative_sweep, sweep_of, ContactSet, Manifold, Motion, NarrowPhase};
 use crate::collide::sensor::Overlaps;
 use crate::events::{ContactEvent, ContactEventKind, RawEvent};
 use crate::handle::{fresh_world_id, Slots};
@@ -1510,11 +1510,11 @@ impl World {
             // How far any point of the body can move this step: a bound on
             // the distance at which a contact must exist now so it cannot be
             // missed (speculative contacts).
-            let (sweep, motion) = motion_of(b, ctx.gravity, dt);
+            let sweep = sweep_of(b, ctx.gravity, dt);
             s.sweeps.push(sweep);
             // (Read only for bodies joints link.)
             if jointed {
-                s.motions.push(motion);
+                s.motions.push(motion_of(b, ctx.gravity, dt));
             }
             s.proxies.push(match &b.shape {
                 Shape::Plane { normal } => {

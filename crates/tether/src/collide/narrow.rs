@@ -240,18 +240,16 @@ pub(crate) struct Motion {
 }
 
 /// How far any point of `b` can move in a step of `dt` at its current
-/// velocities, with what gravity and its applied force and torque add (the
-/// Frobenius norm bounds the inverse inertia's): its sweep, a bound on the
-/// distance at which a contact must exist now so it cannot be missed. And
-/// its [`Motion`], for [`relative_sweep`]. A fixed body sweeps nothing.
-pub(crate) fn motion_of(b: &Body, gravity: Vec3, dt: f32) -> (f32, Motion) {
+/// velocities, with what gravity and its applied force and torque add: its
+/// sweep, a bound on the distance at which a contact must exist now so it
+/// cannot be missed. A fixed body sweeps nothing.
+pub(crate) fn sweep_of(b: &Body, gravity: Vec3, dt: f32) -> f32 {
     if b.kind == BodyKind::Fixed {
-        return (0.0, Motion::default());
+        return 0.0;
     }
     let push = gravity.length() * b.gravity_scale.abs() + b.force.length() * b.inv_mass;
     let speed = b.linear_velocity.length() + push * dt;
-    let turn = b.torque.length() * b.inv_inertia_local.to_cols_array().iter().map(|x| x * x).sum::<f32>().sqrt();
-    let spin = b.angular_velocity.length() + turn * dt;
+    let spin = spin_bound(b, dt);
     // Turning about its centre of mass, a ball centred there covers the
     // same space: only its centre's offset from the centre of mass sweeps
     // (twice the reach for a rolling ball otherwise).
@@ -259,15 +257,31 @@ pub(crate) fn motion_of(b: &Body, gravity: Vec3, dt: f32) -> (f32, Motion) {
         Shape::Sphere { .. } => b.center.distance(b.position()),
         _ => b.collider.bounding_radius,
     };
-    let sweep = speed * dt + if spin > 0.0 { spin * lever * dt } else { 0.0 };
+    speed * dt + if spin > 0.0 { spin * lever * dt } else { 0.0 }
+}
+
+/// A bound on `b`'s turn rate over a step of `dt`: its angular velocity and
+/// what its applied torque adds (the Frobenius norm bounds the inverse
+/// inertia's).
+fn spin_bound(b: &Body, dt: f32) -> f32 {
+    let turn = b.torque.length() * b.inv_inertia_local.to_cols_array().iter().map(|x| x * x).sum::<f32>().sqrt();
+    b.angular_velocity.length() + turn * dt
+}
+
+/// `b`'s [`Motion`] over a step of `dt`, for [`relative_sweep`] (a fixed
+/// body has none). Made only in a world with joints.
+pub(crate) fn motion_of(b: &Body, gravity: Vec3, dt: f32) -> Motion {
+    if b.kind == BodyKind::Fixed {
+        return Motion::default();
+    }
     // Only a dynamic body is moved by gravity and forces: a kinematic one
     // follows its own velocity, and gravity must not cancel against it.
     let accel = if b.kind == BodyKind::Dynamic { gravity * b.gravity_scale + b.force * b.inv_mass } else { Vec3::ZERO };
     let own_lever = match b.shape {
-        Shape::Sphere { .. } => lever,
-        _ => self::lever(b),
+        Shape::Sphere { .. } => b.center.distance(b.position()),
+        _ => lever(b),
     };
-    (sweep, Motion { velocity: b.linear_velocity, accel, spin, own_lever })
+    Motion { velocity: b.linear_velocity, accel, spin: spin_bound(b, dt), own_lever }
 }
 
 /// A bound on how far B's surface moves relative to A's (in A's frame)
@@ -1411,8 +1425,7 @@ mod tests {
             };
             let (a, _) = body(&mut r);
             let (b, half) = body(&mut r);
-            let (_, ma) = motion_of(&a, gravity, dt);
-            let (_, mb) = motion_of(&b, gravity, dt);
+            let (ma, mb) = (motion_of(&a, gravity, dt), motion_of(&b, gravity, dt));
             let bound = relative_sweep(&a, &ma, &b, &mb, dt);
             let accel = |x: &Body| gravity * x.gravity_scale + x.force * x.inv_mass;
             let pose = |x: &Body, t: f32| {
@@ -1438,7 +1451,8 @@ mod tests {
             Body::from_desc(&desc, 0).expect("valid body")
         };
         let (a, b) = (fall(0.0), fall(1.1));
-        let ((sa, ma), (sb, mb)) = (motion_of(&a, gravity, dt), motion_of(&b, gravity, dt));
+        let (sa, sb) = (sweep_of(&a, gravity, dt), sweep_of(&b, gravity, dt));
+        let (ma, mb) = (motion_of(&a, gravity, dt), motion_of(&b, gravity, dt));
         assert!(sa + sb > 0.16, "the sweeps {sa} + {sb}");
         assert!(relative_sweep(&a, &ma, &b, &mb, dt) < 1e-6);
     }
