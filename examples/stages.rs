@@ -40,6 +40,8 @@ fn main() {
         engine.world_mut().set_profiling(true);
         let mut sum = tether::StageTimes::default();
         let (mut factorizations, mut newton) = (0u64, 0u64);
+        // The most manifolds and contact points one step had.
+        let (mut most_manifolds, mut most_points) = (0usize, 0usize);
         let trace = std::env::var_os("TRACE").is_some();
         let from: usize = std::env::var("FROM").ok().and_then(|v| v.parse().ok()).unwrap_or(0).min(scene.steps.saturating_sub(1));
         let to: usize = std::env::var("TO").ok().and_then(|v| v.parse().ok()).unwrap_or(scene.steps).clamp(from + 1, scene.steps);
@@ -68,6 +70,8 @@ fn main() {
                 }
             }
             factorizations += u64::from(engine.world().stats().joint_factorizations);
+            most_manifolds = most_manifolds.max(engine.world().stats().manifolds);
+            most_points = most_points.max(engine.world().stats().contacts);
             newton += u64::from(engine.world().stats().joint_newton_steps);
             if step < from {
                 continue;
@@ -92,7 +96,7 @@ fn main() {
             per(sum.warm_start), per(sum.solve), per(sum.relax), per(sum.restitution), per(sum.store), s.contacts, s.joints
         );
         println!(
-            "  pairs tested {}, pairs {}, manifolds {}; per step {:.2} joint factorisations, {:.2} Newton steps",
+            "  pairs tested {}, pairs {}, manifolds {} (most in a step {most_manifolds}, with {most_points} points); per step {:.2} joint factorisations, {:.2} Newton steps",
             s.pairs_tested,
             s.pairs,
             s.manifolds,

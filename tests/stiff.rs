@@ -35,7 +35,8 @@ fn holds(name: &str, bound: f32) {
 }
 
 /// 500 capsule links on ball joints, released horizontally, 10 s: the free end whips past
-/// 150 m/s and about 900 self-contacts fold the chain. Every joint within 1e-3 of a link.
+/// 150 m/s and the chain folds onto itself (up to 23 contact pairs in a step). Every joint
+/// within 1e-3 of a link.
 #[test]
 fn long_chain_holds_for_10_s() {
     holds("long_chain", 1e-3);
