@@ -21,7 +21,7 @@ use crate::sleep::Islands;
 use crate::math::limits::{MAX_ANCHOR_REACH, MAX_COORDINATE, MAX_DT, MAX_GRAVITY, MAX_IMPULSE, MAX_SPEED};
 use crate::math::{bounded_vec, coordinate, find_root, non_negative, positive_at_most, union_min, unit_quat};
 use crate::solve::{KeptFactors, Laps, Soft, Solver, StepContext};
-use crate::{BodyDesc, BodyHandle, BodyKind, BodyState, Error, JointDesc, JointHandle, JointType, Motor, Quat, Shape, Vec3};
+use crate::{BodyDesc, BodyHandle, BodyKind, BodyState, Error, JointDesc, JointHandle, JointType, Motor, Quat, Shape, Softness, Vec3};
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 use std::time::{Duration, Instant};
@@ -1619,7 +1619,9 @@ impl World {
     /// bodies of one group close by their relative motion (see
     /// `narrow::relative_sweep`): the joints carry a push from one to the
     /// others within the step, so a link stopped by a contact does not
-    /// leave the next one moving on into it at its old speed.
+    /// leave the next one moving on into it at its old speed. Only joints
+    /// that hold their anchors together link: not a slider (free along its
+    /// axis) or a distance spring (which gives).
     fn joint_groups(bodies: &[Body], joints: &[Joint], slots: &Slots, groups: &mut Vec<u32>) {
         groups.clear();
         if joints.is_empty() {
@@ -1627,6 +1629,9 @@ impl World {
         }
         groups.extend(0..bodies.len() as u32);
         for j in joints {
+            if matches!(j.kind, JointKind::Slider { .. } | JointKind::Distance { softness: Softness::Spring { .. }, .. }) {
+                continue;
+            }
             let a = j.body_a.and_then(|h| slots.get(h.index, h.generation));
             let b = slots.get(j.body_b.index, j.body_b.generation);
             if let (Some(a), Some(b)) = (a, b) {
