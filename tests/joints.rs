@@ -598,3 +598,56 @@ fn a_body_hung_from_one_point_swings_about_it_with_the_elliptic_period() {
     assert!(worst < 3e-6, "the pivot opened by {worst:e} of the arm");
     assert_eq!(newton, 0, "the joint needed {newton} Newton steps of projection");
 }
+
+/// Joints removed and added between steps, while their bodies touch each other and the
+/// ground: the narrow phase's joint groups (two linked bodies look for contact points by
+/// their relative motion) follow each change. A chain of four capsules falls onto a plane
+/// and rests on it, loses its joints, and gets them back: after each 1 s every capsule is
+/// finite and rests on the plane, its core at least its radius up to the 1 mm slop plus
+/// 1 mm.
+#[test]
+fn joints_removed_and_added_between_steps_keep_contacts_working() {
+    let mut w = World::new(WorldConfig { sleeping: false, ..WorldConfig::default() }).unwrap();
+    w.add_body(&BodyDesc::fixed(Shape::Plane { normal: Vec3::Y })).unwrap();
+    let (radius, half_height) = (0.1, 0.2);
+    let lying = Quat::from_rotation_z(FRAC_PI_2);
+    let links: Vec<BodyHandle> = (0..4)
+        .map(|i| {
+            let at = Vec3::new(0.6 * i as f32, 0.5, 0.0);
+            w.add_body(&BodyDesc::dynamic(Shape::Capsule { radius, half_height }).position(at).rotation(lying)).unwrap()
+        })
+        .collect();
+    // Each link's local +y lies along world -x: its +y end meets the previous link's -y end.
+    let link = |w: &mut World, k: usize| {
+        w.add_joint(BallJointDesc::new(Some(links[k]), links[k + 1], Vec3::new(0.0, -0.3, 0.0), Vec3::new(0.0, 0.3, 0.0))).unwrap()
+    };
+    let settled = |w: &World, when: &str| {
+        for &h in &links {
+            let b = w.body(h).unwrap();
+            assert!(b.position.is_finite() && b.linear_velocity.is_finite(), "{when}: not finite");
+            // The capsule's lowest point: its core's lowest end less the radius.
+            let axis = b.rotation * Vec3::Y * half_height;
+            let lowest = b.position.y - axis.y.abs() - radius;
+            assert!(lowest > -2e-3, "{when}: a capsule is {:.2e} m into the ground", -lowest);
+        }
+    };
+    let joints: Vec<JointHandle> = (0..3).map(|k| link(&mut w, k)).collect();
+    for _ in 0..60 {
+        w.step(DT).unwrap();
+    }
+    settled(&w, "linked");
+    for j in joints {
+        w.remove_joint(j).unwrap();
+    }
+    for _ in 0..60 {
+        w.step(DT).unwrap();
+    }
+    settled(&w, "unlinked");
+    for k in 0..3 {
+        link(&mut w, k);
+    }
+    for _ in 0..60 {
+        w.step(DT).unwrap();
+    }
+    settled(&w, "linked again");
+}
