@@ -441,6 +441,9 @@ struct Scratch {
     /// empty in a world without joints.
     joint_groups: Vec<u32>,
     joint_groups_version: Option<u64>,
+    /// Per pair: how far its bodies can close this step (see
+    /// `World::pair_sweeps`).
+    pair_sweeps: Vec<f32>,
     next_contacts: ContactSet,
     /// Poses at the step's start, for the quarantine.
     start_poses: Vec<(Vec3, Quat)>,
@@ -1551,31 +1554,12 @@ impl World {
                 Self::joint_groups(bodies, &self.joints, &self.body_slots, &mut s.joint_groups);
                 s.joint_groups_version = Some(self.topology);
             }
-            // Two bodies joints link close by at most their relative sweep
-            // (see `narrow::relative_sweep`): a pair of them whose boxes,
-            // without the sweeps that paired them, are farther apart than
-            // that along an axis can have no point within reach. (Of the
-            // 1,000-link chain's 2,700 pairs a step, nearly all.)
-            let (proxies, sweeps, motions, groups) = (&s.proxies, &s.sweeps, &s.motions, &s.joint_groups);
-            s.pairs.retain(|&(i, j)| {
-                let (i, j) = (i as usize, j as usize);
-                let (Proxy::Box { center: ca, half: ha, .. }, Proxy::Box { center: cb, half: hb, .. }) = (&proxies[i], &proxies[j]) else {
-                    return true;
-                };
-                if groups[i] != groups[j] {
-                    return true;
-                }
-                let reach = (sweeps[i] + sweeps[j]).min(relative_sweep(&bodies[i], &motions[i], &bodies[j], &motions[j], dt));
-                // Each box less its sweep is the body's grown by half the
-                // margin (to rounding, which the slack covers).
-                let gap = (*ca - *cb).abs() - (*ha - Vec3::splat(sweeps[i])) - (*hb - Vec3::splat(sweeps[j]));
-                gap.max_element() <= reach + 1e-5 * (*ha + *hb).max_element()
-            });
         } else {
             // (The last joint may have gone since they were found.)
             s.joint_groups.clear();
             s.joint_groups_version = None;
         }
+        Self::pair_sweeps(bodies, s, dt);
         stats.pairs = s.pairs.len();
         clock.lap(&mut stats.times.broad_phase);
         if s.pairs.is_empty() && self.contacts.manifolds.is_empty() {
@@ -1590,7 +1574,7 @@ impl World {
                 && !b.sensor
                 && a.filter.interacts_with(b.filter)
         };
-        s.narrow.collide(bodies, &s.pairs, &s.sweeps, &s.motions, &s.joint_groups, margin, dt, &self.contacts, carry, self.topology, &mut s.next_contacts, &mut s.ended);
+        s.narrow.collide(bodies, &s.pairs, &s.pair_sweeps, margin, dt, &self.contacts, carry, self.topology, &mut s.next_contacts, &mut s.ended);
         std::mem::swap(&mut self.contacts, &mut s.next_contacts);
         stats.manifolds = self.contacts.manifolds.len();
         stats.contacts = self.contacts.points.len();
@@ -1611,6 +1595,36 @@ impl World {
                 self.wake_dense(i);
             }
         }
+    }
+
+    /// How far each pair's bodies can close this step, into `s.pair_sweeps`
+    /// (one per pair): the sum of their sweeps, or for two bodies joints
+    /// link their relative sweep where that is smaller (see
+    /// `narrow::relative_sweep`). A linked pair whose boxes, without the
+    /// sweeps that paired them, are farther apart than that along an axis
+    /// can have no point within reach, and is dropped (of the 1,000-link
+    /// chain's 2,700 pairs a step, nearly all).
+    fn pair_sweeps(bodies: &[Body], s: &mut Scratch, dt: f32) {
+        let (proxies, sweeps, motions, groups, out) = (&s.proxies, &s.sweeps, &s.motions, &s.joint_groups, &mut s.pair_sweeps);
+        out.clear();
+        s.pairs.retain(|&(i, j)| {
+            let (i, j) = (i as usize, j as usize);
+            let sum = sweeps[i] + sweeps[j];
+            let linked = !groups.is_empty() && groups[i] == groups[j];
+            let (true, Proxy::Box { center: ca, half: ha, .. }, Proxy::Box { center: cb, half: hb, .. }) = (linked, &proxies[i], &proxies[j]) else {
+                out.push(sum);
+                return true;
+            };
+            let reach = sum.min(relative_sweep(&bodies[i], &motions[i], &bodies[j], &motions[j], dt));
+            // Each box less its sweep is the body's grown by half the
+            // margin (to rounding, which the slack covers).
+            let gap = (*ca - *cb).abs() - (*ha - Vec3::splat(sweeps[i])) - (*hb - Vec3::splat(sweeps[j]));
+            let near = gap.max_element() <= reach + 1e-5 * (*ha + *hb).max_element();
+            if near {
+                out.push(reach);
+            }
+            near
+        });
     }
 
     /// Per body, the smallest dense index of the dynamic bodies that joints

@@ -571,12 +571,12 @@ fn fallback_normal(slot_a: u32, slot_b: u32) -> Vec3 {
 
 impl NarrowPhase {
     /// Computes the manifold of every pair into `out` (cleared first), taking
-    /// impulses of persisting points from `previous`. `prediction[i]` is how
-    /// far body `i` may travel this step (of length `dt`); pairs farther
-    /// apart than the sum plus `margin` get no points (plus a quarter of it,
-    /// [`SHORT_MARGIN`], for pairs moving too fast to keep them). For two
-    /// bodies of one joint group (`joint_groups`, empty without joints) the
-    /// sum is at most their [`relative_sweep`], from `motions`.
+    /// impulses of persisting points from `previous`. `sweeps[k]` bounds how
+    /// far pair `k`'s bodies can close this step (of length `dt`): the sum
+    /// of their sweeps, or their [`relative_sweep`] where that is smaller
+    /// and joints link them (see `World::pair_sweeps`); pairs farther apart
+    /// than it plus `margin` get no points (plus a quarter of it,
+    /// [`SHORT_MARGIN`], for pairs moving too fast to keep them).
     ///
     /// Old manifolds of pairs the broad phase did not pair again are kept
     /// unchanged where `carry` says so (bodies that did not move: a sleeping
@@ -588,9 +588,7 @@ impl NarrowPhase {
         &mut self,
         bodies: &[Body],
         pairs: &[(u32, u32)],
-        prediction: &[f32],
-        motions: &[Motion],
-        joint_groups: &[u32],
+        sweeps: &[f32],
         margin: f32,
         dt: f32,
         previous: &ContactSet,
@@ -616,7 +614,7 @@ impl NarrowPhase {
                 ended.push((m.a, m.b));
             }
         };
-        for &(i, j) in pairs {
+        for (&(i, j), &sweep) in pairs.iter().zip(sweeps) {
             // A plane, mesh or heightfield is always body A, so the normal
             // is its own (two of them never pair: neither moves).
             let first_is_b = |s: &Shape| s.is_plane() || s.is_composite();
@@ -644,11 +642,6 @@ impl NarrowPhase {
                 known += 1;
             }
             let clearance = self.clearances.get(known).filter(|c| c.key == key).map(|c| c.kind);
-            let (ua, ub) = (a as usize, b as usize);
-            let mut sweep = prediction[ua] + prediction[ub];
-            if !joint_groups.is_empty() && joint_groups[ua] == joint_groups[ub] {
-                sweep = sweep.min(relative_sweep(ba, &motions[ua], bb, &motions[ub], dt));
-            }
             self.collide_one(ba, bb, a, b, olds, margin, dt, sweep, previous, clearance, out);
             for m in &mut out.manifolds[new_from..] {
                 m.was_touching = was_touching;
