@@ -1180,6 +1180,24 @@ impl JointForest {
     /// explode: the joint-space matrix of a large mass ratio is
     /// ill-conditioned, and the small change of the Jacobian over a substep
     /// is amplified by it.
+    ///
+    /// Also tried and dropped, in trees of even masses: a predictor, the
+    /// position update given a share `M⁻¹ Jᵀ S⁻¹ (−½ h κ)` of velocity that
+    /// the velocities never get (`κ` from the anchors' `ω × (ω × r)`), so
+    /// that it lands on the joints to second order. On the 100-link chain
+    /// the error after the update fell 20 times and the Newton steps from
+    /// 4.3 to 2.4 per step, but instructions only 3.7% (each substep still
+    /// factors once for its velocity solves); the ragdoll pile 3.9 to 1.8
+    /// steps and 0.6% more instructions; and the 1,000-link chain took 21.6
+    /// steps instead of 10.4: after 2 s its share made the error larger in
+    /// most substeps, `J M⁻¹ Jᵀ y` matching the right-hand side to only 10%
+    /// (median) for that smooth pattern along 1,000 links in f32. Nor did a
+    /// Newton step corrected for its own second-order remainder (the same
+    /// `κ` of the step's turns) converge faster: 500-link chain 7.2 to 9.0
+    /// steps per step, 1,000-link 10.4 to 14.2. There the error a step
+    /// leaves is 2.8 times the square of its largest row drift in every
+    /// step measured: a smooth error along a long chain takes a turn about
+    /// a hundred times its size to remove.
     pub(crate) fn post_stabilize(
         &mut self,
         joints: &[JointConstraint],
