@@ -252,10 +252,14 @@ pub(crate) fn sweep_of(b: &Body, gravity: Vec3, dt: f32) -> f32 {
     let spin = spin_bound(b, dt);
     // Turning about its centre of mass, a ball centred there covers the
     // same space: only its centre's offset from the centre of mass sweeps
-    // (twice the reach for a rolling ball otherwise).
+    // (twice the reach for a rolling ball otherwise). Any other shape turns
+    // its points about the centre of mass, as far from it as its bounding
+    // radius (about the shape's origin) and the offset between the two: a
+    // hull whose mass lies off its origin, left at the radius alone, swept
+    // short by the offset times its turn.
     let lever = match b.shape {
         Shape::Sphere { .. } => b.center.distance(b.position()),
-        _ => b.collider.bounding_radius,
+        _ => lever(b),
     };
     speed * dt + if spin > 0.0 { spin * lever * dt } else { 0.0 }
 }
@@ -1448,5 +1452,56 @@ mod tests {
         let (ma, mb) = (motion_of(&a, gravity, dt), motion_of(&b, gravity, dt));
         assert!(sa + sb > 0.16, "the sweeps {sa} + {sb}");
         assert!(relative_sweep(&a, &ma, &b, &mb, dt) < 1e-6);
+    }
+
+    /// `sweep_of` against the motion itself for hulls whose centre of mass
+    /// lies well off their origin (a block with a spike out the other
+    /// side): every vertex, followed at 64 times over the step as the body
+    /// moves and turns about its centre of mass, stays within the sweep of
+    /// where it started.
+    #[test]
+    fn sweep_bounds_the_motion_of_every_vertex_of_an_off_centre_hull() {
+        let mut r = floats(0x2545_f491_4f6c_dd1d);
+        let gravity = Vec3::new(0.0, -9.81, 0.0);
+        let dt = 1.0 / 60.0;
+        let v3 = |r: &mut dyn FnMut(f32, f32) -> f32, s: f32| Vec3::new(r(-s, s), r(-s, s), r(-s, s));
+        let (mut tightest, mut short) = (0.0f32, 0);
+        for case in 0..300 {
+            // A block at x0..x0 + 1 with a spike out to x_tip on the other
+            // side of the origin: the mass lies in the block, off the
+            // origin, and the spike's tip is farther from it than from the
+            // origin.
+            let (x0, tip, w) = (r(0.3, 1.0), r(-5.0, -2.0), r(0.3, 0.6));
+            let mut points = vec![Vec3::new(tip, 0.0, 0.0)];
+            for k in 0..8 {
+                let x = if k & 4 == 0 { x0 } else { x0 + 1.0 };
+                points.push(Vec3::new(x, if k & 1 == 0 { -w } else { w }, if k & 2 == 0 { -w } else { w }));
+            }
+            let spin = if r(0.0, 1.0) < 0.2 { 0.0 } else { r(0.0, 40.0) };
+            let desc = BodyDesc::dynamic(Shape::ConvexHull { points: points.clone() })
+                .position(v3(&mut r, 3.0))
+                .rotation(Quat::from_scaled_axis(v3(&mut r, 3.0)))
+                .linear_velocity(v3(&mut r, 2.0))
+                .angular_velocity(v3(&mut r, 1.0).normalize_or(Vec3::X) * spin);
+            let b = Body::from_desc(&desc, 0).expect("valid hull");
+            let sweep = sweep_of(&b, gravity, dt);
+            let at = |t: f32, p: Vec3| {
+                let center = b.center + b.linear_velocity * t + 0.5 * gravity * t * t;
+                center + Quat::from_scaled_axis(b.angular_velocity * t) * (b.rotation * (p - b.local_com))
+            };
+            let moved = (1..=64)
+                .flat_map(|i| points.iter().map(move |&p| (i as f32 / 64.0 * dt, p)))
+                .map(|(t, p)| (at(t, p) - at(0.0, p)).length())
+                .fold(0.0f32, f32::max);
+            assert!(moved <= sweep * (1.0 + 1e-4) + 1e-6, "case {case}: a vertex moved {moved}, sweep {sweep}");
+            tightest = tightest.max(moved / sweep);
+            // The turn taken about the bounding radius alone, as before.
+            let speed = b.linear_velocity.length() + gravity.length() * dt;
+            short += usize::from(moved > (speed + spin * b.collider.bounding_radius) * dt);
+        }
+        assert!(tightest > 0.5, "largest moved/sweep {tightest}");
+        // The cases are ones the offset matters in: the radius alone falls
+        // short of the motion in many of them.
+        assert!(short > 30, "{short} of 300 cases beyond the radius alone");
     }
 }
