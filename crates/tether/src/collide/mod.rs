@@ -123,7 +123,8 @@ pub fn sphere_plane(s: Vec3, r: f32, normal: Vec3, d: f32, prediction: f32) -> O
 /// ```
 #[inline]
 pub fn aabb_overlap(ca: Vec3, half_a: Vec3, cb: Vec3, half_b: Vec3) -> bool {
-    (cb.x - ca.x).abs() < half_a.x + half_b.x
-        && (cb.y - ca.y).abs() < half_a.y + half_b.y
-        && (cb.z - ca.z).abs() < half_a.z + half_b.z
+    // The three axes at once, lane-wise, without a branch per axis: the
+    // same comparisons, so the same answer.
+    let gap = (glam::Vec3A::from(cb) - glam::Vec3A::from(ca)).abs();
+    gap.cmplt(glam::Vec3A::from(half_a) + glam::Vec3A::from(half_b)).all()
 }
