@@ -1188,7 +1188,13 @@ impl JointForest {
     /// the error after the update fell 20 times and the Newton steps from
     /// 4.3 to 2.4 per step, but instructions only 3.7% (each substep still
     /// factors once for its velocity solves); the ragdoll pile 3.9 to 1.8
-    /// steps and 0.6% more instructions; and the 1,000-link chain took 21.6
+    /// steps and 0.6% more instructions. Given only to trees of at most 200
+    /// nodes whose curvature mattered, the limited ragdolls took 7% fewer
+    /// instructions, but the share moves bodies along their joints past
+    /// what their contacts allow: the car's wheels overlapped the ground by
+    /// 1.1 mm instead of 0.56, the limited ragdolls by 5.2 mm instead of
+    /// 4.4 (and their joints opened to 8.0e-5 instead of 2.3e-5), the
+    /// dropped chain by 2.1 mm instead of 1.5. And the 1,000-link chain took 21.6
     /// steps instead of 10.4: after 2 s its share made the error larger in
     /// most substeps, `J M⁻¹ Jᵀ y` matching the right-hand side to only 10%
     /// (median) for that smooth pattern along 1,000 links in f32. Nor did a
