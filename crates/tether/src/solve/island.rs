@@ -631,6 +631,11 @@ impl JointForest {
             // steps as its chassis pitched (a step's own substeps age it by
             // one step's motion at most), and its wheels sank into the
             // ground 0.39 mm on average instead of 0.26 (six nudged runs).
+            // Kept at `REUSE_EVEN` only when made in the step before and
+            // the tree touching nothing: the 100-link chain 3.6% fewer
+            // instructions, the long chains 0.6-1.2%, but the car (whose
+            // wheels leave the ground now and then) overlapped it by 0.80 mm
+            // instead of 0.56 in one run: dropped.
             if self.trees[t].stale(REUSE) || self.masses_moved(t, joints, masses, REUSE) {
                 self.refactor(t, joints, masses);
                 self.factorizations = 1;
