@@ -1377,6 +1377,14 @@ mod tests {
     use super::*;
     use crate::BodyDesc;
 
+    const GRAVITY: Vec3 = Vec3::new(0.0, -9.81, 0.0);
+    const DT: f32 = 1.0 / 60.0;
+
+    /// A vector of entries drawn from `[-s, s]`.
+    fn v3(r: &mut dyn FnMut(f32, f32) -> f32, s: f32) -> Vec3 {
+        Vec3::new(r(-s, s), r(-s, s), r(-s, s))
+    }
+
     /// A small xorshift generator: the same cases on every run.
     fn floats(mut seed: u64) -> impl FnMut(f32, f32) -> f32 {
         move |lo, hi| {
@@ -1399,9 +1407,7 @@ mod tests {
     #[test]
     fn relative_sweep_bounds_the_motion_of_every_corner() {
         let mut r = floats(0x9e37_79b9_7f4a_7c15);
-        let gravity = Vec3::new(0.0, -9.81, 0.0);
-        let dt = 1.0 / 60.0;
-        let v3 = |r: &mut dyn FnMut(f32, f32) -> f32, s: f32| Vec3::new(r(-s, s), r(-s, s), r(-s, s));
+        let (gravity, dt) = (GRAVITY, DT);
         let mut tightest = 0.0f32;
         for case in 0..500 {
             // Each term alone in some cases (each is zero in half of them),
@@ -1462,9 +1468,7 @@ mod tests {
     #[test]
     fn sweep_bounds_the_motion_of_every_vertex_of_an_off_centre_hull() {
         let mut r = floats(0x2545_f491_4f6c_dd1d);
-        let gravity = Vec3::new(0.0, -9.81, 0.0);
-        let dt = 1.0 / 60.0;
-        let v3 = |r: &mut dyn FnMut(f32, f32) -> f32, s: f32| Vec3::new(r(-s, s), r(-s, s), r(-s, s));
+        let (gravity, dt) = (GRAVITY, DT);
         let (mut tightest, mut short) = (0.0f32, 0);
         for case in 0..300 {
             // A block at x0..x0 + 1 with a spike out to x_tip on the other
