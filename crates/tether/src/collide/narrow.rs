@@ -250,18 +250,22 @@ pub(crate) fn sweep_of(b: &Body, gravity: Vec3, dt: f32) -> f32 {
     let push = gravity.length() * b.gravity_scale.abs() + b.force.length() * b.inv_mass;
     let speed = b.linear_velocity.length() + push * dt;
     let spin = spin_bound(b, dt);
-    // Turning about its centre of mass, a ball centred there covers the
-    // same space: only its centre's offset from the centre of mass sweeps
-    // (twice the reach for a rolling ball otherwise). Any other shape turns
-    // its points about the centre of mass, as far from it as its bounding
-    // radius (about the shape's origin) and the offset between the two: a
-    // hull whose mass lies off its origin, left at the radius alone, swept
-    // short by the offset times its turn.
-    let lever = match b.shape {
+    speed * dt + if spin > 0.0 { spin * own_lever(b) * dt } else { 0.0 }
+}
+
+/// How far a turn of `b` about its centre of mass moves its surface, per
+/// radian. A ball centred there covers the same space turning: only its
+/// centre's offset from the centre of mass counts (twice the reach for a
+/// rolling ball otherwise). Any other shape turns its points as far from
+/// the centre of mass as its bounding radius (about the shape's origin)
+/// and the offset between the two ([`lever`]): a hull whose mass lies off
+/// its origin, left at the radius alone, swept short by the offset times
+/// its turn.
+fn own_lever(b: &Body) -> f32 {
+    match b.shape {
         Shape::Sphere { .. } => b.center.distance(b.position()),
         _ => lever(b),
-    };
-    speed * dt + if spin > 0.0 { spin * lever * dt } else { 0.0 }
+    }
 }
 
 /// A bound on `b`'s turn rate over a step of `dt`: its angular velocity and
@@ -281,11 +285,7 @@ pub(crate) fn motion_of(b: &Body, gravity: Vec3, dt: f32) -> Motion {
     // Only a dynamic body is moved by gravity and forces: a kinematic one
     // follows its own velocity, and gravity must not cancel against it.
     let accel = if b.kind == BodyKind::Dynamic { gravity * b.gravity_scale + b.force * b.inv_mass } else { Vec3::ZERO };
-    let own_lever = match b.shape {
-        Shape::Sphere { .. } => b.center.distance(b.position()),
-        _ => lever(b),
-    };
-    Motion { velocity: b.linear_velocity, accel, spin: spin_bound(b, dt), own_lever }
+    Motion { velocity: b.linear_velocity, accel, spin: spin_bound(b, dt), own_lever: own_lever(b) }
 }
 
 /// A bound on how far B's surface moves relative to A's (in A's frame)
